@@ -1,0 +1,337 @@
+"""Batched simulator of one slot of MODEL.md: move, DPAM, G2A, A2A, A2G, Q, AoI, energy, reward.
+
+Every state tensor has a leading environment dimension ``B`` (as in VMAS); sensor nodes
+and UAVs are handled by broadcasting ``(B, N_SN, N_UAV)`` tensors, with no Python loop
+over environments or nodes. The PettingZoo env (``B = 1``) and the native TorchRL env
+(``B = num_envs``) are thin adapters over this class.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+
+import torch
+from torch import Tensor
+
+from marl_uav.core import physics
+from marl_uav.core.config import ScenarioConfig
+
+# Info keys reported for every agent; the global ones repeat the same value for each agent.
+GLOBAL_INFO_KEYS = (
+    "aoi_mean", "q_fraction", "coverage", "delta_g2a", "delta_a2a", "delta_a2g", "rate_bs",
+    "s_g2a", "s_a2g",
+)  # fmt: skip
+AGENT_INFO_KEYS = ("energy", "speed", "served", "out_of_bounds", "collision")
+INFO_KEYS = GLOBAL_INFO_KEYS + AGENT_INFO_KEYS
+
+
+@dataclass
+class SlotResult:
+    """What one slot produced, for every environment of the batch.
+
+    Shapes: ``(B,)`` for slot-wide values, ``(B, N_UAV)`` per agent, ``(B, N_SN)`` per SN.
+    """
+
+    reward: Tensor
+    aoi_mean: Tensor
+    q_fraction: Tensor
+    coverage: Tensor
+    delta_g2a: Tensor
+    delta_a2a: Tensor
+    delta_a2g: Tensor
+    rate_bs: Tensor
+    s_g2a: Tensor
+    s_a2g: Tensor
+    energy: Tensor
+    speed: Tensor
+    served: Tensor
+    out_of_bounds: Tensor
+    collision: Tensor
+    sn_served: Tensor
+    truncated: Tensor
+
+    def agent_infos(self) -> dict[str, Tensor]:
+        """Info values as ``(B, N_UAV)`` float32 tensors, one entry per key of ``INFO_KEYS``."""
+        n_uav = self.energy.shape[-1]
+        out = {k: getattr(self, k).unsqueeze(-1).expand(-1, n_uav) for k in GLOBAL_INFO_KEYS}
+        out.update({k: getattr(self, k) for k in AGENT_INFO_KEYS})
+        return {k: v.to(torch.float32) for k, v in out.items()}
+
+    def index(self, i: int) -> SlotResult:
+        """The result of environment ``i`` (keeps a batch dim of 1)."""
+        return SlotResult(**{f.name: getattr(self, f.name)[i : i + 1] for f in fields(self)})
+
+
+class Simulator:
+    """The system model of MODEL.md over ``num_envs`` environments at once.
+
+    Args:
+        config: the scenario.
+        num_envs: the batch size ``B``.
+        device: torch device of every state tensor.
+        seed: seed of the generator that draws UAV starts (and layouts with
+            ``resample_sns``); ``None`` draws a random seed.
+    """
+
+    def __init__(
+        self,
+        config: ScenarioConfig,
+        num_envs: int = 1,
+        device: str | torch.device = "cpu",
+        seed: int | None = None,
+    ) -> None:
+        if num_envs < 1:
+            raise ValueError(f"num_envs must be >= 1, got {num_envs}")
+        self.config = c = config
+        self.num_envs = num_envs
+        self.device = torch.device(device)
+        self.generator = torch.Generator(device=self.device)
+        self.seed(seed)
+
+        self.noise_watt = physics.dbm_to_watt(c.noise_dbm)
+        self.rho0 = physics.reference_gain(c.carrier_hz)
+        self.hover_power = float(self.propulsion_power(torch.zeros(())))
+        self.w_energy = (
+            c.w_energy if c.w_energy is not None else 1.0 / (self.hover_power * c.slot_length)
+        )
+        self.bs_xy = torch.tensor(c.bs_position[:2], dtype=torch.float32, device=self.device)
+        self.bs_dz2 = float((c.altitude - c.bs_position[2]) ** 2)
+        u = c.n_uav
+        self._eye = torch.eye(u, dtype=torch.bool, device=self.device)
+        # Row j lists UAV indices j, j+1, ..., j-1: own position first, then the others in order.
+        self._obs_order = (
+            torch.arange(u, device=self.device)[:, None] + torch.arange(u, device=self.device)
+        ) % u
+
+        # The fixed layout comes from its own generator, so it does not depend on `seed`.
+        layout_gen = torch.Generator(device=self.device).manual_seed(c.layout_seed)
+        self.layout = self._uniform((c.n_sn, 2), layout_gen)
+        shape_b = (num_envs,)
+        self.sn_pos = self.layout.expand(num_envs, -1, -1).clone()
+        self.uav_pos = torch.zeros(shape_b + (u, 2), device=self.device)
+        self.aoi = torch.zeros(shape_b + (c.n_sn,), device=self.device)
+        self.t = torch.zeros(shape_b, dtype=torch.long, device=self.device)
+        self.last: SlotResult | None = None
+
+    # ------------------------------------------------------------------ set-up
+    def seed(self, seed: int | None) -> None:
+        """Reseed the generator of UAV starts and resampled layouts."""
+        if seed is None:
+            seed = int(torch.randint(0, 2**62, (1,)).item())
+        self.generator.manual_seed(int(seed))
+
+    def _uniform(self, shape: tuple[int, ...], generator: torch.Generator) -> Tensor:
+        size = self.config.area_size
+        return torch.rand(shape, generator=generator, device=self.device) * size
+
+    def _draw_starts(self, n: int) -> Tensor:
+        """``n`` start formations uniform in the area, redrawn until all pairs are >= d_min apart."""
+        c = self.config
+        pos = self._uniform((n, c.n_uav, 2), self.generator)
+        while True:
+            bad = self._too_close(pos, c.d_min)
+            if not bad.any():
+                return pos
+            idx = bad.nonzero().squeeze(-1)
+            pos[idx] = self._uniform((idx.numel(), c.n_uav, 2), self.generator)
+
+    def _too_close(self, pos: Tensor, d_min: float) -> Tensor:
+        """``(B,)`` bool: some pair of UAVs is closer than ``d_min``."""
+        return self.pair_collisions(pos, d_min).any(-1)
+
+    def pair_collisions(self, pos: Tensor, d_min: float) -> Tensor:
+        """``(B, N_UAV)`` bool: UAV j is closer than ``d_min`` to another UAV."""
+        dist = torch.cdist(pos, pos, compute_mode="donot_use_mm_for_euclid_dist")
+        return ((dist < d_min) & ~self._eye).any(-1)
+
+    def _check_positions(self, name: str, value: Tensor, rows: int) -> Tensor:
+        value = torch.as_tensor(value, dtype=torch.float32, device=self.device)
+        n = int(self.config.n_sn if name == "sn_positions" else self.config.n_uav)
+        if value.shape not in ((n, 2), (rows, n, 2)):
+            raise ValueError(f"option {name!r} must have shape ({n}, 2), got {tuple(value.shape)}")
+        size = self.config.area_size
+        if not torch.isfinite(value).all() or (value < 0).any() or (value > size).any():
+            raise ValueError(f"option {name!r} has positions outside the area [0, {size}]^2")
+        return value
+
+    def reset(
+        self,
+        mask: Tensor | None = None,
+        *,
+        sn_positions: Tensor | None = None,
+        uav_positions: Tensor | None = None,
+        aoi: Tensor | None = None,
+    ) -> None:
+        """Start new episodes in the environments selected by ``mask`` (all when ``None``).
+
+        Args:
+            mask: ``(B,)`` bool; environments to reset.
+            sn_positions: ``(N_SN, 2)`` (or one per reset env) SN positions; default the
+                fixed layout, or a fresh one with ``resample_sns``.
+            uav_positions: ``(N_UAV, 2)`` start positions; default drawn uniformly.
+            aoi: ``(N_SN,)`` initial AoI in slots, within ``[0, episode_length]``; default 0.
+
+        Raises:
+            ValueError: a wrong shape, a position outside the area or a bad AoI value.
+        """
+        c = self.config
+        if mask is None:
+            idx = torch.arange(self.num_envs, device=self.device)
+        else:
+            idx = mask.reshape(self.num_envs).nonzero().squeeze(-1)
+        n = idx.numel()
+        if n == 0:
+            return
+        if sn_positions is not None:
+            self.sn_pos[idx] = self._check_positions("sn_positions", sn_positions, n)
+        elif c.resample_sns:
+            self.sn_pos[idx] = self._uniform((n, c.n_sn, 2), self.generator)
+        else:
+            self.sn_pos[idx] = self.layout
+        if uav_positions is not None:
+            self.uav_pos[idx] = self._check_positions("uav_positions", uav_positions, n)
+        else:
+            self.uav_pos[idx] = self._draw_starts(n)
+        if aoi is not None:
+            aoi = torch.as_tensor(aoi, dtype=torch.float32, device=self.device)
+            if aoi.shape not in ((c.n_sn,), (n, c.n_sn)):
+                raise ValueError(f"option 'aoi' must have shape ({c.n_sn},), got {tuple(aoi.shape)}")
+            if not torch.isfinite(aoi).all() or (aoi < 0).any() or (aoi > c.episode_length).any():
+                raise ValueError(f"option 'aoi' values must lie in [0, {c.episode_length}]")
+            self.aoi[idx] = aoi
+        else:
+            self.aoi[idx] = 0.0
+        self.t[idx] = 0
+
+    # ------------------------------------------------------------------ model
+    def propulsion_power(self, speed: Tensor) -> Tensor:
+        """``P(v)`` with this scenario's rotor constants (see ``physics.propulsion_power``)."""
+        c = self.config
+        return physics.propulsion_power(
+            speed, c.blade_power, c.induced_power, c.tip_speed, c.rotor_induced_velocity,
+            c.fuselage_drag_ratio, c.air_density, c.rotor_solidity, c.rotor_disc_area,
+        )  # fmt: skip
+
+    def associate(self, sn_pos: Tensor, uav_pos: Tensor) -> tuple[Tensor, Tensor, Tensor]:
+        """DPAM: each SN to its nearest UAV within ``r_c`` (horizontal), ties to the lower index.
+
+        Returns:
+            ``beta`` ``(B, N_SN, N_UAV)`` float 0/1, ``served`` ``(B, N_SN)`` bool, and the
+            squared horizontal distance of each SN to its nearest UAV ``(B, N_SN)``.
+        """
+        diff = sn_pos.unsqueeze(-2) - uav_pos.unsqueeze(-3)
+        d2 = diff.square().sum(-1)
+        nearest_d2, nearest = d2.min(-1)
+        served = nearest_d2 <= self.config.comm_radius**2
+        beta = torch.nn.functional.one_hot(nearest, self.config.n_uav) * served.unsqueeze(-1)
+        return beta.to(sn_pos.dtype), served, nearest_d2
+
+    def check_actions(self, actions: Tensor) -> Tensor:
+        """Validate ``(B, N_UAV, 2)`` actions; NaN or inf raises ``ValueError`` naming the agent."""
+        c = self.config
+        actions = torch.as_tensor(actions, dtype=torch.float32, device=self.device)
+        if actions.shape != (self.num_envs, c.n_uav, 2):
+            raise ValueError(
+                f"actions must have shape {(self.num_envs, c.n_uav, 2)}, got {tuple(actions.shape)}"
+            )
+        finite = torch.isfinite(actions).all(-1)
+        if not finite.all():
+            bad = sorted({int(j) for j in finite.logical_not().nonzero()[:, 1]})
+            raise ValueError(f"non-finite action (NaN or inf) for agent(s) {[f'uav_{j}' for j in bad]}")
+        return actions
+
+    def step(self, actions: Tensor) -> SlotResult:
+        """Run one slot in every environment. ``actions``: ``(B, N_UAV, 2)`` in ``[-1, 1]``."""
+        c = self.config
+        actions = self.check_actions(actions).clamp(-1.0, 1.0)
+
+        # 1. Move: unit-norm cap, clip the target to the area, fly at constant speed.
+        norm = torch.linalg.vector_norm(actions, dim=-1, keepdim=True)
+        step = actions / norm.clamp(min=1.0) * (c.v_max * c.move_time)
+        target = self.uav_pos + step
+        new_pos = target.clamp(0.0, c.area_size)
+        out_of_bounds = (target != new_pos).any(-1)
+        flown = torch.linalg.vector_norm(new_pos - self.uav_pos, dim=-1)
+        speed = flown / c.move_time if c.move_time > 0 else torch.zeros_like(flown)
+        self.uav_pos = new_pos
+        uav_dist = torch.cdist(new_pos, new_pos, compute_mode="donot_use_mm_for_euclid_dist")
+        collision = ((uav_dist < c.d_min) & ~self._eye).any(-1)
+
+        # 2. DPAM association.
+        beta, sn_served, nearest_d2 = self.associate(self.sn_pos, new_pos)
+        served = beta.sum(-2)
+
+        # 3. G2A, only for the serving (nearest) UAV of each SN.
+        d_g2a = torch.sqrt(nearest_d2 + c.altitude**2)
+        p_los = physics.los_probability(physics.elevation_deg(c.altitude, d_g2a), c.los_a, c.los_b)
+        gain = physics.g2a_channel_gain(d_g2a, p_los, c.carrier_hz, c.eta_los_db, c.eta_nlos_db)
+        rate_g2a = physics.g2a_rate(gain, c.bandwidth_sn, c.power_sn, self.noise_watt)
+        _, delta_g2a = physics.g2a_phase_time(beta, c.data_bits, rate_g2a, c.g2a_timing)
+        collected = served * c.data_bits
+
+        # 4. A2A broadcast.
+        h = physics.a2a_gain(uav_dist, self.rho0, c.path_loss_exponent)
+        pair_rate = physics.shannon_rate(c.bandwidth_uav, c.power_uav * h / self.noise_watt)
+        delta_a2a = physics.a2a_phase_time(collected, physics.broadcast_rate(pair_rate))
+
+        # 5. A2G by distributed beamforming.
+        d_bs = torch.sqrt((new_pos - self.bs_xy).square().sum(-1) + self.bs_dz2)
+        snr = physics.beamforming_snr(
+            d_bs, c.power_uav, self.rho0, c.path_loss_exponent, self.noise_watt, c.beamforming
+        )
+        rate_bs = physics.shannon_rate(c.bandwidth_bs, snr)
+        delta_a2g = physics.a2g_phase_time(c.slot_length, c.move_time, delta_g2a, delta_a2a)
+        s_a2g = delta_a2g * rate_bs
+
+        # 6.-7. Forwarded fraction and AoI.
+        s_g2a = collected.sum(-1)
+        q = physics.forwarded_fraction(s_g2a, s_a2g, c.n_sn * c.data_bits)
+        self.aoi = physics.aoi_update(self.aoi, sn_served, q)
+        aoi_mean = self.aoi.mean(-1)
+
+        # 8.-9. Energy and reward.
+        energy = physics.slot_energy(
+            self.propulsion_power(speed), self.hover_power, c.move_time,
+            delta_g2a + delta_a2a + delta_a2g,
+        )  # fmt: skip
+        reward = physics.agent_reward(
+            aoi_mean, energy, served, out_of_bounds, collision, c.w_aoi, self.w_energy,
+            c.w_coverage, c.penalty_oob, c.penalty_collision,
+        )  # fmt: skip
+        self.t += 1
+        self.last = SlotResult(
+            reward=reward, aoi_mean=aoi_mean, q_fraction=q,
+            coverage=sn_served.to(torch.float32).mean(-1), delta_g2a=delta_g2a,
+            delta_a2a=delta_a2a, delta_a2g=delta_a2g, rate_bs=rate_bs, s_g2a=s_g2a, s_a2g=s_a2g,
+            energy=energy, speed=speed, served=served.to(torch.long), out_of_bounds=out_of_bounds,
+            collision=collision, sn_served=sn_served, truncated=self.t >= c.episode_length,
+        )  # fmt: skip
+        return self.last
+
+    # ------------------------------------------------------------------ views
+    def observations(self) -> Tensor:
+        """``(B, N_UAV, 2 N_UAV + 3 N_SN)`` float32 observations, every entry in ``[0, 1]``.
+
+        Agent j sees its own position, the other UAVs' positions in index order starting
+        after j, all SN positions, and all SN AoI values divided by ``T``.
+        """
+        c = self.config
+        b = self.num_envs
+        uav = (self.uav_pos / c.area_size)[:, self._obs_order].reshape(b, c.n_uav, 2 * c.n_uav)
+        sn = torch.cat(
+            [(self.sn_pos / c.area_size).reshape(b, -1), self.aoi / c.episode_length], -1
+        )
+        return torch.cat([uav, sn.unsqueeze(1).expand(-1, c.n_uav, -1)], -1)
+
+    def state(self) -> Tensor:
+        """``(B, 2 N_UAV + 3 N_SN)`` global state: UAV positions, SN positions, AoI (normalised)."""
+        c = self.config
+        b = self.num_envs
+        return torch.cat(
+            [
+                (self.uav_pos / c.area_size).reshape(b, -1),
+                (self.sn_pos / c.area_size).reshape(b, -1),
+                self.aoi / c.episode_length,
+            ],
+            -1,
+        )
