@@ -103,7 +103,8 @@ class ScenarioConfig:
             raise ValueError(f"scenario.bs_position must be [x, y, z], got {self.bs_position!r}")
         if self.beamforming not in BEAMFORMING_CHOICES:
             raise ValueError(
-                f"scenario.beamforming must be one of {BEAMFORMING_CHOICES}, got {self.beamforming!r}"
+                f"scenario.beamforming must be one of {BEAMFORMING_CHOICES}, "
+                f"got {self.beamforming!r}"
             )
         if self.g2a_timing not in G2A_TIMING_CHOICES:
             raise ValueError(

@@ -33,7 +33,10 @@ def elevation_deg(altitude: float, distance: Tensor) -> Tensor:
 
 def los_probability(theta_deg: Tensor, a: float, b: float) -> Tensor:
     """Al-Hourani et al. (2014): ``P_LoS = 1 / (1 + a exp(-b (theta - a)))``."""
-    return torch.sigmoid(b * (theta_deg - a) - math.log(a)) if a > 0 else torch.ones_like(theta_deg)
+    if a == 0:
+        return torch.ones_like(theta_deg)
+    # 1 / (1 + a e^{-b(theta - a)}) = sigmoid(b theta - (a b + ln a)), one fused op fewer.
+    return torch.sigmoid(b * theta_deg - (a * b + math.log(a)))
 
 
 def g2a_channel_gain(
@@ -48,23 +51,40 @@ def g2a_channel_gain(
     ``L_LoS = FSPL 10^(eta_LoS/10)``, ``L_NLoS = FSPL 10^(eta_NLoS/10)``,
     ``FSPL = (4 pi f_c d / c)^2``.
     """
-    fspl = (4.0 * math.pi * carrier_hz / SPEED_OF_LIGHT * distance) ** 2
-    excess = p_los * 10.0 ** (eta_los_db / 10.0) + (1.0 - p_los) * 10.0 ** (eta_nlos_db / 10.0)
-    return 1.0 / (fspl * excess)
+    fspl = (4.0 * math.pi * carrier_hz / SPEED_OF_LIGHT * distance).square()
+    excess_los, excess_nlos = 10.0 ** (eta_los_db / 10.0), 10.0 ** (eta_nlos_db / 10.0)
+    # P L_LoS + (1 - P) L_NLoS = FSPL (eta_NLoS + P (eta_LoS - eta_NLoS))
+    excess = p_los * (excess_los - excess_nlos) + excess_nlos
+    return torch.reciprocal(fspl * excess)
 
 
 def shannon_rate(bandwidth: float, snr: Tensor) -> Tensor:
     """``R = B log2(1 + SNR)`` in bit/s."""
-    return bandwidth * torch.log2(1.0 + snr)
+    return (bandwidth / math.log(2.0)) * torch.log1p(snr)
 
 
 def g2a_rate(gain: Tensor, bandwidth: float, power: float, noise_watt: float) -> Tensor:
     """SN-to-UAV rate ``R_ij = B_sn log2(1 + P_sn g_ij / sigma2)``."""
-    return shannon_rate(bandwidth, power * gain / noise_watt)
+    return shannon_rate(bandwidth, (power / noise_watt) * gain)
+
+
+def association_counts(serving: Tensor, served: Tensor, n_uav: int) -> Tensor:
+    """``c_j = sum_i beta_ij``: SNs served by each UAV.
+
+    ``beta_ij = 1`` when SN ``i`` is served (``served``) and its serving UAV is ``j``
+    (``serving``); the matrix is kept as this index, ``(..., N_SN)``, not ``(N_SN, N_UAV)``.
+    """
+    zeros = torch.zeros(serving.shape[:-1] + (n_uav,), device=serving.device)
+    return zeros.scatter_add_(-1, serving, served.to(zeros.dtype))
 
 
 def g2a_phase_time(
-    beta: Tensor, data_bits: float, rate: Tensor, timing: str = "sum"
+    serving: Tensor,
+    served: Tensor,
+    data_bits: float,
+    rate: Tensor,
+    n_uav: int,
+    timing: str = "sum",
 ) -> tuple[Tensor, Tensor]:
     """Per-UAV G2A time ``delta_j`` and the phase length ``delta_G2A = max_j delta_j``.
 
@@ -72,13 +92,19 @@ def g2a_phase_time(
     ``max_i`` of the same terms (``timing="parallel"``: the FDMA bands run side by side).
 
     Args:
-        beta: ``(..., N_SN, N_UAV)`` 0/1 association.
+        serving: ``(..., N_SN)`` index of each SN's nearest UAV.
+        served: ``(..., N_SN)`` bool, the SN is within ``r_c`` of it.
         data_bits: ``D_i``.
         rate: ``(..., N_SN)`` rate of each SN to its serving UAV.
+        n_uav: number of UAVs.
         timing: ``"sum"`` or ``"parallel"``.
     """
-    per_sn = beta * (data_bits / rate).unsqueeze(-1)
-    delta_j = per_sn.sum(-2) if timing == "sum" else per_sn.amax(-2)
+    per_sn = torch.where(served, data_bits / rate, 0.0)
+    zeros = per_sn.new_zeros(per_sn.shape[:-1] + (n_uav,))
+    if timing == "sum":
+        delta_j = zeros.scatter_add_(-1, serving, per_sn)
+    else:
+        delta_j = zeros.scatter_reduce_(-1, serving, per_sn, "amax")
     return delta_j, delta_j.amax(-1)
 
 
@@ -87,13 +113,17 @@ def a2a_gain(distance: Tensor, rho0: float, alpha: float) -> Tensor:
     return rho0 / distance.clamp(min=1.0) ** alpha
 
 
-def broadcast_rate(pair_rate: Tensor) -> Tensor:
+def broadcast_rate(pair_rate: Tensor, eye: Tensor | None = None) -> Tensor:
     """``R_j^A2A = min_{k != j} R_jk`` from a ``(..., N_UAV, N_UAV)`` pair-rate matrix.
 
     The diagonal is ignored; with one UAV the rate is ``inf`` (nothing to broadcast).
+
+    Args:
+        pair_rate: the rates ``R_jk``.
+        eye: optional cached ``(N_UAV, N_UAV)`` bool identity.
     """
-    n = pair_rate.shape[-1]
-    eye = torch.eye(n, dtype=torch.bool, device=pair_rate.device)
+    if eye is None:
+        eye = torch.eye(pair_rate.shape[-1], dtype=torch.bool, device=pair_rate.device)
     return pair_rate.masked_fill(eye, math.inf).amin(-1)
 
 
@@ -113,9 +143,10 @@ def beamforming_snr(
     Args:
         distance_bs: ``(..., N_UAV)`` 3D distances to the BS.
     """
-    amplitude = torch.sqrt(power * g0 * distance_bs ** (-alpha))
+    # sqrt(P g0 d^-alpha) = sqrt(P g0) d^(-alpha/2)
+    amplitude = math.sqrt(power * g0) * distance_bs.pow(-alpha / 2.0)
     combined = amplitude.sum(-1) if mode == "coherent" else amplitude.amax(-1)
-    return combined**2 / noise_watt
+    return combined.square() / noise_watt
 
 
 def a2g_phase_time(slot: float, move: float, delta_g2a: Tensor, delta_a2a: Tensor) -> Tensor:
@@ -154,12 +185,13 @@ def propulsion_power(
     ``P(v) = P0 (1 + 3 v^2 / U_tip^2) + Pi sqrt(sqrt(1 + v^4 / (4 v0^4)) - v^2 / (2 v0^2))
     + 0.5 d0 rho s A v^3``; ``P(0) = P0 + Pi`` is the hovering power.
     """
-    v2 = speed * speed
-    blade = blade_power * (1.0 + 3.0 * v2 / tip_speed**2)
-    # The difference below loses digits at high speed; it is >= 0 mathematically.
-    inner = torch.sqrt(1.0 + v2 * v2 / (4.0 * induced_velocity**4)) - v2 / (2.0 * induced_velocity**2)
-    induced = induced_power * torch.sqrt(inner.clamp(min=0.0))
-    parasite = 0.5 * drag_ratio * air_density * solidity * disc_area * v2 * speed
+    v2 = speed.square()
+    blade = (3.0 * blade_power / tip_speed**2) * v2 + blade_power
+    u = v2 / (2.0 * induced_velocity**2)  # v^4 / (4 v0^4) = u^2
+    # sqrt(1 + u^2) - u loses digits at high speed; it is >= 0 mathematically.
+    inner = (u.square() + 1.0).sqrt() - u
+    induced = induced_power * inner.clamp(min=0.0).sqrt()
+    parasite = (0.5 * drag_ratio * air_density * solidity * disc_area) * v2 * speed
     return blade + induced + parasite
 
 

@@ -8,7 +8,11 @@ over environments or nodes. The PettingZoo env (``B = 1``) and the native TorchR
 
 from __future__ import annotations
 
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, fields
+from functools import wraps
+from typing import TypeVar
 
 import torch
 from torch import Tensor
@@ -23,6 +27,33 @@ GLOBAL_INFO_KEYS = (
 )  # fmt: skip
 AGENT_INFO_KEYS = ("energy", "speed", "served", "out_of_bounds", "collision")
 INFO_KEYS = GLOBAL_INFO_KEYS + AGENT_INFO_KEYS
+
+# Below this many (env, SN, UAV) pairs the step runs on one intra-op thread: waking the
+# OpenMP pool for tensors this small costs up to milliseconds on a loaded 2-core machine.
+_SINGLE_THREAD_PAIRS = 65_536
+_F = TypeVar("_F", bound=Callable)
+
+
+@contextmanager
+def _one_thread(active: bool) -> Iterator[None]:
+    if not active:
+        yield
+        return
+    previous = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        yield
+    finally:
+        torch.set_num_threads(previous)
+
+
+def _small_batch_single_thread(method: _F) -> _F:
+    @wraps(method)
+    def wrapper(self: Simulator, *args, **kwargs):
+        with _one_thread(self._single_thread):
+            return method(self, *args, **kwargs)
+
+    return wrapper  # type: ignore[return-value]
 
 
 @dataclass
@@ -52,10 +83,14 @@ class SlotResult:
 
     def agent_infos(self) -> dict[str, Tensor]:
         """Info values as ``(B, N_UAV)`` float32 tensors, one entry per key of ``INFO_KEYS``."""
+        return dict(zip(INFO_KEYS, self.info_matrix().unbind(-2), strict=True))
+
+    def info_matrix(self) -> Tensor:
+        """``(B, len(INFO_KEYS), N_UAV)`` float32: the info values in ``INFO_KEYS`` order."""
         n_uav = self.energy.shape[-1]
-        out = {k: getattr(self, k).unsqueeze(-1).expand(-1, n_uav) for k in GLOBAL_INFO_KEYS}
-        out.update({k: getattr(self, k) for k in AGENT_INFO_KEYS})
-        return {k: v.to(torch.float32) for k, v in out.items()}
+        slot = torch.stack([getattr(self, k) for k in GLOBAL_INFO_KEYS], -1)
+        agent = torch.stack([getattr(self, k).to(torch.float32) for k in AGENT_INFO_KEYS], -2)
+        return torch.cat([slot.unsqueeze(-1).expand(-1, -1, n_uav), agent], -2)
 
     def index(self, i: int) -> SlotResult:
         """The result of environment ``i`` (keeps a batch dim of 1)."""
@@ -85,6 +120,9 @@ class Simulator:
         self.config = c = config
         self.num_envs = num_envs
         self.device = torch.device(device)
+        self._single_thread = (
+            self.device.type == "cpu" and num_envs * c.n_sn * c.n_uav < _SINGLE_THREAD_PAIRS
+        )
         self.generator = torch.Generator(device=self.device)
         self.seed(seed)
 
@@ -98,6 +136,7 @@ class Simulator:
         self.bs_dz2 = float((c.altitude - c.bs_position[2]) ** 2)
         u = c.n_uav
         self._eye = torch.eye(u, dtype=torch.bool, device=self.device)
+        self._not_eye = ~self._eye
         # Row j lists UAV indices j, j+1, ..., j-1: own position first, then the others in order.
         self._obs_order = (
             torch.arange(u, device=self.device)[:, None] + torch.arange(u, device=self.device)
@@ -125,7 +164,7 @@ class Simulator:
         return torch.rand(shape, generator=generator, device=self.device) * size
 
     def _draw_starts(self, n: int) -> Tensor:
-        """``n`` start formations uniform in the area, redrawn until all pairs are >= d_min apart."""
+        """``n`` uniform start formations, redrawn until all pairs are >= ``d_min`` apart."""
         c = self.config
         pos = self._uniform((n, c.n_uav, 2), self.generator)
         while True:
@@ -142,7 +181,7 @@ class Simulator:
     def pair_collisions(self, pos: Tensor, d_min: float) -> Tensor:
         """``(B, N_UAV)`` bool: UAV j is closer than ``d_min`` to another UAV."""
         dist = torch.cdist(pos, pos, compute_mode="donot_use_mm_for_euclid_dist")
-        return ((dist < d_min) & ~self._eye).any(-1)
+        return ((dist < d_min) & self._not_eye).any(-1)
 
     def _check_positions(self, name: str, value: Tensor, rows: int) -> Tensor:
         value = torch.as_tensor(value, dtype=torch.float32, device=self.device)
@@ -154,6 +193,7 @@ class Simulator:
             raise ValueError(f"option {name!r} has positions outside the area [0, {size}]^2")
         return value
 
+    @_small_batch_single_thread
     def reset(
         self,
         mask: Tensor | None = None,
@@ -195,7 +235,9 @@ class Simulator:
         if aoi is not None:
             aoi = torch.as_tensor(aoi, dtype=torch.float32, device=self.device)
             if aoi.shape not in ((c.n_sn,), (n, c.n_sn)):
-                raise ValueError(f"option 'aoi' must have shape ({c.n_sn},), got {tuple(aoi.shape)}")
+                raise ValueError(
+                    f"option 'aoi' must have shape ({c.n_sn},), got {tuple(aoi.shape)}"
+                )
             if not torch.isfinite(aoi).all() or (aoi < 0).any() or (aoi > c.episode_length).any():
                 raise ValueError(f"option 'aoi' values must lie in [0, {c.episode_length}]")
             self.aoi[idx] = aoi
@@ -216,15 +258,16 @@ class Simulator:
         """DPAM: each SN to its nearest UAV within ``r_c`` (horizontal), ties to the lower index.
 
         Returns:
-            ``beta`` ``(B, N_SN, N_UAV)`` float 0/1, ``served`` ``(B, N_SN)`` bool, and the
-            squared horizontal distance of each SN to its nearest UAV ``(B, N_SN)``.
+            ``serving`` ``(B, N_SN)`` index of the nearest UAV, ``served`` ``(B, N_SN)`` bool
+            (within ``r_c``), and the squared horizontal distance to that UAV ``(B, N_SN)``.
+            ``beta[i, j] = served[i] and serving[i] == j``.
         """
-        diff = sn_pos.unsqueeze(-2) - uav_pos.unsqueeze(-3)
-        d2 = diff.square().sum(-1)
-        nearest_d2, nearest = d2.min(-1)
-        served = nearest_d2 <= self.config.comm_radius**2
-        beta = torch.nn.functional.one_hot(nearest, self.config.n_uav) * served.unsqueeze(-1)
-        return beta.to(sn_pos.dtype), served, nearest_d2
+        # (B, N_UAV, N_SN) layout: the reduction over UAVs runs across contiguous rows.
+        dx = uav_pos[..., 0:1] - sn_pos[..., 0].unsqueeze(-2)
+        dy = uav_pos[..., 1:2] - sn_pos[..., 1].unsqueeze(-2)
+        d2 = dx.square_().add_(dy.square_())
+        nearest_d2, serving = d2.min(-2)
+        return serving, nearest_d2 <= self.config.comm_radius**2, nearest_d2
 
     def check_actions(self, actions: Tensor) -> Tensor:
         """Validate ``(B, N_UAV, 2)`` actions; NaN or inf raises ``ValueError`` naming the agent."""
@@ -237,9 +280,12 @@ class Simulator:
         finite = torch.isfinite(actions).all(-1)
         if not finite.all():
             bad = sorted({int(j) for j in finite.logical_not().nonzero()[:, 1]})
-            raise ValueError(f"non-finite action (NaN or inf) for agent(s) {[f'uav_{j}' for j in bad]}")
+            raise ValueError(
+                f"non-finite action (NaN or inf) for agent(s) {[f'uav_{j}' for j in bad]}"
+            )
         return actions
 
+    @_small_batch_single_thread
     def step(self, actions: Tensor) -> SlotResult:
         """Run one slot in every environment. ``actions``: ``(B, N_UAV, 2)`` in ``[-1, 1]``."""
         c = self.config
@@ -255,24 +301,26 @@ class Simulator:
         speed = flown / c.move_time if c.move_time > 0 else torch.zeros_like(flown)
         self.uav_pos = new_pos
         uav_dist = torch.cdist(new_pos, new_pos, compute_mode="donot_use_mm_for_euclid_dist")
-        collision = ((uav_dist < c.d_min) & ~self._eye).any(-1)
+        collision = ((uav_dist < c.d_min) & self._not_eye).any(-1)
 
         # 2. DPAM association.
-        beta, sn_served, nearest_d2 = self.associate(self.sn_pos, new_pos)
-        served = beta.sum(-2)
+        serving, sn_served, nearest_d2 = self.associate(self.sn_pos, new_pos)
+        served = physics.association_counts(serving, sn_served, c.n_uav)
 
         # 3. G2A, only for the serving (nearest) UAV of each SN.
         d_g2a = torch.sqrt(nearest_d2 + c.altitude**2)
         p_los = physics.los_probability(physics.elevation_deg(c.altitude, d_g2a), c.los_a, c.los_b)
         gain = physics.g2a_channel_gain(d_g2a, p_los, c.carrier_hz, c.eta_los_db, c.eta_nlos_db)
         rate_g2a = physics.g2a_rate(gain, c.bandwidth_sn, c.power_sn, self.noise_watt)
-        _, delta_g2a = physics.g2a_phase_time(beta, c.data_bits, rate_g2a, c.g2a_timing)
+        _, delta_g2a = physics.g2a_phase_time(
+            serving, sn_served, c.data_bits, rate_g2a, c.n_uav, c.g2a_timing
+        )
         collected = served * c.data_bits
 
         # 4. A2A broadcast.
         h = physics.a2a_gain(uav_dist, self.rho0, c.path_loss_exponent)
         pair_rate = physics.shannon_rate(c.bandwidth_uav, c.power_uav * h / self.noise_watt)
-        delta_a2a = physics.a2a_phase_time(collected, physics.broadcast_rate(pair_rate))
+        delta_a2a = physics.a2a_phase_time(collected, physics.broadcast_rate(pair_rate, self._eye))
 
         # 5. A2G by distributed beamforming.
         d_bs = torch.sqrt((new_pos - self.bs_xy).square().sum(-1) + self.bs_dz2)
@@ -309,6 +357,7 @@ class Simulator:
         return self.last
 
     # ------------------------------------------------------------------ views
+    @_small_batch_single_thread
     def observations(self) -> Tensor:
         """``(B, N_UAV, 2 N_UAV + 3 N_SN)`` float32 observations, every entry in ``[0, 1]``.
 
@@ -323,6 +372,7 @@ class Simulator:
         )
         return torch.cat([uav, sn.unsqueeze(1).expand(-1, c.n_uav, -1)], -1)
 
+    @_small_batch_single_thread
     def state(self) -> Tensor:
         """``(B, 2 N_UAV + 3 N_SN)`` global state: UAV positions, SN positions, AoI (normalised)."""
         c = self.config
