@@ -1,0 +1,27 @@
+defaults:
+  - sac_tla_schema
+  - /model@_global_.model: tla
+  - _self_
+
+# registered name (marl_uav.algorithms)
+name: sac_tla
+# discount factor
+gamma: 0.99
+# Adam learning rate of every network and of the entropy coefficient
+lr: 3.0e-4
+# gradient clipping (null: none)
+max_grad_norm: 10.0
+# env frames per gradient step (each frame holds every UAV)
+batch_size: 256
+# env frames in the replay buffer
+buffer_size: 200000
+# gradient steps per collected env frame
+utd_ratio: 0.05
+# Polyak factor of the target networks
+tau: 0.005
+# initial entropy coefficient (tuned automatically)
+alpha_init: 1.0
+# target entropy per agent; null: -action_dim
+target_entropy: null
+# critics in the ensemble (twin Q)
+num_qvalue_nets: 2

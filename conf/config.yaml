@@ -1,0 +1,28 @@
+# marl_uav.train: pick a scenario and an algorithm; every field is typed by
+# marl_uav.training.config.TrainConfig.
+defaults:
+  - base_config
+  - scenario: paper
+  - algorithm: sac_tla
+  - env: default
+  - trainer: default
+  - logger: csv
+  - _self_
+
+# seed of torch, numpy, python and the environments
+seed: 0
+# auto: CUDA when present, else CPU
+device: auto
+# continue the run in hydra.run.dir from its last checkpoint
+resume: false
+# or continue from this checkpoint file (or run directory)
+checkpoint: null
+
+hydra:
+  run:
+    dir: outputs/${now:%Y-%m-%d}/${now:%H-%M-%S}_${algorithm.name}_${scenario.name}
+  sweep:
+    dir: multirun/${now:%Y-%m-%d}/${now:%H-%M-%S}
+    subdir: ${hydra.job.num}_${algorithm.name}_seed${seed}
+  job:
+    chdir: false

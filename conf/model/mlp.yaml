@@ -1,0 +1,27 @@
+# The baselines' model: MLPs on the current observation.
+defaults:
+  - base_model
+  - _self_
+
+# tla: temporal LNGRU + attention encoder; mlp: current observation only
+encoder: mlp
+# observations in the window (must be 1 for mlp)
+window: 1
+# LNGRU hidden size (unused with encoder=mlp)
+hidden_size: 64
+# layer norm (unused with encoder=mlp)
+layer_norm: true
+# attention (unused with encoder=mlp)
+attention: true
+# shared encoder (unused with encoder=mlp: the MLP is part of each network)
+shared_encoder: false
+# hidden layers of the MLP encoder
+mlp_hidden: [256, 256]
+# hidden layers of the actor head after the encoder
+actor_hidden: [256]
+# hidden layers of each critic head after the encoder
+critic_hidden: [256]
+# activation of every MLP
+activation: relu
+# critic on the global state and all actions (MASAC-style); off in the paper
+centralised_critic: false

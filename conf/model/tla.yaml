@@ -1,0 +1,27 @@
+# SAC-TLA's encoder: a window of observations, LNGRU, temporal attention.
+defaults:
+  - base_model
+  - _self_
+
+# tla: temporal LNGRU + attention encoder; mlp: current observation only
+encoder: tla
+# observations in the window (1: no temporal sequence, an ablation)
+window: 8
+# LNGRU hidden size (the encoder's output size)
+hidden_size: 64
+# layer-normalised GRU (false: plain GRU, an ablation)
+layer_norm: true
+# attention over the window's hidden states (false: last hidden state, an ablation)
+attention: true
+# one encoder trained by the critic, read detached by the actor (false: separate encoders)
+shared_encoder: true
+# hidden layers of the MLP encoder (unused with encoder=tla)
+mlp_hidden: [256, 256]
+# hidden layers of the actor head
+actor_hidden: [256, 256]
+# hidden layers of each critic head
+critic_hidden: [256, 256]
+# activation of every MLP
+activation: relu
+# critic on the global state and all actions (MASAC-style); off in the paper
+centralised_critic: false

@@ -1,0 +1,24 @@
+defaults:
+  - base_trainer
+  - _self_
+
+# env steps of all environments together
+total_frames: 200000
+# env steps collected between updates (num_envs x slots)
+frames_per_batch: 1600
+# env steps of uniform random actions before the policy acts
+init_random_frames: 5000
+# deterministic evaluation (and a metrics.csv row) every this many frames
+eval_every_frames: 20000
+# episodes of each evaluation, run side by side
+eval_episodes: 8
+# seed of the evaluation episodes (fixed, so evaluations compare)
+eval_seed: 12345
+# atomic checkpoint every this many frames
+checkpoint_every_frames: 20000
+# stop (with a checkpoint) after this much wall time; null: no limit
+max_wall_seconds: null
+# tqdm progress bar
+progress: true
+# write a GIF of one evaluation episode at the end
+gif: false

@@ -1,0 +1,239 @@
+"""What every algorithm gives the trainer, and the shared off-policy machinery.
+
+The trainer only calls ``policy`` (for the collector), ``update(batch)`` after each
+collected batch, ``state_dict`` / ``load_state_dict`` for checkpoints, and
+``stored_keys`` to know what it collects. Everything algorithm-specific lives here and in
+the algorithm's own module.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from abc import ABC, abstractmethod
+from collections import defaultdict
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+import torch
+from tensordict import NestedKey, TensorDictBase
+from tensordict.nn import TensorDictModule
+from torchrl.envs import EnvBase
+from torchrl.objectives import LossModule, SoftUpdate, ValueEstimators
+
+from marl_uav.core.config import ScenarioConfig
+from marl_uav.training.config import AlgorithmConfig, ModelConfig, _positive
+from marl_uav.training.modules import ACTION, EMBEDDING, Networks, build_networks
+from marl_uav.training.replay import OBS, STEP, TRAJ, WindowReplayBuffer
+
+GROUP_KEYS = {
+    "action": ACTION,
+    "state_action_value": ("uav", "state_action_value"),
+    "reward": ("uav", "reward"),
+    "done": ("uav", "done"),
+    "terminated": ("uav", "terminated"),
+}
+
+
+class Algorithm(ABC):
+    """Base class of everything ``algorithm=...`` can name for training."""
+
+    name: ClassVar[str] = "?"
+    on_policy: ClassVar[bool] = False
+
+    def __init__(
+        self,
+        cfg: AlgorithmConfig,
+        model: ModelConfig,
+        scenario: ScenarioConfig,
+        env: EnvBase,
+        device: str | torch.device,
+    ) -> None:
+        self.cfg = cfg
+        self.model = model
+        self.scenario = scenario
+        self.env = env
+        self.device = torch.device(device)
+
+    @property
+    @abstractmethod
+    def policy(self) -> TensorDictModule:
+        """The exploration policy the collector runs (deterministic under
+        ``set_exploration_type(DETERMINISTIC)``)."""
+
+    @abstractmethod
+    def update(self, batch: TensorDictBase) -> dict[str, float]:
+        """Learn from one collected ``(num_envs, T)`` batch; returns mean losses etc."""
+
+    @abstractmethod
+    def state_dict(self) -> dict[str, Any]:
+        """Everything needed to resume: networks, optimisers, loss state, counters."""
+
+    @abstractmethod
+    def load_state_dict(self, state: dict[str, Any]) -> None: ...
+
+
+@dataclass
+class OffPolicyConfig(AlgorithmConfig):
+    """Replay-buffer algorithms (SAC, TD3, TQC)."""
+
+    # env frames (each holds every agent) per gradient step
+    batch_size: int = 256
+    # env frames kept in the replay buffer
+    buffer_size: int = 200_000
+    # gradient steps per collected env frame
+    utd_ratio: float = 0.05
+    # Polyak factor of the target networks
+    tau: float = 0.005
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        _positive("algorithm", "batch_size", self.batch_size)
+        _positive("algorithm", "buffer_size", self.buffer_size)
+        _positive("algorithm", "utd_ratio", self.utd_ratio)
+        if not 0.0 < self.tau <= 1.0:
+            raise ValueError(f"algorithm.tau must be in (0, 1], got {self.tau!r}")
+
+
+class OffPolicyAlgorithm(Algorithm):
+    """Replay buffer of single frames, a TorchRL loss, one Adam, ``SoftUpdate`` targets.
+
+    With a shared encoder (``model.shared_encoder``) the encoder runs once per sample: the
+    critic loss sees its output with gradients, the actor loss a detached copy, and the
+    targets use a Polyak-averaged target encoder, as SAC-AE and DrQ do.
+    """
+
+    stochastic: ClassVar[bool] = True
+    critic_loss_keys: ClassVar[tuple[str, ...]] = ("loss_qvalue",)
+    actor_loss_keys: ClassVar[tuple[str, ...]] = ("loss_actor",)
+
+    def __init__(self, cfg: OffPolicyConfig, model, scenario, env, device) -> None:
+        super().__init__(cfg, model, scenario, env, device)
+        action_spec = env.full_action_spec["uav", "action"]
+        self.nets: Networks = build_networks(
+            model, scenario, action_spec, self.stochastic, self.n_outputs(), device
+        )
+        self.loss: LossModule = self.make_loss(self.nets, action_spec)
+        self.loss.set_keys(**{k: v for k, v in GROUP_KEYS.items() if k in self._loss_keys()})
+        self.loss.make_value_estimator(ValueEstimators.TD0, gamma=cfg.gamma)
+        self.target_updater = SoftUpdate(self.loss, tau=cfg.tau)
+        self.target_encoder = None
+        params = list(self.loss.parameters())
+        if self.nets.encoder is not None:
+            self.target_encoder = copy.deepcopy(self.nets.encoder).requires_grad_(False)
+            params += list(self.nets.encoder.parameters())
+        self.optimizer = torch.optim.Adam(params, lr=cfg.lr)
+        self.buffer = WindowReplayBuffer(
+            capacity=cfg.buffer_size,
+            num_envs=env.batch_size[0] if env.batch_size else 1,
+            window=model.window,
+            batch_size=cfg.batch_size,
+            keys=self.stored_keys(),
+            device=device,
+        )
+        self.updates = 0
+        self._owed_updates = 0.0
+
+    # ----------------------------------------------------------------- hooks
+    def n_outputs(self) -> int:
+        return 1
+
+    @abstractmethod
+    def make_loss(self, nets: Networks, action_spec: Any) -> LossModule: ...
+
+    def _loss_keys(self) -> set[str]:
+        return set(self.loss.tensor_keys.__dataclass_fields__)
+
+    def stored_keys(self) -> list[NestedKey]:
+        keys: list[NestedKey] = [OBS, ACTION, STEP, TRAJ]
+        keys += [("next", OBS), ("next", STEP)]
+        keys += [("next", "uav", k) for k in ("reward", "done", "terminated")]
+        if self.model.centralised_critic:
+            keys += ["state", ("next", "state")]
+        return keys
+
+    # ----------------------------------------------------------------- API
+    @property
+    def policy(self) -> TensorDictModule:
+        return self.nets.policy
+
+    def update(self, batch: TensorDictBase) -> dict[str, float]:
+        self.buffer.extend(batch)
+        if len(self.buffer) < self.cfg.batch_size:
+            return {}
+        self._owed_updates += batch.numel() * self.cfg.utd_ratio
+        n = int(self._owed_updates)
+        self._owed_updates -= n
+        sums: dict[str, float] = defaultdict(float)
+        for _ in range(n):
+            for k, v in self.gradient_step(self.buffer.sample()).items():
+                sums[k] += v
+        return {k: v / n for k, v in sums.items()} if n else {}
+
+    def gradient_step(self, sample: TensorDictBase) -> dict[str, float]:
+        """One optimiser step on a sampled batch; returns the losses as floats."""
+        sample = sample.to(self.device)
+        if self.nets.encoder is None:
+            out = self.loss(sample)
+            losses = {k: out[k] for k in (*self.critic_loss_keys, *self.actor_loss_keys)}
+        else:
+            losses, out = self._shared_encoder_losses(sample)
+        total = sum(losses.values())
+        self.optimizer.zero_grad(set_to_none=True)
+        total.backward()
+        if self.cfg.max_grad_norm is not None:
+            grad_norm = torch.nn.utils.clip_grad_norm_(
+                self.optimizer.param_groups[0]["params"], self.cfg.max_grad_norm
+            )
+        else:
+            grad_norm = torch.tensor(math.nan)
+        self.optimizer.step()
+        self.target_updater.step()
+        if self.target_encoder is not None:
+            online = list(self.nets.encoder.parameters())
+            target = list(self.target_encoder.parameters())
+            torch._foreach_lerp_(target, online, self.cfg.tau)
+        self.updates += 1
+        metrics = {k: float(v.detach()) for k, v in losses.items()}
+        metrics["grad_norm"] = float(grad_norm)
+        for key in ("alpha", "entropy"):
+            if key in out.keys():
+                metrics[key] = float(out[key])
+        return metrics
+
+    def _shared_encoder_losses(self, sample: TensorDictBase):
+        with torch.no_grad():
+            self.target_encoder(sample.get("next"))
+        self.nets.encoder(sample)
+        actor_view = sample.clone(False)
+        actor_view.set(EMBEDDING, sample.get(EMBEDDING).detach())
+        critic_out = self.loss(sample)
+        actor_out = self.loss(actor_view)
+        losses = {k: critic_out[k] for k in self.critic_loss_keys}
+        losses.update({k: actor_out[k] for k in self.actor_loss_keys})
+        return losses, actor_out
+
+    def state_dict(self) -> dict[str, Any]:
+        state = {
+            "loss": self.loss.state_dict(),
+            "optimizer": self.optimizer.state_dict(),
+            "updates": self.updates,
+            "owed_updates": self._owed_updates,
+        }
+        if self.nets.encoder is not None:
+            state["encoder"] = self.nets.encoder.state_dict()
+            state["target_encoder"] = self.target_encoder.state_dict()
+        return state
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        self.loss.load_state_dict(state["loss"])
+        self.optimizer.load_state_dict(state["optimizer"])
+        self.updates = state["updates"]
+        self._owed_updates = state["owed_updates"]
+        if self.nets.encoder is not None:
+            self.nets.encoder.load_state_dict(state["encoder"])
+            self.target_encoder.load_state_dict(state["target_encoder"])
+
+    def policy_state_dict(self) -> dict[str, Any]:
+        """The weights the exploration/evaluation policy needs (for ``evaluate``)."""
+        return self.nets.policy.state_dict()

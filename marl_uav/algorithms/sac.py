@@ -1,0 +1,75 @@
+"""SAC and the paper's SAC-TLA (SAC on the temporal LNGRU + attention encoder).
+
+Both are TorchRL's ``SACLoss`` (v2: twin Q, no value net) with automatic entropy tuning;
+they differ only in the model they default to (``conf/algorithm/sac.yaml`` picks
+``model: mlp``, ``sac_tla.yaml`` picks ``model: tla``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+from torchrl.objectives import LossModule, SACLoss
+
+from marl_uav.algorithms.base import OffPolicyAlgorithm, OffPolicyConfig
+from marl_uav.algorithms.registry import register_algorithm
+from marl_uav.training.modules import ACTION_DIM, Networks
+
+
+@dataclass
+class SACConfig(OffPolicyConfig):
+    """SAC hyperparameters."""
+
+    # initial entropy coefficient
+    alpha_init: float = 1.0
+    # target entropy per agent; null means -action_dim
+    target_entropy: float | None = None
+    # critics in the ensemble
+    num_qvalue_nets: int = 2
+
+
+class SACAlgorithm(OffPolicyAlgorithm):
+    critic_loss_keys = ("loss_qvalue",)
+    actor_loss_keys = ("loss_actor", "loss_alpha")
+
+    def make_loss(self, nets: Networks, action_spec: Any) -> LossModule:
+        cfg: SACConfig = self.cfg
+        target = -float(ACTION_DIM) if cfg.target_entropy is None else cfg.target_entropy
+        return SACLoss(
+            nets.actor,
+            nets.critic,
+            num_qvalue_nets=cfg.num_qvalue_nets,
+            alpha_init=cfg.alpha_init,
+            target_entropy=target,
+            loss_function="l2",
+        )
+
+    def _shared_encoder_losses(self, sample):
+        # SACLoss exposes its parts, so the critic and actor losses each run once.
+        import torch
+
+        with torch.no_grad():
+            self.target_encoder(sample.get("next"))
+        self.nets.encoder(sample)
+        actor_view = sample.clone(False)
+        actor_view.set(("uav", "embedding"), sample.get(("uav", "embedding")).detach())
+        loss_q, _ = self.loss.qvalue_v2_loss(sample)
+        loss_actor, meta = self.loss.actor_loss(actor_view)
+        loss_alpha = self.loss.alpha_loss(meta["log_prob"])
+        losses = {
+            "loss_qvalue": loss_q.mean(),
+            "loss_actor": loss_actor.mean(),
+            "loss_alpha": loss_alpha.mean(),
+        }
+        return losses, {"alpha": self.loss._alpha, "entropy": -meta["log_prob"].mean()}
+
+
+@register_algorithm("sac", SACConfig)
+class SAC(SACAlgorithm):
+    """Soft actor-critic with parameters shared by all UAVs (the paper's SAC baseline)."""
+
+
+@register_algorithm("sac_tla", SACConfig)
+class SACTLA(SACAlgorithm):
+    """SAC-TLA: SAC on a window of observations through an LNGRU and temporal attention."""

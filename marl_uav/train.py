@@ -1,0 +1,34 @@
+"""Hydra entry point: ``python -m marl_uav.train [overrides]`` (or ``marl-uav-train``).
+
+Examples::
+
+    python -m marl_uav.train                                   # SAC-TLA, paper scenario
+    python -m marl_uav.train algorithm=sac scenario=small trainer.total_frames=20000
+    python -m marl_uav.train model.window=1 model.attention=false   # ablations
+    python -m marl_uav.train resume=true hydra.run.dir=outputs/<date>/<time>
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import hydra
+from hydra.core.hydra_config import HydraConfig
+from omegaconf import DictConfig
+
+from marl_uav.training.config import register_configs
+
+register_configs()
+
+
+@hydra.main(config_path="../conf", config_name="config", version_base="1.3")
+def main(cfg: DictConfig) -> float:
+    from marl_uav.training.trainer import train
+
+    metrics = train(cfg, Path(HydraConfig.get().runtime.output_dir))
+    # The returned value is what Hydra sweepers optimise.
+    return float(metrics.get("time_avg_aoi", float("nan")))
+
+
+if __name__ == "__main__":
+    main()

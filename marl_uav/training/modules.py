@@ -1,0 +1,180 @@
+"""TensorDict modules of the policies and critics, built from ``ModelConfig``.
+
+Keys: an agent reads ``("uav", "observation")`` (MLP encoder) or ``("uav", "obs_window")``
+with the root ``step_count`` (TLA encoder, ``CatFrames`` layout ``(..., n_agents, n * obs)``).
+With a shared encoder the features go to ``("uav", "embedding")`` and both the actor head
+and the critics read them; the actor reads them detached (SAC-AE / DrQ): the critic loss
+trains the encoder.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+from tensordict import NestedKey
+from tensordict.nn import TensorDictModule, TensorDictSequential
+from torch import Tensor, nn
+from torchrl.modules import ProbabilisticActor, TanhDelta, TanhNormal
+
+from marl_uav.core.config import ScenarioConfig
+from marl_uav.models import ActorNet, CentralisedQNet, MLPEncoder, QNet, TLAEncoder
+from marl_uav.training.config import ModelConfig
+from marl_uav.training.replay import OBS, STEP, WINDOW, window_mask
+
+ACTION = ("uav", "action")
+EMBEDDING = ("uav", "embedding")
+ACTION_DIM = 2
+
+
+class WindowEncoder(nn.Module):
+    """``TLAEncoder`` on the ``CatFrames`` layout: ``(..., U, n * D)`` plus ``step_count (..., 1)``."""
+
+    def __init__(self, encoder: TLAEncoder) -> None:
+        super().__init__()
+        self.encoder = encoder
+        self.out_dim = encoder.out_dim
+
+    def forward(self, obs_window: Tensor, step_count: Tensor) -> Tensor:
+        window = obs_window.unflatten(-1, (self.encoder.window, self.encoder.obs_dim))
+        mask = window_mask(step_count.unsqueeze(-2), self.encoder.window)
+        return self.encoder(window, mask.expand(window.shape[:-1]))
+
+
+class Identity(nn.Module):
+    """The features themselves, for heads on a shared encoder's output."""
+
+    def __init__(self, dim: int) -> None:
+        super().__init__()
+        self.out_dim = dim
+
+    def forward(self, features: Tensor) -> Tensor:
+        return features
+
+
+@dataclass
+class Networks:
+    """What an algorithm trains. ``encoder`` is set only for a shared encoder."""
+
+    policy: TensorDictSequential  # exploration policy: (encoder) + actor
+    actor: ProbabilisticActor  # what the loss calls
+    critic: TensorDictModule
+    encoder: TensorDictModule | None
+    observation_keys: list[NestedKey]  # what the actor and critics read, in order
+
+
+def observation_keys(model: ModelConfig) -> list[NestedKey]:
+    return [OBS] if model.encoder == "mlp" else [WINDOW, STEP]
+
+
+def make_encoder(model: ModelConfig, scenario: ScenarioConfig) -> nn.Module:
+    """A fresh encoder of one agent's observation (``MLPEncoder`` or windowed ``TLAEncoder``)."""
+    if model.encoder == "mlp":
+        return MLPEncoder(scenario.obs_dim, model.mlp_hidden, model.activation)
+    tla = TLAEncoder(
+        scenario.obs_dim, model.hidden_size, model.window, model.layer_norm, model.attention,
+        activation=model.activation,
+    )  # fmt: skip
+    return WindowEncoder(tla)
+
+
+def build_networks(
+    model: ModelConfig,
+    scenario: ScenarioConfig,
+    action_spec: object,
+    stochastic: bool = True,
+    n_outputs: int = 1,
+    device: str | torch.device = "cpu",
+) -> Networks:
+    """Actor and critic modules with one set of parameters shared by all UAVs.
+
+    Args:
+        model: network settings.
+        scenario: observation and state sizes.
+        action_spec: the env's ``("uav", "action")`` spec (bounds of the Tanh distribution).
+        stochastic: ``TanhNormal`` policy (SAC, TQC) or deterministic ``TanhDelta`` (TD3).
+        n_outputs: critic outputs per agent (TQC: quantiles).
+        device: parameter device.
+    """
+    keys = observation_keys(model)
+    shared = model.shared_encoder and model.encoder == "tla"
+    encoder_module = None
+    if shared:
+        encoder = make_encoder(model, scenario)
+        encoder_module = TensorDictModule(encoder, in_keys=keys, out_keys=[EMBEDDING])
+        actor_keys: list[NestedKey] = [EMBEDDING]
+        actor_encoder: nn.Module = Identity(encoder.out_dim)
+    else:
+        actor_keys = keys
+        actor_encoder = make_encoder(model, scenario)
+
+    out = 2 * ACTION_DIM if stochastic else ACTION_DIM
+    if stochastic:
+        head = ActorNet(
+            actor_encoder, ACTION_DIM, model.actor_hidden, model.activation, detach_encoder=shared
+        )
+        actor_td = TensorDictModule(
+            head, in_keys=actor_keys, out_keys=[("uav", "loc"), ("uav", "scale")]
+        )
+        actor = ProbabilisticActor(
+            actor_td,
+            in_keys=[("uav", "loc"), ("uav", "scale")],
+            out_keys=[ACTION],
+            spec=action_spec,
+            distribution_class=TanhNormal,
+            distribution_kwargs={"low": -1.0, "high": 1.0},
+            return_log_prob=True,
+            log_prob_key=("uav", "action_log_prob"),
+        )
+    else:
+        head = DeterministicHead(actor_encoder, model, detach=shared, out=out)
+        actor_td = TensorDictModule(head, in_keys=actor_keys, out_keys=[("uav", "param")])
+        actor = ProbabilisticActor(
+            actor_td,
+            in_keys=[("uav", "param")],
+            out_keys=[ACTION],
+            spec=action_spec,
+            distribution_class=TanhDelta,
+            distribution_kwargs={"low": -torch.ones(ACTION_DIM), "high": torch.ones(ACTION_DIM)},
+        )
+
+    if model.centralised_critic:
+        critic_net = CentralisedQNet(
+            scenario.state_dim, ACTION_DIM, scenario.n_uav, model.critic_hidden, n_outputs,
+            model.activation,
+        )  # fmt: skip
+        critic_keys: list[NestedKey] = ["state", ACTION]
+    else:
+        critic_encoder = (
+            Identity(encoder_module.module.out_dim) if shared else make_encoder(model, scenario)
+        )
+        critic_net = QNet(
+            critic_encoder, ACTION_DIM, model.critic_hidden, n_outputs, model.activation
+        )
+        critic_keys = [*(actor_keys if shared else keys), ACTION]
+    critic = TensorDictModule(
+        critic_net, in_keys=critic_keys, out_keys=[("uav", "state_action_value")]
+    )
+    policy = TensorDictSequential(encoder_module, actor) if shared else TensorDictSequential(actor)
+    nets = Networks(
+        policy=policy, actor=actor, critic=critic, encoder=encoder_module, observation_keys=keys
+    )
+    for module in (nets.policy, nets.critic):
+        module.to(device)
+    return nets
+
+
+class DeterministicHead(nn.Module):
+    """TD3's deterministic actor head (pre-tanh action) on an encoder."""
+
+    def __init__(self, encoder: nn.Module, model: ModelConfig, detach: bool, out: int) -> None:
+        super().__init__()
+        from marl_uav.models import mlp
+
+        self.encoder = encoder
+        self.detach = detach
+        self.head = mlp(encoder.out_dim, model.actor_hidden, out, model.activation)
+
+    def forward(self, *inputs: Tensor) -> Tensor:
+        features = self.encoder(*inputs)
+        return self.head(features.detach() if self.detach else features)

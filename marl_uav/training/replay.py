@@ -1,0 +1,171 @@
+"""A replay buffer that stores single frames and rebuilds observation windows when sampling.
+
+The collector's env runs ``CatFrames`` so the policy sees the last ``n`` observations, but
+the buffer must not keep ``n`` copies of each frame. Frames are written time-major
+(``index = t * num_envs + env``) into a TorchRL ``LazyTensorStorage``, so the previous frame
+of the same environment is ``index - num_envs``. ``WindowSampler`` draws transitions and
+returns the ``(batch, n)`` indices of their windows; ``assemble_windows`` turns those frames
+into ``obs_window`` / ``("next", obs_window)`` exactly as ``CatFrames`` wrote them during
+collection (zeros before the episode start), using the collector's trajectory ids and the
+step counter to find episode starts.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import torch
+from tensordict import NestedKey, TensorDictBase
+from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
+from torchrl.data.replay_buffers.samplers import Sampler
+from torchrl.data.replay_buffers.storages import Storage
+
+OBS = ("uav", "observation")
+WINDOW = ("uav", "obs_window")
+TRAJ = ("collector", "traj_ids")
+STEP = "step_count"
+
+
+class WindowSampler(Sampler):
+    """Uniform transitions, returned as the ``(batch, window)`` storage indices of their windows.
+
+    Args:
+        window: frames per window ``n`` (the sampled transition is the last).
+        num_envs: environments per collector batch (the stride between a frame and its
+            predecessor in the time-major storage).
+    """
+
+    def __init__(self, window: int, num_envs: int) -> None:
+        super().__init__()
+        self.window = window
+        self.num_envs = num_envs
+
+    def sample(self, storage: Storage, batch_size: int) -> tuple[torch.Tensor, dict]:
+        filled = len(storage)
+        if filled == 0:
+            raise RuntimeError("cannot sample from an empty replay buffer")
+        last = torch.randint(0, filled, (batch_size,))
+        back = torch.arange(self.window - 1, -1, -1) * self.num_envs
+        # Wraps around the ring; frames from another trajectory are masked when assembled.
+        index = (last.unsqueeze(-1) - back) % filled
+        return index, {}
+
+    def _empty(self) -> None:
+        pass
+
+    def dumps(self, path: Any) -> None:  # stateless: nothing to save
+        pass
+
+    def loads(self, path: Any) -> None:
+        pass
+
+    def state_dict(self) -> dict[str, Any]:
+        return {}
+
+    def load_state_dict(self, state_dict: dict[str, Any]) -> None:
+        pass
+
+
+def window_mask(step_count: torch.Tensor, window: int) -> torch.Tensor:
+    """``(..., window)`` bool: which window slots hold this episode's frames.
+
+    The newest frame is last; slot ``k`` is valid when ``window - 1 - k <= step_count``.
+
+    Args:
+        step_count: ``(..., 1)`` steps taken in the episode before this observation.
+    """
+    back = torch.arange(window - 1, -1, -1, device=step_count.device)
+    return back <= step_count.to(back.dtype)
+
+
+def assemble_windows(frames: TensorDictBase, window: int) -> TensorDictBase:
+    """From ``(batch, window)`` frames to a ``(batch,)`` transition with both windows.
+
+    Writes ``("uav", "obs_window")`` and ``("next", "uav", "obs_window")``, each
+    ``(batch, n_agents, window * obs_dim)`` like ``CatFrames(dim=-1)``, padding with zeros.
+    """
+    last = frames[:, -1]
+    if window == 1:
+        out = last.clone(False)
+        out.set(WINDOW, last.get(OBS))
+        out.set(("next", *WINDOW), last.get(("next", *OBS)))
+        return out
+    back = torch.arange(window - 1, -1, -1)
+    same_traj = frames.get(TRAJ) == last.get(TRAJ).unsqueeze(-1)
+    steps = frames.get(STEP).squeeze(-1)
+    consistent = steps == last.get(STEP).squeeze(-1).unsqueeze(-1) - back
+    valid = same_traj & consistent  # (batch, window)
+    obs = frames.get(OBS) * valid[..., None, None]  # (batch, window, agents, obs_dim)
+    obs = obs.transpose(1, 2)  # (batch, agents, window, obs_dim)
+    next_obs = last.get(("next", *OBS)).unsqueeze(-2)
+    next_window = torch.cat([obs[..., 1:, :], next_obs], dim=-2)
+    out = last.clone(False)
+    out.set(WINDOW, obs.flatten(-2))
+    out.set(("next", *WINDOW), next_window.flatten(-2))
+    return out
+
+
+class WindowReplayBuffer:
+    """TorchRL ``TensorDictReplayBuffer`` of single frames with windows rebuilt at sampling.
+
+    Args:
+        capacity: frames (env steps, all agents together) kept; rounded up to a multiple of
+            ``num_envs``.
+        num_envs: environments in each collected batch.
+        window: observation window ``n`` (1: plain transitions).
+        batch_size: transitions per sample.
+        keys: the keys stored per frame (everything else of the batch is dropped).
+        device: storage device.
+    """
+
+    def __init__(
+        self,
+        capacity: int,
+        num_envs: int,
+        window: int,
+        batch_size: int,
+        keys: list[NestedKey],
+        device: str | torch.device = "cpu",
+    ) -> None:
+        capacity = -(-capacity // num_envs) * num_envs
+        self.window = window
+        self.num_envs = num_envs
+        self.keys = keys
+        self.buffer = TensorDictReplayBuffer(
+            storage=LazyTensorStorage(capacity, device=device),
+            sampler=WindowSampler(window, num_envs),
+            batch_size=batch_size,
+        )
+
+    def __len__(self) -> int:
+        return len(self.buffer)
+
+    def extend(self, batch: TensorDictBase) -> None:
+        """Add a collector batch of shape ``(num_envs, T)``, time-major."""
+        if batch.batch_size[0] != self.num_envs or batch.ndim != 2:
+            raise ValueError(
+                f"expected a (num_envs={self.num_envs}, T) batch, got {tuple(batch.batch_size)}"
+            )
+        frames = batch.select(*self.keys).transpose(0, 1).contiguous().reshape(-1)
+        self.buffer.extend(frames)
+
+    def sample(self) -> TensorDictBase:
+        """A ``(batch_size,)`` batch of transitions with ``obs_window`` rebuilt."""
+        frames = self.buffer.sample()
+        frames = frames.exclude("index") if "index" in frames.keys() else frames
+        return assemble_windows(frames, self.window)
+
+    def bytes_per_frame(self) -> float:
+        """Storage bytes per stored frame (all agents together)."""
+        storage = self.buffer.storage
+        if len(storage) == 0:
+            raise RuntimeError("the buffer is empty; extend it first")
+        data = storage._storage  # TensorDict of the whole capacity
+        total = sum(t.numel() * t.element_size() for t in data.values(True, True))
+        return total / storage.max_size
+
+    def state_dict(self) -> dict[str, Any]:
+        return self.buffer.state_dict()
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        self.buffer.load_state_dict(state)

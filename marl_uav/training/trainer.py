@@ -1,0 +1,271 @@
+"""The training loop: env, algorithm, collector, loop, evaluation, logging, checkpoints.
+
+``train(cfg, run_dir)`` reads top to bottom. Frames count env steps of all environments
+together (each holds every UAV); agent-transitions are frames times ``n_uav``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import random
+import time
+import warnings
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from omegaconf import DictConfig, OmegaConf
+from tensordict import TensorDictBase
+from torchrl.collectors import Collector
+from torchrl.envs import CatFrames, Compose, EnvBase, StepCounter, TransformedEnv
+from torchrl.envs.utils import ExplorationType
+from torchrl.record.loggers import get_logger
+
+from marl_uav.algorithms import get_algorithm
+from marl_uav.algorithms.base import Algorithm
+from marl_uav.core.simulator import Simulator
+from marl_uav.envs import make_torchrl_env
+from marl_uav.evaluation import run_episodes, summarize
+from marl_uav.training.checkpoint import (
+    CHECKPOINT_DIR,
+    LAST,
+    MetricsCSV,
+    atomic_torch_save,
+    find_checkpoint,
+    load_checkpoint,
+    rng_state,
+    set_rng_state,
+)
+from marl_uav.training.config import Settings, validate_config
+from marl_uav.training.policy import LearnedPolicy
+from marl_uav.training.replay import OBS, WINDOW
+
+SAVED_CONFIG = "config.yaml"
+
+
+def make_train_env(settings: Settings, num_envs: int | None = None) -> EnvBase:
+    """The training env: the scenario's TorchRL env with a step counter and, for a temporal
+    model, ``CatFrames`` writing the observation window."""
+    base = make_torchrl_env(
+        settings.scenario,
+        num_envs=num_envs or settings.env.num_envs,
+        backend=settings.env.backend,
+        device=settings.device,
+    )
+    transforms = [StepCounter()]
+    if settings.model.encoder == "tla":
+        transforms.append(
+            CatFrames(
+                N=settings.model.window,
+                dim=-1,
+                in_keys=[OBS],
+                out_keys=[WINDOW],
+                padding="constant",
+                reset_key="_reset",
+            )  # fmt: skip
+        )
+    return TransformedEnv(base, Compose(*transforms))
+
+
+def build_algorithm(settings: Settings, env: EnvBase | None = None) -> Algorithm:
+    env = env if env is not None else make_train_env(settings, num_envs=1)
+    spec = get_algorithm(settings.algorithm.name)
+    return spec.builder(settings.algorithm, settings.model, settings.scenario, env, settings.device)
+
+
+def evaluate_policy(
+    algo: Algorithm, settings: Settings, episodes: int, seed: int
+) -> dict[str, float]:
+    """Deterministic episodes on fixed seeds, with the metrics of ``marl_uav.evaluation``."""
+    policy = LearnedPolicy(algo.policy, settings.model.window, deterministic=True)
+    sim = Simulator(settings.scenario, num_envs=episodes, device=settings.device, seed=seed)
+    return summarize(run_episodes(policy, sim))
+
+
+def _seed_everything(seed: int) -> None:
+    random.seed(seed)
+    np.random.seed(seed)
+    torch.manual_seed(seed)
+
+
+def _episode_returns(
+    batch: TensorDictBase, running: torch.Tensor
+) -> tuple[list[float], torch.Tensor]:
+    """Finished training episodes' mean agent return; ``running`` carries partial sums."""
+    rewards = batch.get(("next", "uav", "reward")).squeeze(-1).sum(-1)  # (envs, T)
+    done = batch.get(("next", "done")).squeeze(-1)
+    finished = []
+    for t in range(rewards.shape[1]):
+        running = running + rewards[:, t]
+        if done[:, t].any():
+            finished += (
+                running[done[:, t]] / batch.get(("next", "uav", "reward")).shape[-2]
+            ).tolist()
+            running = torch.where(done[:, t], 0.0, running)
+    return finished, running
+
+
+def _load_settings(cfg: DictConfig, run_dir: Path) -> tuple[DictConfig, dict[str, Any] | None]:
+    """On resume, the run's saved config wins (budget keys may be raised on the command line)."""
+    checkpoint = None
+    if cfg.get("checkpoint"):
+        checkpoint = load_checkpoint(cfg.checkpoint)
+    elif cfg.get("resume"):
+        path = find_checkpoint(run_dir)
+        if path is None:
+            raise FileNotFoundError(
+                f"resume=true but {run_dir / CHECKPOINT_DIR / LAST} does not exist; "
+                "pass hydra.run.dir=<the run's directory> or checkpoint=PATH"
+            )
+        checkpoint = load_checkpoint(path)
+    if checkpoint is not None:
+        saved = OmegaConf.create(checkpoint["config"])
+        for key in ("trainer.total_frames", "trainer.max_wall_seconds", "trainer.progress"):
+            OmegaConf.update(saved, key, OmegaConf.select(cfg, key), merge=False)
+        cfg = saved
+    return cfg, checkpoint
+
+
+def train(cfg: DictConfig | dict[str, Any], run_dir: str | Path) -> dict[str, float]:
+    """Train with the composed Hydra ``cfg``, writing everything into ``run_dir``.
+
+    Returns:
+        The last evaluation's metrics.
+    """
+    run_dir = Path(run_dir)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    cfg = OmegaConf.create(cfg) if isinstance(cfg, dict) else cfg
+    cfg, checkpoint = _load_settings(cfg, run_dir)
+    settings = validate_config(cfg)
+    (run_dir / SAVED_CONFIG).write_text(OmegaConf.to_yaml(cfg))
+    t_cfg, scenario = settings.trainer, settings.scenario
+    _seed_everything(settings.seed)
+    warnings.filterwarnings("ignore", message=".*PettingZoo in TorchRL is tested.*")
+
+    # Env and algorithm.
+    env = make_train_env(settings)
+    env.set_seed(settings.seed)
+    algo = build_algorithm(settings, env)
+
+    # Counters, restored on resume.
+    frames, next_eval, next_ckpt = 0, t_cfg.eval_every_frames, t_cfg.checkpoint_every_frames
+    metrics_csv = MetricsCSV(run_dir / "metrics.csv")
+    if checkpoint is not None:
+        algo.load_state_dict(checkpoint["algorithm"])
+        frames, next_eval, next_ckpt = (checkpoint[k] for k in ("frames", "next_eval", "next_ckpt"))
+        set_rng_state(checkpoint["rng"])
+        env.set_seed(settings.seed + frames)
+        source = Path(checkpoint["run_dir"]) / "metrics.csv"
+        metrics_csv.truncate_after(frames, source=source)
+    if frames >= t_cfg.total_frames:
+        return checkpoint.get("last_eval", {})
+
+    collector = Collector(
+        env,
+        algo.policy,
+        frames_per_batch=t_cfg.frames_per_batch,
+        total_frames=t_cfg.total_frames - frames,
+        init_random_frames=max(0, t_cfg.init_random_frames - frames),
+        exploration_type=ExplorationType.RANDOM,
+        device=settings.device,
+    )
+    logger = get_logger(
+        settings.logger.backend, logger_name=str(run_dir), experiment_name="logs",
+        **({"project": settings.logger.project, "mode": settings.logger.wandb_mode}
+           if settings.logger.backend == "wandb" else {}),
+    )  # fmt: skip
+
+    def save(last_eval: dict[str, float]) -> None:
+        atomic_torch_save(
+            {
+                "algorithm": algo.state_dict(),
+                "frames": frames,
+                "next_eval": next_eval,
+                "next_ckpt": next_ckpt,
+                "rng": rng_state(),
+                "config": OmegaConf.to_container(cfg, resolve=True),
+                "run_dir": str(run_dir),
+                "last_eval": last_eval,
+            },
+            run_dir / CHECKPOINT_DIR / LAST,
+        )
+
+    progress = None
+    if t_cfg.progress:
+        from tqdm.auto import tqdm
+
+        progress = tqdm(total=t_cfg.total_frames, initial=frames, unit="frame", dynamic_ncols=True)
+    start, pending, train_returns = time.perf_counter(), [], []
+    running = torch.zeros(settings.env.num_envs)
+    last_eval: dict[str, float] = checkpoint.get("last_eval", {}) if checkpoint else {}
+    for batch in collector:
+        frames += batch.numel()
+        pending.append(algo.update(batch))
+        finished, running = _episode_returns(batch, running)
+        train_returns += finished
+
+        done = frames >= t_cfg.total_frames
+        out_of_time = t_cfg.max_wall_seconds is not None and (
+            time.perf_counter() - start > t_cfg.max_wall_seconds
+        )
+        if frames >= next_eval or done or out_of_time:
+            next_eval += t_cfg.eval_every_frames * max(
+                1, math.ceil((frames - next_eval + 1) / t_cfg.eval_every_frames)
+            )
+            last_eval = evaluate_policy(algo, settings, t_cfg.eval_episodes, t_cfg.eval_seed)
+            row = _row(
+                frames,
+                scenario.n_uav,
+                last_eval,
+                pending,
+                train_returns,
+                time.perf_counter() - start,
+            )
+            metrics_csv.append(row)
+            for key, value in row.items():
+                if isinstance(value, float) and math.isfinite(value):
+                    logger.log_scalar(key, value, step=frames)
+            pending, train_returns = [], []
+            if progress is not None:
+                progress.set_postfix(
+                    aoi=f"{last_eval['time_avg_aoi']:.2f}", ret=f"{last_eval['return_mean']:.1f}"
+                )
+        if frames >= next_ckpt or done or out_of_time:
+            next_ckpt += t_cfg.checkpoint_every_frames * max(
+                1, math.ceil((frames - next_ckpt + 1) / t_cfg.checkpoint_every_frames)
+            )
+            save(last_eval)
+        if progress is not None:
+            progress.update(batch.numel())
+        if out_of_time:
+            break
+    collector.shutdown()
+    if progress is not None:
+        progress.close()
+    (run_dir / "final_eval.json").write_text(json.dumps(last_eval, indent=2))
+    return last_eval
+
+
+def _row(
+    frames: int,
+    n_uav: int,
+    evaluation: dict[str, float],
+    updates: list[dict[str, float]],
+    train_returns: list[float],
+    wall: float,
+) -> dict[str, float]:
+    keys = ["time_avg_aoi", "energy_kj", "q_fraction", "coverage", "return_mean"]
+    keys += [f"return_uav_{j}" for j in range(n_uav)]
+    row: dict[str, float] = {"frames": float(frames), "agent_transitions": float(frames * n_uav)}
+    row.update({k: float(evaluation[k]) for k in keys})
+    row["time_avg_aoi_std"] = float(evaluation["time_avg_aoi_std"])
+    row["energy_kj_std"] = float(evaluation["energy_kj_std"])
+    names = sorted({k for u in updates for k in u})
+    for name in names:
+        values = [u[name] for u in updates if name in u]
+        row[name] = float(np.mean(values)) if values else math.nan
+    row["train_return_mean"] = float(np.mean(train_returns)) if train_returns else math.nan
+    row["wall_seconds"] = wall
+    return row
