@@ -13,6 +13,7 @@ import math
 from abc import ABC, abstractmethod
 from collections import defaultdict
 from dataclasses import dataclass
+from collections.abc import Callable
 from typing import Any, ClassVar
 
 import torch
@@ -40,6 +41,8 @@ class Algorithm(ABC):
 
     name: ClassVar[str] = "?"
     on_policy: ClassVar[bool] = False
+    # False for evaluation-only entries (the heuristics): no collector, no updates.
+    trainable: ClassVar[bool] = True
 
     def __init__(
         self,
@@ -54,12 +57,22 @@ class Algorithm(ABC):
         self.scenario = scenario
         self.env = env
         self.device = torch.device(device)
+        # The run's seed (set by the trainer); seeds e.g. the random heuristic.
+        self.seed = 0
 
     @property
     @abstractmethod
     def policy(self) -> TensorDictModule:
         """The exploration policy the collector runs (deterministic under
         ``set_exploration_type(DETERMINISTIC)``)."""
+
+    def evaluation_policy(
+        self, deterministic: bool = True
+    ) -> Callable[[torch.Tensor], torch.Tensor]:
+        """``obs (B, U, D) -> actions (B, U, 2)`` for ``marl_uav.evaluation`` (with ``reset``)."""
+        from marl_uav.training.policy import LearnedPolicy
+
+        return LearnedPolicy(self.policy, self.model.window, deterministic=deterministic)
 
     @abstractmethod
     def update(self, batch: TensorDictBase) -> dict[str, float]:

@@ -39,10 +39,10 @@ from marl_uav.training.checkpoint import (
     set_rng_state,
 )
 from marl_uav.training.config import Settings, validate_config
-from marl_uav.training.policy import LearnedPolicy
 from marl_uav.training.replay import OBS, WINDOW
 
 SAVED_CONFIG = "config.yaml"
+EVALUATION = "evaluation.json"
 
 
 def make_train_env(settings: Settings, num_envs: int | None = None) -> EnvBase:
@@ -72,16 +72,17 @@ def make_train_env(settings: Settings, num_envs: int | None = None) -> EnvBase:
 def build_algorithm(settings: Settings, env: EnvBase | None = None) -> Algorithm:
     env = env if env is not None else make_train_env(settings, num_envs=1)
     spec = get_algorithm(settings.algorithm.name)
-    return spec.builder(settings.algorithm, settings.model, settings.scenario, env, settings.device)
+    algo = spec.builder(settings.algorithm, settings.model, settings.scenario, env, settings.device)
+    algo.seed = settings.seed
+    return algo
 
 
 def evaluate_policy(
     algo: Algorithm, settings: Settings, episodes: int, seed: int
 ) -> dict[str, float]:
     """Deterministic episodes on fixed seeds, with the metrics of ``marl_uav.evaluation``."""
-    policy = LearnedPolicy(algo.policy, settings.model.window, deterministic=True)
     sim = Simulator(settings.scenario, num_envs=episodes, device=settings.device, seed=seed)
-    return summarize(run_episodes(policy, sim))
+    return summarize(run_episodes(algo.evaluation_policy(deterministic=True), sim))
 
 
 def _seed_everything(seed: int) -> None:
@@ -148,6 +149,12 @@ def train(cfg: DictConfig | dict[str, Any], run_dir: str | Path) -> dict[str, fl
     env = make_train_env(settings)
     env.set_seed(settings.seed)
     algo = build_algorithm(settings, env)
+
+    if not algo.trainable:  # a heuristic: evaluation only, same outputs as a trained run
+        result = evaluate_policy(algo, settings, t_cfg.eval_episodes, t_cfg.eval_seed)
+        MetricsCSV(run_dir / "metrics.csv").append(_row(0, scenario.n_uav, result, [], [], 0.0))
+        (run_dir / EVALUATION).write_text(json.dumps(result, indent=2))
+        return result
 
     # Counters, restored on resume.
     frames, next_eval, next_ckpt = 0, t_cfg.eval_every_frames, t_cfg.checkpoint_every_frames
@@ -244,7 +251,7 @@ def train(cfg: DictConfig | dict[str, Any], run_dir: str | Path) -> dict[str, fl
     collector.shutdown()
     if progress is not None:
         progress.close()
-    (run_dir / "final_eval.json").write_text(json.dumps(last_eval, indent=2))
+    (run_dir / EVALUATION).write_text(json.dumps(last_eval, indent=2))
     return last_eval
 
 
