@@ -177,6 +177,7 @@ def train(cfg: DictConfig | dict[str, Any], run_dir: str | Path) -> dict[str, fl
         init_random_frames=max(0, t_cfg.init_random_frames - frames),
         exploration_type=ExplorationType.RANDOM,
         device=settings.device,
+        auto_register_policy_transforms=False,  # the env already has every transform it needs
     )
     logger = get_logger(
         settings.logger.backend, logger_name=str(run_dir), experiment_name="logs",

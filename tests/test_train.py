@@ -1,0 +1,209 @@
+"""The SAC-TLA trainer through its Hydra entry point: outputs, resume, configs, replay windows."""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import torch
+from conftest import CONF, REPO, compose
+from torchrl.collectors import Collector
+from torchrl.envs.utils import ExplorationType, set_exploration_type
+
+from marl_uav.training.config import validate_config
+from marl_uav.training.replay import OBS, WINDOW, WindowReplayBuffer
+from marl_uav.training.trainer import build_algorithm, make_train_env, train
+
+TINY = ["scenario=small", "trainer=tiny", "device=cpu", "env.num_envs=4"]
+COLUMNS = [
+    "frames", "time_avg_aoi", "energy_kj", "q_fraction", "coverage", "return_mean",
+    "return_uav_0", "return_uav_1", "loss_qvalue", "loss_actor", "loss_alpha", "alpha",
+]  # fmt: skip
+
+
+def read_rows(path: Path) -> list[dict[str, str]]:
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def run_train(args: list[str], **kwargs) -> subprocess.Popen:
+    env = {**os.environ, "OMP_NUM_THREADS": "1", "PYTHONWARNINGS": "ignore"}
+    cmd = [sys.executable, "-m", "marl_uav.train", *args]
+    return subprocess.Popen(
+        cmd, cwd=REPO, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, **kwargs
+    )
+
+
+def test_hydra_entry_point_trains_sac_tla(tmp_path):
+    proc = run_train([*TINY, f"hydra.run.dir={tmp_path}"])
+    out, _ = proc.communicate(timeout=600)
+    assert proc.returncode == 0, out.decode()[-3000:]
+    rows = read_rows(tmp_path / "metrics.csv")
+    assert len(rows) == 2
+    assert set(COLUMNS) <= set(rows[0])
+    assert [int(float(r["frames"])) for r in rows] == [400, 800]
+    for col in COLUMNS:
+        assert math.isfinite(float(rows[-1][col])), col
+    assert (tmp_path / "checkpoints" / "last.pt").exists()
+    assert (tmp_path / "config.yaml").exists()
+    evaluation = json.loads((tmp_path / "evaluation.json").read_text())
+    assert math.isfinite(evaluation["time_avg_aoi"]) and evaluation["episodes"] == 2
+    assert (tmp_path / "logs").is_dir()  # the TorchRL csv logger
+
+
+def test_sigkill_then_resume_continues_frames_without_duplicate_rows(tmp_path):
+    args = [
+        *TINY,
+        "trainer.total_frames=2400",
+        "trainer.eval_every_frames=400",
+        f"hydra.run.dir={tmp_path}",
+    ]
+    proc = run_train(args)
+    ckpt = tmp_path / "checkpoints" / "last.pt"
+    deadline = time.time() + 300
+    while not ckpt.exists() and time.time() < deadline and proc.poll() is None:
+        time.sleep(0.2)
+    assert ckpt.exists(), "no checkpoint before the deadline"
+    time.sleep(1.0)  # let it get past the checkpoint, maybe write another row
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    saved = torch.load(ckpt, weights_only=False)
+    assert 0 < saved["frames"] < 2400
+    resumed = run_train(["resume=true", "trainer.total_frames=2400", f"hydra.run.dir={tmp_path}"])
+    out, _ = resumed.communicate(timeout=600)
+    assert resumed.returncode == 0, out.decode()[-3000:]
+    frames = [int(float(r["frames"])) for r in read_rows(tmp_path / "metrics.csv")]
+    assert frames == sorted(set(frames)), frames  # increasing, no duplicated rows
+    assert frames[-1] >= 2400 and frames[0] == 400
+    final = torch.load(ckpt, weights_only=False)
+    assert final["frames"] >= 2400
+    assert final["algorithm"]["updates"] > saved["algorithm"]["updates"]
+
+
+def test_resume_without_checkpoint_is_a_clear_error(tmp_path):
+    with pytest.raises(FileNotFoundError, match="hydra.run.dir"):
+        train(compose([*TINY, "resume=true"]), tmp_path)
+
+
+def test_every_yaml_composes_into_its_schema():
+    groups = {
+        p.name: sorted(x.stem for x in p.glob("*.yaml")) for p in CONF.iterdir() if p.is_dir()
+    }
+    assert {"scenario", "algorithm", "model", "trainer", "logger", "env"} <= set(groups)
+    checked = 0
+    for group, options in groups.items():
+        if group in ("experiment", "budget", "launcher", "hydra"):
+            continue
+        for option in options:
+            cfg = compose([f"{group}={option}"])
+            settings = validate_config(cfg)
+            if group == "algorithm":
+                assert settings.algorithm.name == option
+            checked += 1
+    assert checked >= 15
+
+
+@pytest.mark.parametrize(
+    ("override", "match"),
+    [
+        ("scenario.n_uav=0", "n_uav"),
+        ("scenario.comm_radius=-5", "comm_radius"),
+        ("model.window=0", "window"),
+        ("env.backend=vmas", "backend"),
+        ("env.num_envs=0", "num_envs"),
+        ("trainer.total_frames=-1", "total_frames"),
+        ("model.encoder=transformer", "encoder"),
+        ("device=tpu", "device"),
+    ],
+)
+def test_bad_values_fail_before_training_naming_the_key(override, match, tmp_path):
+    with pytest.raises(ValueError, match=match):
+        train(compose([*TINY, override]), tmp_path)
+    assert not (tmp_path / "metrics.csv").exists()
+
+
+def test_typos_and_unknown_algorithm_fail_at_composition():
+    from hydra.errors import ConfigCompositionException, HydraException
+
+    with pytest.raises((ConfigCompositionException, HydraException), match="trainer.total_frame"):
+        compose(["trainer.total_frame=10"])
+    with pytest.raises((ConfigCompositionException, HydraException), match="nope"):
+        compose(["algorithm=nope"])
+    with pytest.raises(Exception, match="total_frames"):
+        compose(["trainer.total_frames=many"])
+    with pytest.raises(ValueError, match="allowed"):
+        validate_config({"algorithm": {"name": "nope"}})
+
+
+def test_replay_windows_equal_the_collectors_catframes_windows():
+    settings = validate_config(compose([*TINY, "scenario.episode_length=12", "model.window=4"]))
+    env = make_train_env(settings)
+    env.set_seed(0)
+    algo = build_algorithm(settings, env)
+    keys = algo.stored_keys() + [WINDOW, ("next", *WINDOW)]
+    buffer = WindowReplayBuffer(10_000, num_envs=4, window=4, batch_size=512, keys=keys)
+    collector = Collector(
+        env,
+        algo.policy,
+        frames_per_batch=4 * 10,
+        total_frames=4 * 60,
+        auto_register_policy_transforms=False,
+    )
+    for batch in collector:
+        buffer.extend(batch)
+    collector.shutdown()
+    sample = buffer.sample()
+    # Rebuilt windows vs the ones CatFrames wrote during collection (stored here for the test).
+    frames = buffer.buffer.sample()  # raw frames with the stored windows
+    from marl_uav.training.replay import assemble_windows
+
+    stored = frames[:, -1]
+    rebuilt = assemble_windows(frames.exclude("index"), 4)
+    assert torch.equal(rebuilt.get(WINDOW), stored.get(WINDOW))
+    assert torch.equal(rebuilt.get(("next", *WINDOW)), stored.get(("next", *WINDOW)))
+    # Episode starts really are in the sample (windows with zero padding).
+    assert (sample.get("step_count") < 3).any()
+    assert sample.get(WINDOW).shape == (512, 2, 4 * settings.scenario.obs_dim)
+
+
+def test_buffer_stores_single_frames_and_fits_the_memory_target():
+    settings = validate_config(compose(["scenario=paper", "device=cpu", "env.num_envs=4"]))
+    env = make_train_env(settings)
+    algo = build_algorithm(settings, env)
+    assert WINDOW not in algo.stored_keys() and OBS in algo.stored_keys()
+    collector = Collector(
+        env,
+        algo.policy,
+        frames_per_batch=40,
+        total_frames=40,
+        auto_register_policy_transforms=False,
+    )
+    for batch in collector:
+        algo.buffer.extend(batch)
+    collector.shutdown()
+    per_agent_transition = algo.buffer.bytes_per_frame() / settings.scenario.n_uav
+    assert per_agent_transition * 1_000_000 < 4 * 2**30
+    # Single frames: about two observations (this one and the next) per agent transition.
+    assert per_agent_transition < 2.2 * settings.scenario.obs_dim * 4
+
+
+def test_learned_policy_adapter_matches_the_collection_policy():
+    settings = validate_config(compose([*TINY, "model.window=3"]))
+    env = make_train_env(settings, num_envs=2)
+    env.set_seed(3)
+    algo = build_algorithm(settings, env)
+    with set_exploration_type(ExplorationType.DETERMINISTIC), torch.no_grad():
+        rollout = env.rollout(10, algo.policy)
+    adapter = algo.evaluation_policy(deterministic=True)
+    adapter.reset()
+    for t in range(10):
+        action = adapter(rollout[:, t].get(OBS))
+        torch.testing.assert_close(action, rollout[:, t].get(("uav", "action")))
