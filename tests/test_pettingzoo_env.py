@@ -198,3 +198,17 @@ def test_overrides_and_unknown_keys():
         parallel_env("papers")
     with pytest.raises(ValueError, match="n_uav"):
         parallel_env("paper", n_uav=0)
+
+
+def test_impossible_start_spacing_is_a_clear_error():
+    env = parallel_env("small", n_uav=8, d_min=190.0)
+    with pytest.raises(ValueError, match="d_min"):
+        env.reset(seed=0)
+
+
+def test_observation_saturates_with_a_large_start_aoi():
+    env = parallel_env("small", episode_length=10)
+    obs, _ = env.reset(seed=0, options={"aoi": np.full(12, 10.0)})
+    for _ in range(5):
+        obs, *_ = env.step({a: np.zeros(2, np.float32) for a in env.agents})
+    assert all(env.observation_space(a).contains(o) for a, o in obs.items())

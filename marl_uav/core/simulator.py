@@ -32,6 +32,8 @@ INFO_KEYS = GLOBAL_INFO_KEYS + AGENT_INFO_KEYS
 # OpenMP pool for tensors this small costs up to milliseconds on a loaded 2-core machine.
 _SINGLE_THREAD_PAIRS = 65_536
 _F = TypeVar("_F", bound=Callable)
+# Rejection sampling of start formations gives up (with an error) after this many rounds.
+_MAX_START_DRAWS = 10_000
 
 
 @contextmanager
@@ -167,12 +169,16 @@ class Simulator:
         """``n`` uniform start formations, redrawn until all pairs are >= ``d_min`` apart."""
         c = self.config
         pos = self._uniform((n, c.n_uav, 2), self.generator)
-        while True:
+        for _ in range(_MAX_START_DRAWS):
             bad = self._too_close(pos, c.d_min)
             if not bad.any():
                 return pos
             idx = bad.nonzero().squeeze(-1)
             pos[idx] = self._uniform((idx.numel(), c.n_uav, 2), self.generator)
+        raise ValueError(
+            f"could not place {c.n_uav} UAVs at least scenario.d_min={c.d_min} m apart in a "
+            f"{c.area_size} m area after {_MAX_START_DRAWS} draws; lower d_min or n_uav"
+        )
 
     def _too_close(self, pos: Tensor, d_min: float) -> Tensor:
         """``(B,)`` bool: some pair of UAVs is closer than ``d_min``."""
@@ -244,6 +250,8 @@ class Simulator:
         else:
             self.aoi[idx] = 0.0
         self.t[idx] = 0
+        if n == self.num_envs:
+            self.last = None
 
     # ------------------------------------------------------------------ model
     def propulsion_power(self, speed: Tensor) -> Tensor:
@@ -357,6 +365,11 @@ class Simulator:
         return self.last
 
     # ------------------------------------------------------------------ views
+    def _aoi_feature(self) -> Tensor:
+        # AoI / T is in [0, 1] from a zero start; a start AoI given in reset options can push
+        # it higher, so it saturates at 1 to keep observations inside their space.
+        return (self.aoi / self.config.episode_length).clamp(max=1.0)
+
     @_small_batch_single_thread
     def observations(self) -> Tensor:
         """``(B, N_UAV, 2 N_UAV + 3 N_SN)`` float32 observations, every entry in ``[0, 1]``.
@@ -367,9 +380,7 @@ class Simulator:
         c = self.config
         b = self.num_envs
         uav = (self.uav_pos / c.area_size)[:, self._obs_order].reshape(b, c.n_uav, 2 * c.n_uav)
-        sn = torch.cat(
-            [(self.sn_pos / c.area_size).reshape(b, -1), self.aoi / c.episode_length], -1
-        )
+        sn = torch.cat([(self.sn_pos / c.area_size).reshape(b, -1), self._aoi_feature()], -1)
         return torch.cat([uav, sn.unsqueeze(1).expand(-1, c.n_uav, -1)], -1)
 
     @_small_batch_single_thread
@@ -381,7 +392,7 @@ class Simulator:
             [
                 (self.uav_pos / c.area_size).reshape(b, -1),
                 (self.sn_pos / c.area_size).reshape(b, -1),
-                self.aoi / c.episode_length,
+                self._aoi_feature(),
             ],
             -1,
         )
