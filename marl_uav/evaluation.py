@@ -21,6 +21,30 @@ from marl_uav.policies.heuristics import make_heuristic
 PolicyLike = Callable[[Tensor], Tensor]
 
 
+def as_policy(policy: Any, scenario: ScenarioConfig, seed: int = 0) -> PolicyLike:
+    """The ``obs -> action`` callable that ``policy`` stands for.
+
+    Args:
+        policy: a heuristic name (``random``, ``static``, ``greedy``, built with ``seed``),
+            an algorithm (anything with ``evaluation_policy``: its deterministic policy),
+            or already a callable ``(B, U, obs_dim) -> (B, U, 2)`` (returned as it is).
+        scenario: the scenario a heuristic given by name is built for.
+        seed: seed of a heuristic given by name.
+
+    Raises:
+        TypeError: ``policy`` is none of these.
+    """
+    if isinstance(policy, str):
+        return make_heuristic(policy, scenario, seed=seed)
+    if callable(getattr(policy, "evaluation_policy", None)):
+        return policy.evaluation_policy(deterministic=True)
+    if not callable(policy):
+        raise TypeError(
+            f"policy must be a heuristic name, an algorithm or a callable, got {type(policy)!r}"
+        )
+    return policy
+
+
 @dataclass
 class EpisodeStats:
     """What K episodes produced. ``K`` episodes, ``T`` slots, ``U`` UAVs, ``S`` SNs.
@@ -163,7 +187,7 @@ def summarize(stats: EpisodeStats) -> dict[str, float]:
 
 
 def evaluate(
-    policy: PolicyLike | str,
+    policy: PolicyLike | str | Any,
     scenario: str | ScenarioConfig | dict[str, Any] = "paper",
     episodes: int = 10,
     seed: int = 0,
@@ -179,8 +203,9 @@ def evaluate(
     generator, such as ``RandomPolicy``, continues its stream: build a fresh one to repeat.)
 
     Args:
-        policy: a callable ``(B, U, obs_dim) -> (B, U, 2)``, or a heuristic name
-            (``random``, ``static``, ``greedy``).
+        policy: a callable ``(B, U, obs_dim) -> (B, U, 2)`` (a learned policy's ``reset``
+            is called first), a heuristic name (``random``, ``static``, ``greedy``), or an
+            algorithm (its deterministic ``evaluation_policy``).
         scenario: a preset name, a ``ScenarioConfig`` or a mapping of its fields.
         episodes: number of episodes ``K`` (the simulator's batch size).
         seed: seed of the simulator (UAV starts, resampled layouts).
@@ -194,7 +219,6 @@ def evaluate(
         ``coverage``, ``return_mean``, ``return_uav_{j}``, ``episodes`` and stds.
     """
     cfg = make_scenario(scenario, **overrides)
-    if isinstance(policy, str):
-        policy = make_heuristic(policy, cfg, seed=seed)
+    policy = as_policy(policy, cfg, seed)
     simulator = Simulator(cfg, num_envs=episodes, device=device, seed=seed)
     return summarize(run_episodes(policy, simulator, max_steps=max_steps, progress=progress))

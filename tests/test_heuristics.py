@@ -187,3 +187,26 @@ def test_run_episodes_shapes_and_consistency() -> None:
     metrics = evaluate(Recorder(cfg), cfg, episodes=k, seed=1, max_steps=steps)
     assert metrics["time_avg_aoi"] == pytest.approx(float(stats.time_avg_aoi.mean()))
     assert metrics["coverage"] == pytest.approx(float(stats.total_coverage.mean()))
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_heuristic_algorithms_evaluate_like_their_names(name: str) -> None:
+    """The registry's evaluation-only entries run the same policy as the heuristic's name."""
+    from marl_uav.algorithms import get_algorithm
+    from marl_uav.training.config import ModelConfig
+
+    cfg = make_scenario("small")
+    spec = get_algorithm(name)
+    assert not spec.builder.trainable
+    algo = spec.builder(spec.config_class(name=name), ModelConfig("mlp", 1), cfg, None, "cpu")
+    algo.seed = 5
+    # ``evaluate`` takes the algorithm itself and asks it for its evaluation policy.
+    by_algorithm = evaluate(algo, cfg, episodes=2, seed=5, max_steps=20)
+    assert by_algorithm == evaluate(name, cfg, episodes=2, seed=5, max_steps=20)
+    with pytest.raises(TypeError, match="cannot be trained"):
+        algo.update(None)
+
+
+def test_evaluate_rejects_what_is_not_a_policy() -> None:
+    with pytest.raises(TypeError, match="heuristic name, an algorithm or a callable"):
+        evaluate(3.5, "small", episodes=1, max_steps=1)

@@ -29,7 +29,7 @@ from torch import Tensor
 from marl_uav.core import physics
 from marl_uav.core.config import ScenarioConfig, make_scenario
 from marl_uav.core.simulator import Simulator, SlotResult
-from marl_uav.policies.heuristics import make_heuristic
+from marl_uav.evaluation import PolicyLike, as_policy
 
 DEFAULT_FIG_SIZE = (7.2, 6.4)
 DEFAULT_DPI = 100
@@ -67,27 +67,31 @@ def frame_data(sim: Simulator, env_index: int = 0, result: SlotResult | None = N
     Args:
         sim: the simulator.
         env_index: which environment of the batch.
-        result: the last slot's result; default ``sim.last`` when a slot has run since
-            the environment's reset.
+        result: the last slot's result; default ``sim.last``. Ignored before the
+            environment's first slot (``t = 0``): any result then is from the episode before.
     """
-    c = sim.config
     i = int(env_index)
     t = int(sim.t[i])
-    if result is None and t > 0:
+    if t == 0:
+        result = None
+    elif result is None:
         result = sim.last
-    uav = sim.uav_pos[i].detach().cpu().numpy().astype(np.float64)
-    sn = sim.sn_pos[i].detach().cpu().numpy().astype(np.float64)
+    uav_pos, sn_pos = sim.uav_pos[i : i + 1], sim.sn_pos[i : i + 1]
+    # The slot associated at these same positions (move comes first), so the simulator's
+    # DPAM gives each served SN's UAV; before any slot it shows who would be served.
+    serving, served, _ = sim.associate(sn_pos, uav_pos)
+    if result is not None:
+        served = result.sn_served[i : i + 1]
+        rate_bs = float(result.rate_bs[i])
+    else:
+        rate_bs = float(_rate_bs(sim, uav_pos)[0])
     aoi = sim.aoi[i].detach().cpu().numpy()
-    # The drawing needs only the index of each SN's UAV, so it is recomputed here from the
-    # positions (the last slot associated at these same positions, since move comes first).
-    serving = dpam_serving(sn, uav, c.comm_radius)
-    rate_bs = beamforming_rate(uav, c) if result is None else float(result.rate_bs[i])
     return FrameData(
         t=t,
-        uav_pos=uav,
-        sn_pos=sn,
+        uav_pos=uav_pos[0].detach().cpu().numpy().astype(np.float64),
+        sn_pos=sn_pos[0].detach().cpu().numpy().astype(np.float64),
         aoi=aoi,
-        serving=serving,
+        serving=torch.where(served, serving, -1)[0].cpu().numpy(),
         rate_bs=rate_bs,
         aoi_mean=float(aoi.mean()),
         q_fraction=None if result is None else float(result.q_fraction[i]),
@@ -95,31 +99,18 @@ def frame_data(sim: Simulator, env_index: int = 0, result: SlotResult | None = N
     )
 
 
-def dpam_serving(sn_pos: np.ndarray, uav_pos: np.ndarray, comm_radius: float) -> np.ndarray:
-    """DPAM for one environment: nearest UAV within ``r_c`` (ties to the lower index).
+def _rate_bs(sim: Simulator, uav_pos: Tensor) -> Tensor:
+    """``R_BS`` (bit/s) of UAVs at ``uav_pos`` ``(B, U, 2)``, for a frame before any slot.
 
-    Args:
-        sn_pos: ``(S, 2)``; uav_pos: ``(U, 2)``; comm_radius: ``r_c``.
-
-    Returns:
-        ``(S,)`` index of the serving UAV, ``-1`` for an SN out of every UAV's reach.
+    After a slot the frame shows ``SlotResult.rate_bs``; this is step 5 of
+    ``Simulator.step`` with the simulator's own constants and ``physics`` functions.
     """
-    d2 = np.square(sn_pos[:, None, :] - uav_pos[None, :, :]).sum(-1)
-    nearest = d2.argmin(-1)
-    reach = np.take_along_axis(d2, nearest[:, None], -1)[:, 0] <= comm_radius**2
-    return np.where(reach, nearest, -1)
-
-
-def beamforming_rate(uav_pos: np.ndarray, config: ScenarioConfig) -> float:
-    """``R_BS`` (bit/s) of the UAVs at ``uav_pos`` ``(U, 2)``, as the simulator computes it."""
-    c = config
-    bs = np.asarray(c.bs_position, dtype=np.float64)
-    d_bs = np.sqrt(np.square(uav_pos - bs[:2]).sum(-1) + (c.altitude - bs[2]) ** 2)
+    c = sim.config
+    d_bs = torch.sqrt((uav_pos - sim.bs_xy).square().sum(-1) + sim.bs_dz2)
     snr = physics.beamforming_snr(
-        torch.as_tensor(d_bs), c.power_uav, physics.reference_gain(c.carrier_hz),
-        c.path_loss_exponent, physics.dbm_to_watt(c.noise_dbm), c.beamforming,
-    )  # fmt: skip
-    return float(physics.shannon_rate(c.bandwidth_bs, snr))
+        d_bs, c.power_uav, sim.rho0, c.path_loss_exponent, sim.noise_watt, c.beamforming
+    )
+    return physics.shannon_rate(c.bandwidth_bs, snr)
 
 
 class FrameRenderer:
@@ -351,18 +342,29 @@ def render_frame(
 
 def _resolve(
     scenario: str | ScenarioConfig | dict[str, Any], policy: Any, seed: int, overrides: dict
-) -> tuple[ScenarioConfig, Any]:
+) -> tuple[ScenarioConfig, PolicyLike]:
     cfg = make_scenario(scenario, **overrides)
-    if isinstance(policy, str):
-        policy = make_heuristic(policy, cfg, seed=seed)
-    return cfg, policy
+    return cfg, as_policy(policy, cfg, seed)
 
 
 @torch.no_grad()
 def record_episode(
-    cfg: ScenarioConfig, policy: Any, seed: int = 0, max_steps: int | None = None
+    cfg: ScenarioConfig,
+    policy: PolicyLike,
+    seed: int = 0,
+    max_steps: int | None = None,
+    device: str | torch.device = "cpu",
 ) -> tuple[list[FrameData], np.ndarray]:
     """Run one episode in ``Simulator(cfg, 1, seed=seed)`` and snapshot every slot.
+
+    Calls ``policy.reset(mask)`` first if the policy has it (stateful learned policies).
+
+    Args:
+        cfg: the scenario.
+        policy: ``(1, U, obs_dim) -> (1, U, 2)``.
+        seed: simulator seed.
+        max_steps: slots to run; default (and at most) the whole episode.
+        device: torch device of the simulator (the policy's device).
 
     Returns:
         ``steps + 1`` frames (the start, then after each slot) and the trajectory
@@ -371,11 +373,11 @@ def record_episode(
     steps = cfg.episode_length if max_steps is None else min(int(max_steps), cfg.episode_length)
     if steps < 0:
         raise ValueError(f"max_steps must be >= 0, got {max_steps}")
-    sim = Simulator(cfg, 1, seed=seed)
+    sim = Simulator(cfg, 1, device=device, seed=seed)
     sim.reset()
     reset = getattr(policy, "reset", None)
     if callable(reset):
-        reset(torch.ones(1, dtype=torch.bool))
+        reset(torch.ones(1, dtype=torch.bool, device=sim.device))
     frames = [frame_data(sim)]
     positions = [sim.uav_pos[0].cpu().numpy().copy()]
     for _ in range(steps):
@@ -388,13 +390,14 @@ def record_episode(
 def save_episode_gif(
     path: str | Path,
     scenario: str | ScenarioConfig | dict[str, Any] = "paper",
-    policy: Any = "greedy",
+    policy: PolicyLike | str | Any = "greedy",
     seed: int = 0,
     fps: int = 8,
     max_steps: int | None = None,
     fig_size: tuple[float, float] = DEFAULT_FIG_SIZE,
     dpi: int = DEFAULT_DPI,
     trail_length: int | None = None,
+    device: str | torch.device = "cpu",
     **overrides: Any,
 ) -> Path:
     """Run one episode and write it as a GIF with ``matplotlib.animation`` and Pillow.
@@ -404,20 +407,23 @@ def save_episode_gif(
     Args:
         path: output file (``.gif``); parent folders are created.
         scenario: a preset name, a ``ScenarioConfig`` or a mapping of its fields.
-        policy: a heuristic name (``random``, ``static``, ``greedy``) or a policy callable.
+        policy: a heuristic name (``random``, ``static``, ``greedy``), a policy callable
+            (a learned ``LearnedPolicy`` too: its ``reset`` is called first), or an
+            algorithm (its deterministic ``evaluation_policy``).
         seed: simulator seed (and the random policy's seed when given by name).
         fps: frames per second.
         max_steps: slots to run; default the whole episode.
         fig_size: figure size in inches.
         dpi: dots per inch.
         trail_length: slots of trail to draw; default the whole history.
+        device: torch device of the simulator (where a learned policy's networks are).
         **overrides: scenario fields by name.
 
     Returns:
         The path written.
     """
     cfg, policy = _resolve(scenario, policy, seed, overrides)
-    frames, trajectory = record_episode(cfg, policy, seed, max_steps)
+    frames, trajectory = record_episode(cfg, policy, seed, max_steps, device)
     renderer = FrameRenderer(cfg, fig_size, dpi)
     # The animation plays the blitted frames through one pixel-exact image on a bare figure:
     # saving that figure is cheap, while saving the scene figure would redraw its axes.
@@ -447,11 +453,12 @@ def save_episode_gif(
 def save_frame_png(
     path: str | Path,
     scenario: str | ScenarioConfig | dict[str, Any] = "paper",
-    policy: Any = "greedy",
+    policy: PolicyLike | str | Any = "greedy",
     seed: int = 0,
     step: int = 40,
     fig_size: tuple[float, float] = DEFAULT_FIG_SIZE,
     dpi: int = DEFAULT_DPI,
+    device: str | torch.device = "cpu",
     **overrides: Any,
 ) -> Path:
     """Run one episode for ``step`` slots and write that frame (with trails) as a PNG.
@@ -459,11 +466,12 @@ def save_frame_png(
     Args:
         path: output file (``.png``); parent folders are created.
         scenario: a preset name, a ``ScenarioConfig`` or a mapping of its fields.
-        policy: a heuristic name or a policy callable.
+        policy: a heuristic name, a policy callable or an algorithm (as for the GIF).
         seed: simulator seed (and the random policy's seed when given by name).
         step: slots to run before the frame is taken.
         fig_size: figure size in inches.
         dpi: dots per inch.
+        device: torch device of the simulator.
         **overrides: scenario fields by name.
 
     Returns:
@@ -472,7 +480,7 @@ def save_frame_png(
     from PIL import Image
 
     cfg, policy = _resolve(scenario, policy, seed, overrides)
-    frames, trajectory = record_episode(cfg, policy, seed, step)
+    frames, trajectory = record_episode(cfg, policy, seed, step, device)
     image = FrameRenderer(cfg, fig_size, dpi).draw(frames[-1], trajectory)
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)

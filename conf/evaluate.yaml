@@ -1,0 +1,37 @@
+# marl_uav.evaluate: a trained run (checkpoint=PATH) or a heuristic (algorithm=static) over
+# deterministic episodes; every field is typed by marl_uav.evaluate.EvaluateConfig.
+defaults:
+  - base_evaluate
+  # used by heuristics; a checkpoint brings its own (n_sn and n_uav cannot change)
+  - scenario: paper
+  # null: taken from the checkpoint; set it (random, static, greedy) to evaluate a heuristic
+  - algorithm: null
+  - _self_
+
+# a checkpoint file (.pt) or the run directory that holds checkpoints/last.pt
+checkpoint: null
+# episodes run side by side, each from its own start
+episodes: 10
+# seed of the episodes' starts (and of the random heuristic)
+seed: 0
+# write a GIF of one episode, started from `seed`
+gif: true
+# slots in the GIF (it has gif_steps + 1 frames); null: the whole episode
+gif_steps: null
+# frames per second of the GIF
+gif_fps: 8
+# dots per inch of the GIF frames (100: 720 x 640 pixels)
+gif_dpi: 100
+# auto: CUDA when present, else CPU
+device: auto
+# tqdm progress bar over the evaluation's slots
+progress: false
+
+hydra:
+  run:
+    dir: outputs/eval/${now:%Y-%m-%d}/${now:%H-%M-%S}_${oc.select:algorithm.name,checkpoint}
+  sweep:
+    dir: multirun/eval/${now:%Y-%m-%d}/${now:%H-%M-%S}
+    subdir: ${hydra.job.num}_${oc.select:algorithm.name,checkpoint}_seed${seed}
+  job:
+    chdir: false

@@ -1,0 +1,272 @@
+"""Hydra entry point: ``python -m marl_uav.evaluate [overrides]`` (or ``marl-uav-evaluate``).
+
+Evaluates a trained run or a heuristic on deterministic episodes and writes, into its own
+run directory (default ``outputs/eval/<date>/<time>``), ``evaluation.json`` and a GIF of one
+episode (``episode.gif``).
+
+Examples::
+
+    python -m marl_uav.evaluate checkpoint=outputs/<date>/<time>_sac_tla_paper episodes=20
+    python -m marl_uav.evaluate checkpoint=<run>/checkpoints/last.pt gif_steps=30 device=cpu
+    python -m marl_uav.evaluate algorithm=static scenario=paper episodes=20
+    python -m marl_uav.evaluate algorithm=greedy scenario=small scenario.n_sn=30 gif=false
+
+A checkpoint brings its run's config: the policy is rebuilt from it and evaluated on the
+run's scenario. Scenario keys given on the command line are applied on top of that scenario
+(e.g. ``scenario.resample_sns=true`` to test generalisation), except ``n_sn`` and ``n_uav``:
+the networks' input sizes depend on them, so changing them is an error.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import logging
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import hydra
+from hydra.core.config_store import ConfigStore
+from hydra.core.hydra_config import HydraConfig
+from omegaconf import DictConfig, OmegaConf
+from omegaconf.errors import OmegaConfBaseException
+
+from marl_uav.core.config import ScenarioConfig, make_scenario
+from marl_uav.training.config import register_configs, resolve_device
+
+GIF = "episode.gif"
+EVALUATION = "evaluation.json"
+# Keys whose change would change the observation (and so the networks') size.
+SIZE_KEYS = ("n_sn", "n_uav")
+
+log = logging.getLogger(__name__)
+
+
+@dataclass
+class EvaluateConfig:
+    """The whole ``marl_uav.evaluate`` config (``conf/evaluate.yaml``)."""
+
+    checkpoint: str | None = None
+    episodes: int = 10
+    seed: int = 0
+    gif: bool = True
+    gif_steps: int | None = None
+    gif_fps: int = 8
+    gif_dpi: int = 100
+    device: str = "auto"
+    progress: bool = False
+    scenario: ScenarioConfig = field(default_factory=ScenarioConfig)
+    # The algorithm group (a heuristic's yaml), or None to take it from the checkpoint.
+    algorithm: Any = None
+    # Set by the algorithm yaml's defaults list; heuristics ignore it.
+    model: Any = None
+
+    def __post_init__(self) -> None:
+        for key in ("episodes", "gif_fps", "gif_dpi"):
+            value = getattr(self, key)
+            if value < 1:
+                raise ValueError(f"{key} must be an integer >= 1, got {value!r}")
+        if self.gif_steps is not None and self.gif_steps < 0:
+            raise ValueError(f"gif_steps must be >= 0 or null, got {self.gif_steps!r}")
+
+
+def _options(cfg: DictConfig) -> EvaluateConfig:
+    """The typed scalar options (scenario and algorithm are handled on their own)."""
+    plain = {k: v for k, v in cfg.items() if k not in ("scenario", "algorithm", "model")}
+    try:
+        merged = OmegaConf.merge(OmegaConf.structured(EvaluateConfig), plain)
+        return OmegaConf.to_object(merged)
+    except OmegaConfBaseException as err:
+        raise ValueError(f"bad value in the evaluate config: {err.msg}") from None
+
+
+def _scenario_overrides(overrides: Sequence[str]) -> set[str] | None:
+    """Scenario fields set on the command line; ``None`` when a whole preset was chosen."""
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    keys: set[str] = set()
+    for override in OverridesParser.create().parse_overrides(list(overrides)):
+        name = override.key_or_group
+        if name == "scenario":
+            return None
+        if name.startswith("scenario."):
+            keys.add(name.split(".")[1])
+    return keys
+
+
+def checkpoint_scenario(
+    saved: dict[str, Any], requested: dict[str, Any], overrides: Sequence[str]
+) -> ScenarioConfig:
+    """The run's scenario with the command line's scenario keys applied on top.
+
+    Args:
+        saved: the checkpoint's ``config["scenario"]``.
+        requested: the composed ``scenario`` of the evaluate app.
+        overrides: the command line's overrides (``scenario=small``, ``scenario.n_sn=30``).
+
+    Raises:
+        ValueError: the overrides change ``n_sn`` or ``n_uav`` (the key is named).
+    """
+    keys = _scenario_overrides(overrides)
+    values = dict(saved)
+    for key in requested if keys is None else keys:
+        values[key] = requested[key]
+    changed = [k for k in SIZE_KEYS if values[k] != saved[k]]
+    if changed:
+        detail = ", ".join(f"scenario.{k}={values[k]} (trained with {saved[k]})" for k in changed)
+        raise ValueError(
+            f"{detail}: the checkpoint's network sizes depend on n_sn and n_uav, so they "
+            "cannot change; leave scenario out to evaluate on the run's own scenario"
+        )
+    return make_scenario(values)
+
+
+def build_policy_source(
+    cfg: DictConfig, options: EvaluateConfig, device: str, overrides: Sequence[str] = ()
+) -> tuple[Any, ScenarioConfig, dict[str, Any]]:
+    """The algorithm to evaluate, its scenario, and what to record about where it came from.
+
+    A checkpoint is rebuilt from its saved config and loaded; otherwise ``algorithm`` must
+    name an evaluation-only (``trainable=False``) algorithm.
+
+    Raises:
+        ValueError: neither a checkpoint nor a heuristic, a trainable algorithm without a
+            checkpoint, an algorithm that disagrees with the checkpoint's, or a size change.
+    """
+    from marl_uav.algorithms import get_algorithm, registered_algorithms
+    from marl_uav.training.checkpoint import find_checkpoint, load_checkpoint
+    from marl_uav.training.config import validate_config
+    from marl_uav.training.trainer import build_algorithm
+
+    chosen = cfg.get("algorithm")
+    chosen_name = None if chosen is None else str(chosen.name)
+    if options.checkpoint:
+        path = Path(options.checkpoint)
+        path = (find_checkpoint(path) or path) if path.is_dir() else path
+        checkpoint = load_checkpoint(options.checkpoint)
+        saved = OmegaConf.create(checkpoint["config"])
+        if chosen_name is not None and chosen_name != saved.algorithm.name:
+            raise ValueError(
+                f"algorithm={chosen_name} but checkpoint={options.checkpoint} was trained "
+                f"with algorithm={saved.algorithm.name}; leave algorithm out with a checkpoint"
+            )
+        scenario = checkpoint_scenario(
+            OmegaConf.to_container(saved.scenario, resolve=True),
+            OmegaConf.to_container(cfg.scenario, resolve=True),
+            overrides,
+        )
+        saved.scenario = dataclasses.asdict(scenario)
+        # The run may have trained on another device (or have none now).
+        saved.device = device
+        settings = validate_config(saved)
+        algo = build_algorithm(settings)
+        algo.load_state_dict(checkpoint["algorithm"])
+        source = {"checkpoint": str(path), "frames": int(checkpoint["frames"])}
+        return algo, settings.scenario, source
+
+    heuristics = [n for n in registered_algorithms() if not get_algorithm(n).builder.trainable]
+    if chosen_name is None:
+        raise ValueError(
+            "nothing to evaluate: give checkpoint=PATH (a .pt file or a run directory) or "
+            f"algorithm=NAME with one of the evaluation-only algorithms {heuristics}"
+        )
+    if get_algorithm(chosen_name).builder.trainable:
+        raise ValueError(
+            f"algorithm={chosen_name} is trainable: evaluating it needs checkpoint=PATH (a .pt "
+            f"file or a run directory of marl_uav.train); without a checkpoint use one of "
+            f"{heuristics}"
+        )
+    settings = validate_config(
+        {
+            "seed": options.seed,
+            "device": device,
+            "scenario": cfg.scenario,
+            "algorithm": chosen,
+            "model": cfg.get("model") or {},
+        }
+    )
+    return build_algorithm(settings), settings.scenario, {"checkpoint": None, "frames": 0}
+
+
+def run_evaluation(
+    cfg: DictConfig | dict[str, Any], run_dir: str | Path, overrides: Sequence[str] = ()
+) -> dict[str, Any]:
+    """Evaluate what ``cfg`` names and write ``evaluation.json`` (and ``episode.gif``).
+
+    This is what the Hydra app runs; call it directly with a composed config.
+
+    Args:
+        cfg: the composed ``conf/evaluate.yaml`` config.
+        run_dir: where the files go (created if needed).
+        overrides: the command-line overrides ``cfg`` was composed with; they tell which
+            scenario keys to apply on top of a checkpoint's scenario.
+
+    Returns:
+        What ``evaluation.json`` holds: the metrics of ``marl_uav.evaluation.summarize``
+        (``time_avg_aoi``, ``energy_kj``, ``q_fraction``, ``coverage``, ``return_mean``,
+        ``return_uav_{j}``, ...), plus ``algorithm``, ``frames`` (0 for a heuristic),
+        ``checkpoint``, ``scenario``, ``seed`` and ``gif`` (the GIF's path or ``None``).
+    """
+    from marl_uav.envs.render import save_episode_gif
+    from marl_uav.evaluation import evaluate
+
+    cfg = OmegaConf.create(cfg) if isinstance(cfg, dict) else cfg
+    run_dir = Path(run_dir)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    options = _options(cfg)
+    device = resolve_device(options.device)
+    algo, scenario, source = build_policy_source(cfg, options, device, overrides)
+
+    log.info(
+        "evaluating %s (%s) on scenario '%s': %d episodes, seed %d",
+        algo.name, source["checkpoint"] or "heuristic", scenario.name, options.episodes,
+        options.seed,
+    )  # fmt: skip
+    metrics = evaluate(
+        algo.evaluation_policy(deterministic=True), scenario, episodes=options.episodes,
+        seed=options.seed, device=device, progress=options.progress,
+    )  # fmt: skip
+    result: dict[str, Any] = {
+        "algorithm": algo.name,
+        **source,
+        "scenario": scenario.name,
+        "seed": options.seed,
+        **metrics,
+        "gif": None,
+    }
+    if options.gif:
+        # A fresh policy object: a stateful policy keeps its window per batch size, and the
+        # random heuristic would otherwise continue its stream.
+        path = save_episode_gif(
+            run_dir / GIF, scenario, algo.evaluation_policy(deterministic=True),
+            seed=options.seed, fps=options.gif_fps, max_steps=options.gif_steps,
+            dpi=options.gif_dpi, device=device,
+        )  # fmt: skip
+        result["gif"] = str(path)
+    (run_dir / EVALUATION).write_text(json.dumps(result, indent=2))
+    log.info(
+        "time_avg_aoi %.3f  energy_kj %.2f  q_fraction %.3f  coverage %.3f  return_mean %.2f",
+        *(result[k] for k in ("time_avg_aoi", "energy_kj", "q_fraction", "coverage")),
+        result["return_mean"],
+    )
+    log.info("wrote %s", run_dir / EVALUATION)
+    return result
+
+
+register_configs()
+ConfigStore.instance().store(name="base_evaluate", node=EvaluateConfig)
+
+
+@hydra.main(config_path="../conf", config_name="evaluate", version_base="1.3")
+def main(cfg: DictConfig) -> float:
+    hydra_cfg = HydraConfig.get()
+    result = run_evaluation(cfg, Path(hydra_cfg.runtime.output_dir), hydra_cfg.overrides.task)
+    # The returned value is what Hydra sweepers optimise.
+    return float(result.get("time_avg_aoi", math.nan))
+
+
+if __name__ == "__main__":
+    main()

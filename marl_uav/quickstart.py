@@ -1,0 +1,186 @@
+"""``python -m marl_uav.quickstart``: a short SAC-TLA run, evaluated against the greedy heuristic.
+
+The README's main job (``make run``) until training is fast enough for a full run:
+
+1. trains SAC-TLA on the default (paper) scenario through ``marl_uav.training.trainer.train``
+   with a small budget (by default 3000 env frames, capped at 4 minutes of training, which
+   takes about 3-5 minutes in all on a 2-core CPU);
+2. evaluates the trained policy and the ``greedy`` heuristic on the same deterministic
+   episodes with ``marl_uav.evaluate`` and writes a GIF of the trained policy;
+3. prints where the files are and a small table.
+
+Examples::
+
+    python -m marl_uav.quickstart
+    python -m marl_uav.quickstart --frames 20000 --max-train-seconds 1800 --out outputs/qs
+    python -m marl_uav.quickstart --scenario small env.num_envs=4 model.window=4
+
+Everything after the options is a Hydra override of the training config (``conf/config.yaml``).
+So few frames do not train a good policy: the greedy heuristic usually wins this table.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import time
+import warnings
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from marl_uav.core.config import conf_dir
+
+ALGORITHM = "sac_tla"
+BASELINE = "greedy"
+COLUMNS = ("time_avg_aoi", "energy_kj", "q_fraction", "coverage", "return_mean")
+
+
+def budget_overrides(frames: int, num_envs: int, max_train_seconds: float | None) -> list[str]:
+    """Trainer overrides for a run of ``frames`` env frames over ``num_envs`` environments.
+
+    Batches are a multiple of ``num_envs`` (up to 50 slots each), the first quarter of the
+    budget (at most 1000 frames) acts randomly, and there is an evaluation and a checkpoint
+    halfway and at the end.
+    """
+    if frames < 1 or num_envs < 1:
+        raise ValueError(f"--frames and --num-envs must be >= 1, got {frames} and {num_envs}")
+    per_batch = num_envs * max(1, min(50, frames // (4 * num_envs)))
+    half = max(per_batch, frames // 2)
+    out = [
+        f"env.num_envs={num_envs}",
+        f"trainer.total_frames={frames}",
+        f"trainer.frames_per_batch={per_batch}",
+        f"trainer.init_random_frames={min(frames // 4, 1000)}",
+        f"trainer.eval_every_frames={half}",
+        f"trainer.checkpoint_every_frames={half}",
+        "trainer.eval_episodes=4",
+    ]
+    if max_train_seconds is not None:
+        out.append(f"trainer.max_wall_seconds={max_train_seconds}")
+    return out
+
+
+def _compose(config_name: str, overrides: list[str]) -> Any:
+    from hydra import compose, initialize_config_dir
+
+    from marl_uav.training.config import register_configs
+
+    register_configs()
+    with initialize_config_dir(config_dir=str(conf_dir()), version_base="1.3"):
+        return compose(config_name, overrides=overrides)
+
+
+def format_table(results: dict[str, dict[str, Any]]) -> str:
+    """A fixed-width table: one row per policy, the headline metrics as columns."""
+    header = f"{'policy':<10} {'frames':>7} " + " ".join(f"{c:>12}" for c in COLUMNS)
+    lines = [header, "-" * len(header)]
+    for name, result in results.items():
+        cells = " ".join(f"{float(result[c]):>12.3f}" for c in COLUMNS)
+        lines.append(f"{name:<10} {int(result['frames']):>7} {cells}")
+    return "\n".join(lines)
+
+
+def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(
+        prog="python -m marl_uav.quickstart",
+        description="Short SAC-TLA training, then its evaluation against the greedy heuristic.",
+    )
+    parser.add_argument("--frames", type=int, default=3000, help="env frames to train on")
+    parser.add_argument(
+        "--out", type=Path, default=None,
+        help="output folder (default outputs/quickstart/<date>_<time>)",
+    )  # fmt: skip
+    parser.add_argument("--scenario", default="paper", help="scenario preset (conf/scenario)")
+    parser.add_argument("--num-envs", type=int, default=8, help="environments stepped together")
+    parser.add_argument(
+        "--max-train-seconds", type=float, default=240.0,
+        help="stop training after this long (with a checkpoint); <= 0: no limit",
+    )  # fmt: skip
+    parser.add_argument("--episodes", type=int, default=10, help="evaluation episodes")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the evaluation episodes")
+    parser.add_argument(
+        "--gif-steps", type=int, default=None, help="slots in the GIF (default: whole episode)"
+    )
+    parser.add_argument("--device", default="auto", help="auto, cpu or cuda[:N]")
+    parser.add_argument(
+        "overrides", nargs="*", help="Hydra overrides of the training config (key=value)"
+    )
+    return parser.parse_args(argv)
+
+
+def main(argv: Sequence[str] | None = None) -> dict[str, dict[str, Any]]:
+    """Run the quickstart; returns the evaluation of the trained policy and the baseline."""
+    from marl_uav.evaluate import run_evaluation
+    from marl_uav.training.checkpoint import CHECKPOINT_DIR, LAST
+    from marl_uav.training.trainer import train
+
+    args = parse_args(argv)
+    out = args.out or Path("outputs/quickstart") / time.strftime("%Y-%m-%d_%H-%M-%S")
+    out.mkdir(parents=True, exist_ok=True)
+    # TorchRL 0.14 announces a v0.15 change on every collector; nothing to act on here.
+    warnings.filterwarnings("ignore", message=".*auto_register_policy_transforms.*")
+    limit = args.max_train_seconds if args.max_train_seconds > 0 else None
+    scenario_overrides = [o for o in args.overrides if o.startswith("scenario.")]
+    train_overrides = [
+        f"scenario={args.scenario}",
+        f"algorithm={ALGORITHM}",
+        f"device={args.device}",
+        *budget_overrides(args.frames, args.num_envs, limit),
+        *args.overrides,
+    ]
+
+    train_dir = out / "train"
+    print(f"[quickstart] training {ALGORITHM} on '{args.scenario}' for {args.frames} frames")
+    print(f"[quickstart] overrides: {' '.join(train_overrides)}")
+    start = time.perf_counter()
+    train(_compose("config", train_overrides), train_dir)
+    train_seconds = time.perf_counter() - start
+
+    common = [f"episodes={args.episodes}", f"seed={args.seed}", f"device={args.device}"]
+    runs = {
+        ALGORITHM: [f"checkpoint={train_dir}", "gif=true", f"gif_steps={_null(args.gif_steps)}"],
+        BASELINE: [
+            f"algorithm={BASELINE}", f"scenario={args.scenario}", *scenario_overrides, "gif=false",
+        ],
+    }  # fmt: skip
+    results: dict[str, dict[str, Any]] = {}
+    for name, overrides in runs.items():
+        print(f"[quickstart] evaluating {name} on {args.episodes} episodes")
+        overrides = [*overrides, *common]
+        results[name] = run_evaluation(
+            _compose("evaluate", overrides), out / f"eval_{name}", overrides
+        )
+    (out / "quickstart.json").write_text(json.dumps(results, indent=2))
+
+    trained = results[ALGORITHM]
+    print()
+    print(f"[quickstart] trained for {train_seconds:.0f} s ({trained['frames']} frames)")
+    print(format_table(results))
+    print()
+    print(f"  run directory     {train_dir}")
+    print(f"  checkpoint        {train_dir / CHECKPOINT_DIR / LAST}")
+    print(f"  training metrics  {train_dir / 'metrics.csv'}")
+    for name in results:
+        print(f"  {name + ' eval':<17} {out / f'eval_{name}' / 'evaluation.json'}")
+    print(f"  GIF               {trained['gif']}")
+    print(f"  both              {out / 'quickstart.json'}")
+    if trained["time_avg_aoi"] < results[BASELINE]["time_avg_aoi"]:
+        print(f"[quickstart] {ALGORITHM} beats {BASELINE} on time-averaged AoI")
+    else:
+        print(
+            f"[quickstart] {ALGORITHM} does not beat {BASELINE} on time-averaged AoI yet; "
+            "train longer with --frames N --max-train-seconds S"
+        )
+    if not math.isfinite(trained["time_avg_aoi"]):
+        raise RuntimeError("the trained policy's evaluation is not finite")
+    return results
+
+
+def _null(value: int | None) -> str:
+    return "null" if value is None else str(value)
+
+
+if __name__ == "__main__":
+    main()

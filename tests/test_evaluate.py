@@ -1,0 +1,203 @@
+"""The evaluate app (checkpoints, heuristics), its errors and the quickstart, on tiny budgets."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from hydra import compose, initialize_config_dir
+from hydra.errors import ConfigCompositionException
+from PIL import Image
+
+from marl_uav.core import make_scenario
+from marl_uav.evaluate import EVALUATION, GIF, checkpoint_scenario, run_evaluation
+from marl_uav.evaluation import evaluate
+from marl_uav.training.checkpoint import load_checkpoint
+from marl_uav.training.config import register_configs
+from marl_uav.training.trainer import train
+
+REPO = Path(__file__).resolve().parents[1]
+CONF = REPO / "conf"
+# A few seconds of SAC-TLA: 20-slot episodes, a 2-frame window, one update batch.
+TINY_TRAIN = [
+    "scenario=small", "trainer=tiny", "scenario.episode_length=20", "env.num_envs=4",
+    "trainer.total_frames=160", "trainer.frames_per_batch=80", "trainer.init_random_frames=80",
+    "trainer.eval_every_frames=160", "trainer.checkpoint_every_frames=160",
+    "trainer.eval_episodes=2", "algorithm.batch_size=32", "model.window=2", "device=cpu",
+]  # fmt: skip
+METRICS = ("time_avg_aoi", "energy_kj", "q_fraction", "coverage", "return_mean")
+
+
+def _compose(config_name: str, overrides: list[str]):
+    register_configs()
+    with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
+        return compose(config_name, overrides=overrides)
+
+
+def _evaluate_app(overrides: list[str], run_dir: Path) -> dict:
+    """What ``python -m marl_uav.evaluate <overrides> hydra.run.dir=<run_dir>`` runs."""
+    return run_evaluation(_compose("evaluate", overrides), run_dir, overrides)
+
+
+def _gif_frames(path: Path) -> int:
+    with Image.open(path) as gif:
+        assert gif.format == "GIF"
+        return gif.n_frames
+
+
+@pytest.fixture(scope="module")
+def tiny_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    run_dir = tmp_path_factory.mktemp("tiny_run")
+    train(_compose("config", TINY_TRAIN), run_dir)
+    return run_dir
+
+
+def test_checkpoint_evaluation_writes_json_and_gif(tiny_run: Path, tmp_path: Path) -> None:
+    checkpoint = load_checkpoint(tiny_run)
+    out = tmp_path / "eval"
+    overrides = [f"checkpoint={tiny_run}", "episodes=2", "gif_steps=3", "gif_dpi=30"]
+    result = _evaluate_app(overrides + ["device=cpu"], out)
+
+    written = json.loads((out / EVALUATION).read_text())
+    assert written == result
+    n_uav = make_scenario("small").n_uav
+    for key in (*METRICS, *(f"return_uav_{j}" for j in range(n_uav))):
+        assert math.isfinite(written[key]), key
+    assert f"return_uav_{n_uav}" not in written
+    assert written["return_mean"] == pytest.approx(
+        sum(written[f"return_uav_{j}"] for j in range(n_uav)) / n_uav
+    )
+    assert written["algorithm"] == "sac_tla"
+    assert written["frames"] == checkpoint["frames"] > 0
+    assert written["checkpoint"] == str(tiny_run / "checkpoints" / "last.pt")
+    assert written["scenario"] == "small" and written["episodes"] == 2
+    assert Path(written["gif"]) == out / GIF
+    assert _gif_frames(out / GIF) == 4  # the start and 3 slots
+
+
+def test_checkpoint_policy_is_the_trained_one(tiny_run: Path, tmp_path: Path) -> None:
+    """The rebuilt policy reproduces the trainer's last evaluation (same seed and episodes)."""
+    checkpoint = load_checkpoint(tiny_run / "checkpoints" / "last.pt")
+    trainer_eval, eval_seed = checkpoint["last_eval"], checkpoint["config"]["trainer"]["eval_seed"]
+    overrides = [
+        f"checkpoint={tiny_run / 'checkpoints' / 'last.pt'}", "gif=false", "device=cpu",
+        f"episodes={trainer_eval['episodes']}", f"seed={eval_seed}",
+    ]  # fmt: skip
+    result = _evaluate_app(overrides, tmp_path)
+    assert result["gif"] is None and not (tmp_path / GIF).exists()
+    for key in (*METRICS, "return_uav_0"):
+        assert result[key] == pytest.approx(trainer_eval[key], rel=1e-5, abs=1e-6), key
+
+
+def test_checkpoint_scenario_size_cannot_change(tiny_run: Path, tmp_path: Path) -> None:
+    with pytest.raises(ValueError, match=r"scenario\.n_sn=30 \(trained with 12\)"):
+        _evaluate_app([f"checkpoint={tiny_run}", "scenario.n_sn=30"], tmp_path)
+    # A whole preset brings its own sizes.
+    with pytest.raises(ValueError, match="n_sn=60.*n_uav=4"):
+        _evaluate_app([f"checkpoint={tiny_run}", "scenario=paper"], tmp_path)
+    with pytest.raises(ValueError, match="trained with algorithm=sac_tla"):
+        _evaluate_app([f"checkpoint={tiny_run}", "algorithm=greedy"], tmp_path)
+
+
+def test_checkpoint_scenario_keeps_the_run_and_applies_other_keys() -> None:
+    saved = {**vars(make_scenario("small", episode_length=20))}
+    composed = {**vars(make_scenario("paper"))}  # the evaluate app's default group
+    assert checkpoint_scenario(saved, composed, []) == make_scenario(saved)
+    radius = {**composed, "comm_radius": 50.0}
+    moved = checkpoint_scenario(saved, radius, ["scenario.comm_radius=50", "episodes=3"])
+    assert moved == make_scenario(saved, comm_radius=50.0)
+
+
+def test_heuristic_evaluation_matches_marl_uav_evaluation(tmp_path: Path) -> None:
+    overrides = ["algorithm=static", "scenario=small", "scenario.n_sn=20", "episodes=3"]
+    result = _evaluate_app(overrides + ["gif_steps=2", "gif_dpi=30"], tmp_path)
+    expected = evaluate("static", make_scenario("small", n_sn=20), episodes=3, seed=0)
+    assert {k: result[k] for k in expected} == expected
+    assert result["algorithm"] == "static" and result["frames"] == 0
+    assert result["checkpoint"] is None
+    assert json.loads((tmp_path / EVALUATION).read_text()) == result
+    assert _gif_frames(tmp_path / GIF) == 3
+
+
+def test_random_heuristic_uses_the_seed(tmp_path: Path) -> None:
+    overrides = ["algorithm=random", "scenario=small", "episodes=2", "seed=3", "gif=false"]
+    result = _evaluate_app(overrides, tmp_path)
+    assert result["time_avg_aoi"] == evaluate("random", "small", episodes=2, seed=3)["time_avg_aoi"]
+    assert not (tmp_path / GIF).exists()
+
+
+def test_clear_errors(tmp_path: Path) -> None:
+    with pytest.raises(ValueError, match="algorithm=sac_tla is trainable.*checkpoint=PATH"):
+        _evaluate_app(["algorithm=sac_tla"], tmp_path)
+    with pytest.raises(ValueError, match="checkpoint=PATH.*greedy"):
+        _evaluate_app([], tmp_path)
+    with pytest.raises(ConfigCompositionException, match="episodez"):
+        _compose("evaluate", ["algorithm=static", "episodez=3"])
+    with pytest.raises(ConfigCompositionException, match="n_snn"):
+        _compose("evaluate", ["algorithm=static", "scenario.n_snn=3"])
+    with pytest.raises(ValueError, match="episodes must be"):
+        _evaluate_app(["algorithm=static", "episodes=0"], tmp_path)
+    with pytest.raises(FileNotFoundError, match="no checkpoint"):
+        _evaluate_app([f"checkpoint={tmp_path}"], tmp_path)
+
+
+def test_command_line_app(tmp_path: Path) -> None:
+    """``python -m marl_uav.evaluate``: the Hydra wiring and its run directory."""
+    out = tmp_path / "cli"
+    env = {**os.environ, "HYDRA_FULL_ERROR": "1"}
+    command = [sys.executable, "-m", "marl_uav.evaluate", "algorithm=greedy", "scenario=small"]
+    command += ["episodes=1", "gif_steps=1", "gif_dpi=20", f"hydra.run.dir={out}"]
+    done = subprocess.run(command, cwd=tmp_path, env=env, capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert json.loads((out / EVALUATION).read_text())["algorithm"] == "greedy"
+    assert _gif_frames(out / GIF) == 2
+    assert (out / ".hydra" / "config.yaml").exists()
+
+
+def test_quickstart_tiny(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    from marl_uav.quickstart import main
+
+    out = tmp_path / "quickstart"
+    argv = ["--frames", "96", "--scenario", "small", "--num-envs", "4", "--out", str(out)]
+    argv += ["--episodes", "2", "--gif-steps", "2", "--device", "cpu"]
+    argv += ["scenario.episode_length=20", "trainer.progress=false", "algorithm.batch_size=16"]
+    argv += ["model.window=2"]
+    results = main(argv)
+
+    assert set(results) == {"sac_tla", "greedy"}
+    trained, greedy = results["sac_tla"], results["greedy"]
+    assert trained["frames"] == 96 and greedy["frames"] == 0
+    assert (out / "train" / "checkpoints" / "last.pt").exists()
+    assert _gif_frames(Path(trained["gif"])) == 3
+    assert greedy["gif"] is None
+    # Both on the same 20-slot small scenario.
+    assert load_checkpoint(out / "train")["config"]["scenario"]["episode_length"] == 20
+    assert (
+        greedy["time_avg_aoi"]
+        == evaluate("greedy", make_scenario("small", episode_length=20), episodes=2, seed=0)[
+            "time_avg_aoi"
+        ]
+    )
+    assert json.loads((out / "quickstart.json").read_text()) == results
+    printed = capsys.readouterr().out
+    assert "sac_tla" in printed and "greedy" in printed and "time_avg_aoi" in printed
+    assert str(out / "eval_sac_tla" / EVALUATION) in printed
+
+
+def test_quickstart_budget_overrides() -> None:
+    from marl_uav.quickstart import budget_overrides
+
+    overrides = dict(o.split("=") for o in budget_overrides(3000, 8, 240.0))
+    assert int(overrides["trainer.frames_per_batch"]) % 8 == 0
+    assert int(overrides["trainer.init_random_frames"]) >= 256  # one SAC batch before updates
+    assert overrides["trainer.max_wall_seconds"] == "240.0"
+    # The defaults compose and validate.
+    from marl_uav.training.config import validate_config
+
+    settings = validate_config(_compose("config", [*budget_overrides(3000, 8, None), "device=cpu"]))
+    assert settings.trainer.total_frames == 3000 and settings.env.num_envs == 8
