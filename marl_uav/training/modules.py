@@ -178,3 +178,107 @@ class DeterministicHead(nn.Module):
     def forward(self, *inputs: Tensor) -> Tensor:
         features = self.encoder(*inputs)
         return self.head(features.detach() if self.detach else features)
+
+
+# --------------------------------------------------------------------------- on-policy (PPO)
+STATE_VALUE = ("uav", "state_value")
+
+
+class ValueNet(nn.Module):
+    """Per-agent state value ``V(encoder(obs))``: PPO's critic, ``(..., 1)``."""
+
+    def __init__(self, encoder: nn.Module, model: ModelConfig) -> None:
+        super().__init__()
+        from marl_uav.models import mlp
+
+        self.encoder = encoder
+        self.head = mlp(encoder.out_dim, model.critic_hidden, 1, model.activation)
+
+    def forward(self, *inputs: Tensor) -> Tensor:
+        return self.head(self.encoder(*inputs))
+
+
+class CentralisedValueNet(nn.Module):
+    """Every agent's state value from the global state (MAPPO's critic): ``(..., n_agents, 1)``."""
+
+    def __init__(self, state_dim: int, n_agents: int, model: ModelConfig) -> None:
+        super().__init__()
+        from marl_uav.models import mlp
+
+        self.head = mlp(state_dim, model.critic_hidden, n_agents, model.activation)
+
+    def forward(self, state: Tensor) -> Tensor:
+        return self.head(state).unsqueeze(-1)
+
+
+@dataclass
+class ActorCritic:
+    """PPO's networks. ``encoder`` is set when the actor and the value share one trunk."""
+
+    policy: ProbabilisticActor  # what the collector runs and ClipPPOLoss trains
+    value: TensorDictModule  # writes ("uav", "state_value") (..., n_agents, 1)
+    encoder: TensorDictModule | None
+    observation_keys: list[NestedKey]
+
+
+def build_actor_critic(
+    model: ModelConfig,
+    scenario: ScenarioConfig,
+    action_spec: object,
+    device: str | torch.device = "cpu",
+) -> ActorCritic:
+    """A ``TanhNormal`` policy returning its log-prob and a state-value network, for PPO.
+
+    Parameters are shared by all UAVs. With ``model.shared_encoder`` and the TLA encoder, the
+    actor and the value run one encoder trunk that the whole PPO loss trains (the classic
+    shared actor-critic; unlike the off-policy algorithms, nothing is detached). Otherwise
+    each has its own encoder. ``model.centralised_critic`` gives the value the global state
+    instead (MAPPO), and the actor its own encoder.
+
+    Args:
+        model: network settings.
+        scenario: observation and state sizes.
+        action_spec: the env's ``("uav", "action")`` spec.
+        device: parameter device.
+    """
+    keys = observation_keys(model)
+    shared = model.shared_encoder and model.encoder == "tla" and not model.centralised_critic
+    encoder_module = None
+    if shared:
+        encoder = make_encoder(model, scenario)
+        encoder_module = TensorDictModule(encoder, in_keys=keys, out_keys=[EMBEDDING])
+        actor_net = ActorNet(Identity(encoder.out_dim), ACTION_DIM, model.actor_hidden,
+                             model.activation)  # fmt: skip
+        head = TensorDictModule(
+            actor_net, in_keys=[EMBEDDING], out_keys=[("uav", "loc"), ("uav", "scale")]
+        )
+        actor_module: TensorDictModule = TensorDictSequential(encoder_module, head)
+        value_head = TensorDictModule(
+            ValueNet(Identity(encoder.out_dim), model), in_keys=[EMBEDDING], out_keys=[STATE_VALUE]
+        )
+        value: TensorDictModule = TensorDictSequential(encoder_module, value_head)
+    else:
+        actor_net = ActorNet(make_encoder(model, scenario), ACTION_DIM, model.actor_hidden,
+                             model.activation)  # fmt: skip
+        actor_module = TensorDictModule(
+            actor_net, in_keys=keys, out_keys=[("uav", "loc"), ("uav", "scale")]
+        )
+        if model.centralised_critic:
+            value_net: nn.Module = CentralisedValueNet(scenario.state_dim, scenario.n_uav, model)
+            value = TensorDictModule(value_net, in_keys=["state"], out_keys=[STATE_VALUE])
+        else:
+            value_net = ValueNet(make_encoder(model, scenario), model)
+            value = TensorDictModule(value_net, in_keys=keys, out_keys=[STATE_VALUE])
+    policy = ProbabilisticActor(
+        actor_module,
+        in_keys=[("uav", "loc"), ("uav", "scale")],
+        out_keys=[ACTION],
+        spec=action_spec,
+        distribution_class=TanhNormal,
+        distribution_kwargs={"low": -1.0, "high": 1.0},
+        return_log_prob=True,
+        log_prob_key=("uav", "action_log_prob"),
+    )
+    policy.to(device)
+    value.to(device)
+    return ActorCritic(policy=policy, value=value, encoder=encoder_module, observation_keys=keys)

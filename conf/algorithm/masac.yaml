@@ -1,0 +1,36 @@
+# @package _global_
+# MASAC: SAC with a centralised critic (global state + every UAV's action -> each UAV's Q),
+# decentralised actors; the worked example of docs/adding_an_algorithm.md. This file is in
+# the global package so that it can set model.centralised_critic after the model default.
+defaults:
+  - /algorithm/masac_schema@algorithm
+  - /model@model: mlp
+  - _self_
+
+algorithm:
+  # registered name (marl_uav.algorithms)
+  name: masac
+  # discount factor
+  gamma: 0.99
+  # Adam learning rate of every network and of the entropy coefficient
+  lr: 3.0e-4
+  # gradient clipping (null: none)
+  max_grad_norm: 10.0
+  # env frames per gradient step (each frame holds every UAV)
+  batch_size: 256
+  # env frames in the replay buffer (each stores the global state too)
+  buffer_size: 200000
+  # gradient steps per collected env frame
+  utd_ratio: 0.05
+  # Polyak factor of the target networks
+  tau: 0.005
+  # initial entropy coefficient (tuned automatically)
+  alpha_init: 1.0
+  # target entropy per agent; null: -action_dim
+  target_entropy: null
+  # critics in the ensemble (twin Q)
+  num_qvalue_nets: 2
+
+model:
+  # the critic reads the global state and the joint action (CentralisedQNet)
+  centralised_critic: true

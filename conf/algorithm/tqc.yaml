@@ -1,0 +1,33 @@
+# TQC (Kuznetsov et al., 2020): SAC's actor with quantile critics whose pooled target drops
+# the largest atoms; parameters shared by all UAVs. A paper baseline (MLP model).
+defaults:
+  - tqc_schema
+  - /model@_global_.model: mlp
+  - _self_
+
+# registered name (marl_uav.algorithms)
+name: tqc
+# discount factor
+gamma: 0.99
+# Adam learning rate of every network and of the entropy coefficient
+lr: 3.0e-4
+# gradient clipping (null: none)
+max_grad_norm: 10.0
+# env frames per gradient step (each frame holds every UAV)
+batch_size: 256
+# env frames in the replay buffer
+buffer_size: 200000
+# gradient steps per collected env frame
+utd_ratio: 0.05
+# Polyak factor of the target networks
+tau: 0.005
+# initial entropy coefficient (tuned automatically)
+alpha_init: 1.0
+# target entropy per agent; null: -action_dim
+target_entropy: null
+# critics in the ensemble
+num_qvalue_nets: 5
+# quantiles per critic (critic output: ..., n_agents, n_quantiles)
+n_quantiles: 25
+# largest target atoms dropped per critic (times num_qvalue_nets in all)
+top_quantiles_to_drop_per_net: 2

@@ -1,0 +1,202 @@
+"""PPO: on-policy clipped PPO (TorchRL's ``ClipPPOLoss``) with GAE, parameters shared by all UAVs.
+
+Per collected ``(num_envs, T)`` batch: GAE writes ``("uav", "advantage")``,
+``("uav", "value_target")`` and ``("uav", "state_value")`` per agent (each agent's reward,
+``done`` and ``terminated``: truncation still bootstraps); the batch is flattened to
+``num_envs * T`` frames; then ``ppo_epochs`` passes over shuffled minibatches of
+``minibatch_size`` frames, one Adam step each (clipped gradient norm). Nothing is kept
+between batches, so every update uses data of the policy it updates.
+
+The policy is a ``ProbabilisticActor`` (``TanhNormal``) that writes its log-prob to
+``("uav", "action_log_prob")``, ClipPPOLoss's ``sample_log_prob``. With ``model=tla`` both the
+policy and the value read the observation window; ``model.shared_encoder=true`` gives them
+one TLA trunk trained by the whole PPO loss, ``false`` one encoder each (see
+``build_actor_critic``). ``model.centralised_critic=true`` makes the value a function of the
+global state (MAPPO).
+
+The trainer's ``init_random_frames`` are uniform random actions: not this policy's, so PPO
+skips those batches (set ``trainer.init_random_frames=0`` not to collect them at all).
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from collections import defaultdict
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+import torch
+from tensordict import TensorDictBase
+from tensordict.nn import TensorDictModule
+from torchrl.objectives import ClipPPOLoss
+from torchrl.objectives.value import GAE
+
+from marl_uav.algorithms.base import GROUP_KEYS, Algorithm
+from marl_uav.algorithms.registry import register_algorithm
+from marl_uav.training.config import AlgorithmConfig, _choice, _positive
+from marl_uav.training.modules import ACTION, STATE_VALUE, ActorCritic, build_actor_critic
+
+LOG_PROB = ("uav", "action_log_prob")
+ADVANTAGE = ("uav", "advantage")
+VALUE_TARGET = ("uav", "value_target")
+SCALE = ("uav", "scale")
+
+
+@dataclass
+class PPOConfig(AlgorithmConfig):
+    """PPO hyperparameters."""
+
+    # GAE's lambda
+    gae_lambda: float = 0.95
+    # PPO's ratio clipping epsilon
+    clip_epsilon: float = 0.2
+    # weight of the entropy bonus
+    entropy_coef: float = 0.01
+    # weight of the value loss
+    critic_coef: float = 0.5
+    # value loss: l2, l1 or smooth_l1
+    critic_loss: str = "smooth_l1"
+    # standardise the advantage per minibatch (each agent separately)
+    normalize_advantage: bool = True
+    # passes over each collected batch
+    ppo_epochs: int = 10
+    # env frames (each holds every agent) per minibatch
+    minibatch_size: int = 400
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if not 0.0 <= self.gae_lambda <= 1.0:
+            raise ValueError(f"algorithm.gae_lambda must be in [0, 1], got {self.gae_lambda!r}")
+        _positive("algorithm", "clip_epsilon", self.clip_epsilon)
+        _positive("algorithm", "entropy_coef", self.entropy_coef, allow_zero=True)
+        _positive("algorithm", "critic_coef", self.critic_coef)
+        _choice("algorithm", "critic_loss", self.critic_loss, ("l2", "l1", "smooth_l1"))
+        _positive("algorithm", "ppo_epochs", self.ppo_epochs)
+        _positive("algorithm", "minibatch_size", self.minibatch_size)
+
+
+@register_algorithm("ppo", PPOConfig)
+class PPO(Algorithm):
+    """Clipped PPO with GAE; one network set shared by all UAVs (IPPO, or MAPPO with a
+    centralised critic)."""
+
+    on_policy: ClassVar[bool] = True
+    loss_keys: ClassVar[tuple[str, ...]] = ("loss_objective", "loss_critic", "loss_entropy")
+
+    def __init__(self, cfg: PPOConfig, model, scenario, env, device) -> None:
+        super().__init__(cfg, model, scenario, env, device)
+        action_spec = env.full_action_spec["uav", "action"]
+        self.nets: ActorCritic = build_actor_critic(model, scenario, action_spec, device)
+        # functional=False: the modules are used as they are, so a trunk shared by the
+        # policy and the value is one set of parameters trained by both losses.
+        self.loss = ClipPPOLoss(
+            self.nets.policy,
+            self.nets.value,
+            clip_epsilon=cfg.clip_epsilon,
+            entropy_coeff=cfg.entropy_coef,
+            critic_coeff=cfg.critic_coef,
+            loss_critic_type=cfg.critic_loss,
+            normalize_advantage=cfg.normalize_advantage,
+            normalize_advantage_exclude_dims=(-2,),  # the agent dimension of (..., U, 1)
+            functional=False,
+        )
+        group = {k: v for k, v in GROUP_KEYS.items() if k in ("reward", "done", "terminated")}
+        self.loss.set_keys(
+            action=ACTION,
+            sample_log_prob=LOG_PROB,
+            value=STATE_VALUE,
+            advantage=ADVANTAGE,
+            value_target=VALUE_TARGET,
+            **group,
+        )
+        self.gae = GAE(
+            gamma=cfg.gamma,
+            lmbda=cfg.gae_lambda,
+            value_network=self.nets.value,
+            average_gae=False,
+            device=self.device,
+        )
+        self.gae.set_keys(
+            value=STATE_VALUE, advantage=ADVANTAGE, value_target=VALUE_TARGET, **group
+        )
+        self.optimizer = torch.optim.Adam(self.loss.parameters(), lr=cfg.lr)
+        self.updates = 0
+        self.skipped_frames = 0
+
+    @property
+    def policy(self) -> TensorDictModule:
+        return self.nets.policy
+
+    # ----------------------------------------------------------------- update
+    @staticmethod
+    def collected_by_policy(batch: TensorDictBase) -> bool:
+        """Whether the policy acted in ``batch``: during the collector's random frames it
+        is not called and its outputs are zero-filled (the policy's scale is always > 0)."""
+        if LOG_PROB not in batch.keys(True) or SCALE not in batch.keys(True):
+            return False
+        return bool((batch.get(SCALE) > 0).all())
+
+    def update(self, batch: TensorDictBase) -> dict[str, float]:
+        cfg: PPOConfig = self.cfg
+        if not self.collected_by_policy(batch):
+            if self.skipped_frames == 0:
+                warnings.warn(
+                    "PPO skips the trainer's random-action frames (not on-policy); set "
+                    "trainer.init_random_frames=0 to not collect them",
+                    stacklevel=2,
+                )
+            self.skipped_frames += batch.numel()
+            return {}
+        batch = batch.to(self.device)
+        with torch.no_grad():
+            self.gae(batch)  # in place: advantage, value_target, state_value
+        frames = batch.reshape(-1).select(*self.loss.in_keys, ADVANTAGE, VALUE_TARGET, strict=False)
+        n = frames.shape[0]
+        sums: dict[str, float] = defaultdict(float)
+        steps = 0
+        for _ in range(cfg.ppo_epochs):
+            for index in torch.randperm(n, device=self.device).split(cfg.minibatch_size):
+                for k, v in self.gradient_step(frames[index]).items():
+                    sums[k] += v
+                steps += 1
+        return {k: v / steps for k, v in sums.items()}
+
+    def gradient_step(self, minibatch: TensorDictBase) -> dict[str, float]:
+        """One Adam step on the clipped PPO loss of ``minibatch``; returns logged floats."""
+        out = self.loss(minibatch)
+        total = sum(out[k] for k in self.loss_keys)
+        self.optimizer.zero_grad(set_to_none=True)
+        total.backward()
+        grad_norm = math.nan
+        if self.cfg.max_grad_norm is not None:
+            params = self.optimizer.param_groups[0]["params"]
+            grad_norm = float(torch.nn.utils.clip_grad_norm_(params, self.cfg.max_grad_norm))
+        self.optimizer.step()
+        self.updates += 1
+        metrics = {k: float(out[k].detach()) for k in self.loss_keys}
+        for key in ("entropy", "clip_fraction", "kl_approx", "explained_variance"):
+            value = out.get(key, None)
+            if value is not None:
+                metrics[key] = float(value.detach().mean())
+        metrics["grad_norm"] = grad_norm
+        return metrics
+
+    # ----------------------------------------------------------------- state
+    def state_dict(self) -> dict[str, Any]:
+        return {
+            "loss": self.loss.state_dict(),
+            "optimizer": self.optimizer.state_dict(),
+            "updates": self.updates,
+            "skipped_frames": self.skipped_frames,
+        }
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        self.loss.load_state_dict(state["loss"])
+        self.optimizer.load_state_dict(state["optimizer"])
+        self.updates = state["updates"]
+        self.skipped_frames = state["skipped_frames"]
+
+    def policy_state_dict(self) -> dict[str, Any]:
+        """The weights the policy needs (for ``evaluate``)."""
+        return self.nets.policy.state_dict()
