@@ -207,3 +207,20 @@ def test_learned_policy_adapter_matches_the_collection_policy():
     for t in range(10):
         action = adapter(rollout[:, t].get(OBS))
         torch.testing.assert_close(action, rollout[:, t].get(("uav", "action")))
+
+
+def test_heuristic_run_writes_the_same_outputs_and_a_gif(tmp_path):
+    result = train(
+        compose([*TINY, "algorithm=greedy", "trainer.gif=true", "scenario.episode_length=5"]),
+        tmp_path,
+    )
+    assert math.isfinite(result["time_avg_aoi"])
+    assert json.loads((tmp_path / "evaluation.json").read_text()) == result
+    assert [r["frames"] for r in read_rows(tmp_path / "metrics.csv")] == ["0.0"]
+    assert (tmp_path / "episode.gif").stat().st_size > 0
+
+
+def test_a_fresh_run_refuses_an_occupied_run_directory(tmp_path):
+    train(compose([*TINY, "algorithm=static"]), tmp_path)
+    with pytest.raises(FileExistsError, match="resume=true"):
+        train(compose([*TINY, "algorithm=static"]), tmp_path)

@@ -43,9 +43,20 @@ def register_algorithm(name: str, config_class: type[AlgorithmConfig]):
         builder.name = name
         cs = ConfigStore.instance()
         cs.store(group="algorithm", name=f"{name}_schema", node=config_class(name=name))
+        if not _has_yaml(name):
+            cs.store(group="algorithm", name=name, node=config_class(name=name))
         return builder
 
     return decorate
+
+
+def _has_yaml(name: str) -> bool:
+    from marl_uav.core.config import conf_dir
+
+    try:
+        return (conf_dir() / "algorithm" / f"{name}.yaml").exists()
+    except FileNotFoundError:
+        return False
 
 
 def get_algorithm(name: str) -> AlgorithmSpec:

@@ -34,11 +34,13 @@ class LearnedPolicy:
         )
         self._frames: Tensor | None = None
         self._steps: Tensor | None = None
-        self._pending_reset: Tensor | None = None
 
     def reset(self, mask: Tensor | None = None) -> None:
         """Forget the window of the environments in ``mask`` (all when ``None``)."""
         if self._frames is None:
+            return
+        if mask is not None and mask.shape[0] != self._frames.shape[0]:
+            self._frames = self._steps = None  # a new batch size: start over at the next call
             return
         if mask is None:
             mask = torch.ones(self._frames.shape[0], dtype=torch.bool, device=self._frames.device)

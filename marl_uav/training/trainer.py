@@ -42,6 +42,13 @@ from marl_uav.training.config import Settings, validate_config
 from marl_uav.training.replay import OBS, WINDOW
 
 SAVED_CONFIG = "config.yaml"
+# Keys the command line may change when resuming (the saved config wins for the rest).
+RESUME_OVERRIDES = (
+    "trainer.total_frames",
+    "trainer.max_wall_seconds",
+    "trainer.progress",
+    "device",
+)
 EVALUATION = "evaluation.json"
 
 
@@ -123,7 +130,7 @@ def _load_settings(cfg: DictConfig, run_dir: Path) -> tuple[DictConfig, dict[str
         checkpoint = load_checkpoint(path)
     if checkpoint is not None:
         saved = OmegaConf.create(checkpoint["config"])
-        for key in ("trainer.total_frames", "trainer.max_wall_seconds", "trainer.progress"):
+        for key in (*RESUME_OVERRIDES,):
             OmegaConf.update(saved, key, OmegaConf.select(cfg, key), merge=False)
         cfg = saved
     return cfg, checkpoint
@@ -140,6 +147,11 @@ def train(cfg: DictConfig | dict[str, Any], run_dir: str | Path) -> dict[str, fl
     cfg = OmegaConf.create(cfg) if isinstance(cfg, dict) else cfg
     cfg, checkpoint = _load_settings(cfg, run_dir)
     settings = validate_config(cfg)
+    if checkpoint is None and (run_dir / "metrics.csv").exists():
+        raise FileExistsError(
+            f"{run_dir} already holds a run (metrics.csv); pass resume=true to continue it, "
+            "or choose a new hydra.run.dir"
+        )
     (run_dir / SAVED_CONFIG).write_text(OmegaConf.to_yaml(cfg))
     t_cfg, scenario = settings.trainer, settings.scenario
     _seed_everything(settings.seed)
@@ -154,6 +166,8 @@ def train(cfg: DictConfig | dict[str, Any], run_dir: str | Path) -> dict[str, fl
         result = evaluate_policy(algo, settings, t_cfg.eval_episodes, t_cfg.eval_seed)
         MetricsCSV(run_dir / "metrics.csv").append(_row(0, scenario.n_uav, result, [], [], 0.0))
         (run_dir / EVALUATION).write_text(json.dumps(result, indent=2))
+        if t_cfg.gif:
+            _write_gif(algo, settings, run_dir)
         return result
 
     # Counters, restored on resume.
@@ -196,6 +210,7 @@ def train(cfg: DictConfig | dict[str, Any], run_dir: str | Path) -> dict[str, fl
                 "config": OmegaConf.to_container(cfg, resolve=True),
                 "run_dir": str(run_dir),
                 "last_eval": last_eval,
+                "wall_seconds": wall_before + time.perf_counter() - start,
             },
             run_dir / CHECKPOINT_DIR / LAST,
         )
@@ -205,6 +220,8 @@ def train(cfg: DictConfig | dict[str, Any], run_dir: str | Path) -> dict[str, fl
         from tqdm.auto import tqdm
 
         progress = tqdm(total=t_cfg.total_frames, initial=frames, unit="frame", dynamic_ncols=True)
+    # Wall time counts across resumes (max_wall_seconds is per process, though).
+    wall_before = checkpoint.get("wall_seconds", 0.0) if checkpoint else 0.0
     start, pending, train_returns = time.perf_counter(), [], []
     running = torch.zeros(settings.env.num_envs)
     last_eval: dict[str, float] = checkpoint.get("last_eval", {}) if checkpoint else {}
@@ -229,7 +246,7 @@ def train(cfg: DictConfig | dict[str, Any], run_dir: str | Path) -> dict[str, fl
                 last_eval,
                 pending,
                 train_returns,
-                time.perf_counter() - start,
+                wall_before + time.perf_counter() - start,
             )
             metrics_csv.append(row)
             for key, value in row.items():
@@ -253,7 +270,19 @@ def train(cfg: DictConfig | dict[str, Any], run_dir: str | Path) -> dict[str, fl
     if progress is not None:
         progress.close()
     (run_dir / EVALUATION).write_text(json.dumps(last_eval, indent=2))
+    if t_cfg.gif:
+        _write_gif(algo, settings, run_dir)
     return last_eval
+
+
+def _write_gif(algo: Algorithm, settings: Settings, run_dir: Path) -> Path:
+    """One deterministic evaluation episode (the first evaluation seed) as ``episode.gif``."""
+    from marl_uav.envs.render import save_episode_gif
+
+    return save_episode_gif(
+        run_dir / "episode.gif", scenario=settings.scenario,
+        policy=algo.evaluation_policy(deterministic=True), seed=settings.trainer.eval_seed,
+    )  # fmt: skip
 
 
 def _row(
