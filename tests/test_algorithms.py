@@ -46,8 +46,11 @@ ON_POLICY = [
 ]
 METRICS = [
     "frames", "time_avg_aoi", "energy_kj", "q_fraction", "coverage", "return_mean",
-    "return_uav_0", "return_uav_1",
+    "return_uav_0", "return_uav_1", "agent_transitions", "time_avg_aoi_std", "energy_kj_std",
+    "grad_norm", "wall_seconds",
 ]  # fmt: skip
+# NaN when no training episode finished since the last row (the tiny budget).
+MAYBE_NAN = ["train_return_mean"]
 SAC_LOSSES = ["loss_qvalue", "loss_actor", "loss_alpha", "alpha"]
 TD3_LOSSES = ["loss_qvalue", "loss_actor"]
 PPO_LOSSES = ["loss_objective", "loss_critic", "loss_entropy", "entropy"]
@@ -118,7 +121,7 @@ def test_trains_end_to_end_with_the_documented_outputs(overrides, losses, tmp_pa
     result = train(cfg, tmp_path)
     rows = read_rows(tmp_path / "metrics.csv")
     assert [int(float(r["frames"])) for r in rows] == [800]
-    assert set(METRICS + losses) <= set(rows[0]), sorted(rows[0])
+    assert set(METRICS + MAYBE_NAN + losses) <= set(rows[0]), sorted(rows[0])
     for column in METRICS + losses:
         assert math.isfinite(float(rows[0][column])), column
     assert math.isfinite(result["time_avg_aoi"])
@@ -323,12 +326,12 @@ class DDPGExample(OffPolicyAlgorithm):
 
 EXTERNAL = "ddpg_example"
 register_algorithm(EXTERNAL, DDPGExampleConfig)(DDPGExample)
-if f"{EXTERNAL}.yaml" not in ConfigStore.instance().repo.get("algorithm", {}):
-    # Workaround until register_algorithm stores ``algorithm/<name>`` itself, as its
-    # docstring says (see test_register_algorithm_stores_a_config_node).
-    ConfigStore.instance().store(
-        group="algorithm", name=EXTERNAL, node=DDPGExampleConfig(name=EXTERNAL)
-    )
+
+
+def test_register_algorithm_stores_a_selectable_config_node():
+    assert f"{EXTERNAL}_schema.yaml" in ConfigStore.instance().repo["algorithm"]
+    assert f"{EXTERNAL}.yaml" in ConfigStore.instance().repo["algorithm"]  # algorithm=<name>
+    assert not (CONF / "algorithm" / f"{EXTERNAL}.yaml").exists()
 
 
 def test_an_algorithm_registered_outside_the_package_trains_without_a_yaml(tmp_path):
@@ -357,13 +360,3 @@ def test_an_external_algorithm_runs_from_the_command_line(tmp_path):
     assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-3000:]
     assert read_rows(tmp_path / "metrics.csv")[-1]["frames"] == "400.0"
     assert f"name: {EXTERNAL}" in (tmp_path / "config.yaml").read_text()
-
-
-@pytest.mark.xfail(reason="registry.register_algorithm stores only <name>_schema", strict=False)
-def test_register_algorithm_stores_a_config_node():
-    @dataclass
-    class NodeProbeConfig(OffPolicyConfig):
-        """A probe."""
-
-    register_algorithm("node_probe", NodeProbeConfig)(type("NodeProbe", (DDPGExample,), {}))
-    assert "node_probe.yaml" in ConfigStore.instance().repo["algorithm"]

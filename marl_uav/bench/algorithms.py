@@ -95,7 +95,7 @@ def bench_one(overrides: list[str], batch_size: int, steps: int, device: str) ->
         elapsed, done = time.perf_counter() - start, algo.updates - before
         samples = done * batch_size  # the last minibatch may be smaller: counted as full
     else:
-        for _ in range(4):
+        for _ in range(2):
             algo.buffer.extend(_collect(env, algo.policy, 100 * num_envs, True))
         for _ in range(5):  # warm-up
             algo.gradient_step(algo.buffer.sample())
