@@ -34,7 +34,7 @@ from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
-from marl_uav.core.config import ScenarioConfig, make_scenario
+from marl_uav.core.config import ScenarioConfig, conf_dir, make_scenario
 from marl_uav.training.config import register_configs, resolve_device
 
 GIF = "episode.gif"
@@ -260,7 +260,8 @@ register_configs()
 ConfigStore.instance().store(name="base_evaluate", node=EvaluateConfig)
 
 
-@hydra.main(config_path="../conf", config_name="evaluate", version_base="1.3")
+# An absolute path: the console script imports this module instead of running it as a file.
+@hydra.main(config_path=str(conf_dir()), config_name="evaluate", version_base="1.3")
 def main(cfg: DictConfig) -> float:
     hydra_cfg = HydraConfig.get()
     result = run_evaluation(cfg, Path(hydra_cfg.runtime.output_dir), hydra_cfg.overrides.task)

@@ -16,12 +16,14 @@ import hydra
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
 
+from marl_uav.core.config import conf_dir
 from marl_uav.training.config import register_configs
 
 register_configs()
 
 
-@hydra.main(config_path="../conf", config_name="config", version_base="1.3")
+# An absolute path: the console script imports this module instead of running it as a file.
+@hydra.main(config_path=str(conf_dir()), config_name="config", version_base="1.3")
 def main(cfg: DictConfig) -> float:
     from marl_uav.training.trainer import train
 

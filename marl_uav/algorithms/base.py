@@ -12,8 +12,8 @@ import copy
 import math
 from abc import ABC, abstractmethod
 from collections import defaultdict
-from dataclasses import dataclass
 from collections.abc import Callable
+from dataclasses import dataclass
 from typing import Any, ClassVar
 
 import torch
@@ -178,10 +178,12 @@ class OffPolicyAlgorithm(Algorithm):
         n = int(self._owed_updates)
         self._owed_updates -= n
         sums: dict[str, float] = defaultdict(float)
+        counts: dict[str, int] = defaultdict(int)
         for _ in range(n):
             for k, v in self.gradient_step(self.buffer.sample()).items():
                 sums[k] += v
-        return {k: v / n for k, v in sums.items()} if n else {}
+                counts[k] += 1  # per key: e.g. TD3's actor loss exists on delayed steps only
+        return {k: v / counts[k] for k, v in sums.items()}
 
     def gradient_step(self, sample: TensorDictBase) -> dict[str, float]:
         """One optimiser step on a sampled batch; returns the losses as floats."""
@@ -210,7 +212,7 @@ class OffPolicyAlgorithm(Algorithm):
         metrics = {k: float(v.detach()) for k, v in losses.items()}
         metrics["grad_norm"] = float(grad_norm)
         for key in ("alpha", "entropy"):
-            if key in out.keys():
+            if key in out.keys():  # noqa: SIM118  (TensorDict has no `in`)
                 metrics[key] = float(out[key])
         return metrics
 

@@ -224,7 +224,6 @@ def validate_config(cfg: DictConfig | dict[str, Any]) -> Settings:
 
 def register_configs() -> None:
     """Register the schemas in Hydra's ConfigStore (the yaml files name them as defaults)."""
-    from marl_uav.algorithms import get_algorithm, registered_algorithms
 
     cs = ConfigStore.instance()
     cs.store(name="base_config", node=TrainConfig)
@@ -233,5 +232,6 @@ def register_configs() -> None:
     cs.store(group="model", name="base_model", node=ModelConfig)
     cs.store(group="trainer", name="base_trainer", node=TrainerConfig)
     cs.store(group="logger", name="base_logger", node=LoggerConfig)
-    for name in registered_algorithms():
-        cs.store(group="algorithm", name=f"{name}_schema", node=get_algorithm(name).config_class)
+    # The algorithm schemas are stored by ``register_algorithm``; importing the package
+    # registers the built-in ones.
+    import marl_uav.algorithms  # noqa: F401

@@ -28,7 +28,7 @@ ACTION_DIM = 2
 
 
 class WindowEncoder(nn.Module):
-    """``TLAEncoder`` on the ``CatFrames`` layout: ``(..., U, n * D)`` plus ``step_count (..., 1)``."""
+    """``TLAEncoder`` on the ``CatFrames`` layout ``(..., U, n * D)`` and ``step_count``."""
 
     def __init__(self, encoder: TLAEncoder) -> None:
         super().__init__()
@@ -97,7 +97,9 @@ def build_networks(
         device: parameter device.
     """
     keys = observation_keys(model)
-    shared = model.shared_encoder and model.encoder == "tla"
+    # A centralised critic reads the state, not the embedding: nothing would train a shared
+    # encoder, so each network keeps its own.
+    shared = model.shared_encoder and model.encoder == "tla" and not model.centralised_critic
     encoder_module = None
     if shared:
         encoder = make_encoder(model, scenario)

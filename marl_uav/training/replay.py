@@ -152,7 +152,7 @@ class WindowReplayBuffer:
     def sample(self) -> TensorDictBase:
         """A ``(batch_size,)`` batch of transitions with ``obs_window`` rebuilt."""
         frames = self.buffer.sample()
-        frames = frames.exclude("index") if "index" in frames.keys() else frames
+        frames = frames.exclude("index") if "index" in frames.keys() else frames  # noqa: SIM118
         return assemble_windows(frames, self.window)
 
     def bytes_per_frame(self) -> float:

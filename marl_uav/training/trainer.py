@@ -94,7 +94,7 @@ def evaluate_policy(
 
 def _seed_everything(seed: int) -> None:
     random.seed(seed)
-    np.random.seed(seed)
+    np.random.seed(seed)  # noqa: NPY002  user code (and old libraries) may use the global RNG
     torch.manual_seed(seed)
 
 
@@ -188,7 +188,8 @@ def train(cfg: DictConfig | dict[str, Any], run_dir: str | Path) -> dict[str, fl
         algo.policy,
         frames_per_batch=t_cfg.frames_per_batch,
         total_frames=t_cfg.total_frames - frames,
-        init_random_frames=max(0, t_cfg.init_random_frames - frames),
+        # Random warm-up frames carry no log-probs: on-policy learners start from their policy.
+        init_random_frames=0 if algo.on_policy else max(0, t_cfg.init_random_frames - frames),
         exploration_type=ExplorationType.RANDOM,
         device=settings.device,
         auto_register_policy_transforms=False,  # the env already has every transform it needs
