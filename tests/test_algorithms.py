@@ -205,7 +205,7 @@ def test_tqc_rejects_dropping_every_quantile():
 # --------------------------------------------------------------------------- PPO
 def test_ppo_updates_on_whole_on_policy_batches_with_gae(tmp_path, monkeypatch):
     """Each update gets exactly one fresh batch, whose log-probs are the current policy's;
-    the loss sees GAE's advantages; the trainer's random frames are skipped."""
+    the loss sees GAE's advantages; the trainer's random warm-up frames are skipped."""
     updates, first_minibatches = [], []
     original_update, original_step = PPO.update, PPO.gradient_step
 
@@ -234,14 +234,12 @@ def test_ppo_updates_on_whole_on_policy_batches_with_gae(tmp_path, monkeypatch):
     monkeypatch.setattr(PPO, "gradient_step", spy_step)
     overrides = [*TINY, "algorithm=ppo", "algorithm.ppo_epochs=2"]
     overrides += ["algorithm.minibatch_size=64", "trainer.eval_every_frames=800"]
-    with pytest.warns(UserWarning, match="init_random_frames"):
-        train(compose(overrides), tmp_path)  # tiny: the first 200 frames are random
+    train(compose(overrides), tmp_path)  # on-policy: the trainer skips the random warm-up
 
-    assert len(first_minibatches) == 3
+    assert len(first_minibatches) == 4
     assert [u["frames"] for u in updates] == [200, 200, 200, 200]  # frames_per_batch
-    assert [u["on_policy"] for u in updates] == [False, True, True, True]
-    assert updates[0]["metrics"] == {} and updates[0]["steps"] == 0
-    for u in updates[1:]:
+    assert all(u["on_policy"] for u in updates)
+    for u in updates:
         assert u["log_prob_error"] < 1e-3
         assert u["steps"] == 2 * math.ceil(200 / 64)  # epochs x minibatches
         assert math.isfinite(u["metrics"]["loss_objective"])
@@ -251,7 +249,7 @@ def test_ppo_updates_on_whole_on_policy_batches_with_gae(tmp_path, monkeypatch):
         assert advantage.shape == (64, 2, 1)
         assert advantage.std() > 0 and minibatch.get(VALUE_TARGET).std() > 0
     state = torch.load(tmp_path / "checkpoints" / "last.pt", weights_only=False)["algorithm"]
-    assert state["skipped_frames"] == 200
+    assert state["skipped_frames"] == 0  # nothing random reached PPO
 
 
 def test_ppo_advantage_is_gae_of_the_per_agent_rewards():

@@ -1,7 +1,7 @@
 # PPO (clipped, with GAE): on-policy; parameters shared by all UAVs. A paper baseline (MLP
 # model). With model=tla, model.shared_encoder=true gives the policy and the value one TLA
-# trunk trained by the whole loss, false an encoder each. The trainer's
-# init_random_frames are skipped (not on-policy): pass trainer.init_random_frames=0.
+# trunk trained by the whole loss, false an encoder each. The trainer skips its random
+# warm-up frames for on-policy algorithms.
 defaults:
   - ppo_schema
   - /model@_global_.model: mlp
