@@ -216,13 +216,29 @@ class OffPolicyAlgorithm(Algorithm):
                 metrics[key] = float(out[key])
         return metrics
 
-    def _shared_encoder_losses(self, sample: TensorDictBase):
+    def _loss_view(self, td: TensorDictBase) -> TensorDictBase:
+        """The layout the loss wants (identity; TQC takes a per-agent view)."""
+        return td
+
+    def _shared_encoder_views(
+        self, sample: TensorDictBase
+    ) -> tuple[TensorDictBase, TensorDictBase]:
+        """Encode once: the critic's view with gradients, the actor's detached (SAC-AE / DrQ).
+
+        The next observations go through the Polyak-averaged target encoder.
+        """
         with torch.no_grad():
             self.target_encoder(sample.get("next"))
         self.nets.encoder(sample)
-        actor_view = sample.clone(False)
-        actor_view.set(EMBEDDING, sample.get(EMBEDDING).detach())
-        critic_out = self.loss(sample)
+        critic_view = self._loss_view(sample)
+        actor_view = critic_view.clone(False)
+        actor_view.set(EMBEDDING, critic_view.get(EMBEDDING).detach())
+        return critic_view, actor_view
+
+    def _shared_encoder_losses(self, sample: TensorDictBase):
+        # Generic: the whole loss on each view, each view's own terms kept.
+        critic_view, actor_view = self._shared_encoder_views(sample)
+        critic_out = self.loss(critic_view)
         actor_out = self.loss(actor_view)
         losses = {k: critic_out[k] for k in self.critic_loss_keys}
         losses.update({k: actor_out[k] for k in self.actor_loss_keys})

@@ -46,23 +46,21 @@ class SACAlgorithm(OffPolicyAlgorithm):
         )
 
     def _shared_encoder_losses(self, sample):
-        # SACLoss exposes its parts, so the critic and actor losses each run once.
-        import torch
+        return soft_actor_critic_losses(self.loss, *self._shared_encoder_views(sample))
 
-        with torch.no_grad():
-            self.target_encoder(sample.get("next"))
-        self.nets.encoder(sample)
-        actor_view = sample.clone(False)
-        actor_view.set(("uav", "embedding"), sample.get(("uav", "embedding")).detach())
-        loss_q, _ = self.loss.qvalue_v2_loss(sample)
-        loss_actor, meta = self.loss.actor_loss(actor_view)
-        loss_alpha = self.loss.alpha_loss(meta["log_prob"])
-        losses = {
-            "loss_qvalue": loss_q.mean(),
-            "loss_actor": loss_actor.mean(),
-            "loss_alpha": loss_alpha.mean(),
-        }
-        return losses, {"alpha": self.loss._alpha, "entropy": -meta["log_prob"].mean()}
+
+def soft_actor_critic_losses(loss, critic_view, actor_view):
+    """SAC-family losses from their parts, each computed once: the Q loss on the critic's
+    view, the actor and entropy losses on the actor's detached view."""
+    loss_q, _ = loss.qvalue_v2_loss(critic_view)
+    loss_actor, meta = loss.actor_loss(actor_view)
+    loss_alpha = loss.alpha_loss(meta["log_prob"])
+    losses = {
+        "loss_qvalue": loss_q.mean(),
+        "loss_actor": loss_actor.mean(),
+        "loss_alpha": loss_alpha.mean(),
+    }
+    return losses, {"alpha": loss._alpha, "entropy": -meta["log_prob"].mean()}
 
 
 @register_algorithm("sac", SACConfig)

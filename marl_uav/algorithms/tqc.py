@@ -19,15 +19,15 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-import torch
 from tensordict import NestedKey, TensorDict, TensorDictBase
 from tensordict.nn import ProbabilisticTensorDictSequential, TensorDictModuleBase
 from torchrl.objectives import LossModule, TQCLoss
 
 from marl_uav.algorithms.base import OffPolicyAlgorithm, OffPolicyConfig
 from marl_uav.algorithms.registry import register_algorithm
+from marl_uav.algorithms.sac import soft_actor_critic_losses
 from marl_uav.training.config import _positive
-from marl_uav.training.modules import ACTION_DIM, EMBEDDING, Networks
+from marl_uav.training.modules import ACTION_DIM, Networks
 
 GROUP = "uav"
 
@@ -133,23 +133,12 @@ class TQC(OffPolicyAlgorithm):
 
     def gradient_step(self, sample: TensorDictBase) -> dict[str, float]:
         if self.nets.encoder is None:
-            sample = agent_batched(sample.to(self.device), self.scenario.n_uav)
+            sample = self._loss_view(sample.to(self.device))
         # With a shared encoder the view is taken after encoding (_shared_encoder_losses).
         return super().gradient_step(sample)
 
+    def _loss_view(self, td: TensorDictBase) -> TensorDictBase:
+        return agent_batched(td, self.scenario.n_uav)
+
     def _shared_encoder_losses(self, sample: TensorDictBase):
-        with torch.no_grad():
-            self.target_encoder(sample.get("next"))
-        self.nets.encoder(sample)
-        critic_view = agent_batched(sample, self.scenario.n_uav)
-        actor_view = critic_view.clone(False)
-        actor_view.set(EMBEDDING, critic_view.get(EMBEDDING).detach())
-        loss_q, _ = self.loss.qvalue_v2_loss(critic_view)
-        loss_actor, meta = self.loss.actor_loss(actor_view)
-        loss_alpha = self.loss.alpha_loss(meta["log_prob"])
-        losses = {
-            "loss_qvalue": loss_q.mean(),
-            "loss_actor": loss_actor.mean(),
-            "loss_alpha": loss_alpha.mean(),
-        }
-        return losses, {"alpha": self.loss._alpha, "entropy": -meta["log_prob"].mean()}
+        return soft_actor_critic_losses(self.loss, *self._shared_encoder_views(sample))
