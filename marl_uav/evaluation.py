@@ -158,7 +158,8 @@ def summarize(stats: EpisodeStats) -> dict[str, float]:
     """Reduce ``EpisodeStats`` to scalar metrics (means over episodes, plus some stds).
 
     Keys: ``time_avg_aoi``, ``energy_kj``, ``q_fraction``, ``coverage``, ``return_mean``,
-    ``return_uav_{j}``, ``collision_rate``, ``out_of_bounds_rate``, ``episodes``, and
+    ``return_uav_{j}``, ``energy_kj_uav_{j}``, ``coverage_uav_{j}``, ``collision_rate``,
+    ``out_of_bounds_rate``, ``episodes``, and
     ``*_std`` (standard deviation across episodes; 0 for one episode) of
     ``time_avg_aoi``, ``energy_kj``, ``coverage`` and ``return_mean``.
     """
@@ -180,6 +181,9 @@ def summarize(stats: EpisodeStats) -> dict[str, float]:
         "return_mean_std": std(returns.mean(1)),
     }
     out.update({f"return_uav_{j}": float(returns[:, j].mean()) for j in range(u)})
+    # Per agent: each UAV's energy (kJ per episode) and share of SN-slots it served.
+    out.update({f"energy_kj_uav_{j}": float(stats.energy[:, j].mean()) / 1e3 for j in range(u)})
+    out.update({f"coverage_uav_{j}": float(stats.coverage[:, j].mean()) for j in range(u)})
     out["collision_rate"] = float(stats.collisions.sum()) / (k * steps * u)
     out["out_of_bounds_rate"] = float(stats.out_of_bounds.sum()) / (k * steps * u)
     out["episodes"] = k

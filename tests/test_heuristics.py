@@ -210,3 +210,13 @@ def test_heuristic_algorithms_evaluate_like_their_names(name: str) -> None:
 def test_evaluate_rejects_what_is_not_a_policy() -> None:
     with pytest.raises(TypeError, match="heuristic name, an algorithm or a callable"):
         evaluate(3.5, "small", episodes=1, max_steps=1)
+
+
+def test_per_agent_energy_and_coverage_add_up_to_the_fleet_totals():
+    from marl_uav.evaluation import evaluate
+
+    out = evaluate("greedy", scenario="small", episodes=3, seed=1)
+    n = 2
+    assert sum(out[f"energy_kj_uav_{j}"] for j in range(n)) == pytest.approx(out["energy_kj"])
+    assert sum(out[f"coverage_uav_{j}"] for j in range(n)) == pytest.approx(out["coverage"])
+    assert all(out[f"coverage_uav_{j}"] > 0 for j in range(n))

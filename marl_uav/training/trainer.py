@@ -295,7 +295,7 @@ def _row(
     wall: float,
 ) -> dict[str, float]:
     keys = ["time_avg_aoi", "energy_kj", "q_fraction", "coverage", "return_mean"]
-    keys += [f"return_uav_{j}" for j in range(n_uav)]
+    keys += [f"{m}_uav_{j}" for m in ("return", "energy_kj", "coverage") for j in range(n_uav)]
     row: dict[str, float] = {"frames": float(frames), "agent_transitions": float(frames * n_uav)}
     row.update({k: float(evaluation[k]) for k in keys})
     row["time_avg_aoi_std"] = float(evaluation["time_avg_aoi_std"])
