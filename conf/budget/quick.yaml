@@ -1,0 +1,29 @@
+# @package _global_
+# A quick budget: a whole sweep (paper_figs: 15 training jobs and 9 heuristic ones, 2 at
+# a time; ablations: 15 SAC-TLA jobs) in well under an hour on a 2-core CPU machine. A job
+# stops at total_frames or after max_wall_seconds of training, whichever comes first:
+# MLP learners (SAC, TD3, PPO) reach the frames in 1-4 minutes, SAC-TLA and TQC hit the
+# cap (TQC with only a few thousand frames). Enough to check the pipeline and see the
+# curves start to separate, not to converge: use budget=full for the paper's numbers.
+trainer:
+  # env steps of all environments together (20 batches, 320 episodes of 100 slots)
+  total_frames: 32000
+  # env steps collected between updates (16 envs x 100 slots: one episode each)
+  frames_per_batch: 1600
+  # env steps of uniform random actions first (one batch; PPO skips it)
+  init_random_frames: 1600
+  # a metrics.csv row every this many frames (10 points per curve)
+  eval_every_frames: 3200
+  # episodes per deterministic evaluation (run side by side, so cheap)
+  eval_episodes: 8
+  # seed of the evaluation episodes (the same for every method and seed)
+  eval_seed: 12345
+  # checkpoint cadence (one at the end anyway)
+  checkpoint_every_frames: 16000
+  # hard cap on training wall time per job, in seconds (start-up and the last
+  # evaluation come on top: about 20 s)
+  max_wall_seconds: 420
+  # no tqdm bar: two jobs would garble each other's
+  progress: false
+  # no GIF
+  gif: false
