@@ -88,6 +88,8 @@ _COLORS = {
     "sac_tla_no_attention": "tab:pink",
 }
 RUN_FILES = ("metrics.csv", "evaluation.json")
+# behind the value printed on a bar, so it reads on hatching too
+_LABEL_BOX = {"facecolor": "white", "alpha": 0.75, "linewidth": 0, "pad": 1.0}
 _SKIP_DIRS = {"checkpoints", "logs", "figures"}
 
 
@@ -348,6 +350,7 @@ def plot_learning_curves(
     ax: Axes | None = None,
     flat: Sequence[str] = (),
     notes: list[str] | None = None,
+    legend_outside: bool = True,
 ) -> Axes:
     """Mean (line) and std over seeds (shaded) of ``metric`` against frames per method.
 
@@ -358,6 +361,7 @@ def plot_learning_curves(
         ax: axes to draw on (default: a new figure's).
         flat: methods drawn as horizontal lines at their mean (heuristics: no training).
         notes: where notes on missing methods go.
+        legend_outside: the legend beside the axes (else inside, where it fits best).
     """
     notes = notes if notes is not None else []
     if ax is None:
@@ -393,8 +397,10 @@ def plot_learning_curves(
     ax.set_xlabel("training frames (env steps of all envs)")
     ax.set_ylabel(AXIS_LABELS.get(metric, metric))
     ax.grid(alpha=0.3)
-    if ax.lines:  # beside the axes: the curves and the heuristics' lines fill them
+    if ax.lines and legend_outside:  # the curves and the heuristics' lines fill the axes
         ax.legend(fontsize="small", loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    elif ax.lines:
+        ax.legend(fontsize="small", loc="best")
     return ax
 
 
@@ -423,7 +429,7 @@ def plot_bars(
     for bar, method in zip(bars, present, strict=True):
         if method.removesuffix(SINGLE_BF) in HEURISTICS:
             bar.set_hatch("//")
-    ax.bar_label(bars, fmt="%.3g", fontsize="x-small", label_type="center")
+    ax.bar_label(bars, fmt="%.3g", fontsize="x-small", label_type="center", bbox=_LABEL_BOX)
     ax.set_xticks(range(len(present)), [label(m) for m in present], rotation=30, ha="right")
     ax.set_ylabel(AXIS_LABELS.get(metric, metric))
     ax.grid(axis="y", alpha=0.3)
@@ -438,13 +444,15 @@ def plot_grouped_bars(
         ax = _new_axes()[1][0]
     rows = summary.set_index("algorithm")
     x = np.arange(len(bases))
+    top = 0.0
     for offset, suffix, hatch, name in (
         (-0.2, "", None, "coherent"),
         (0.2, SINGLE_BF, "xx", "single"),
     ):
         means = [rows.loc[b + suffix, metric] for b in bases]
         errors = [rows.loc[b + suffix, f"{metric}_std"] for b in bases]
-        ax.bar(
+        top = max([top, *(np.add(means, errors))])
+        bars = ax.bar(
             x + offset,
             means,
             width=0.4,
@@ -456,10 +464,13 @@ def plot_grouped_bars(
             linewidth=0.6,
             label=name,
         )
+        ax.bar_label(bars, fmt="%.3g", fontsize="x-small", label_type="center", bbox=_LABEL_BOX)
     ax.set_xticks(x, [label(b) for b in bases])
     ax.set_ylabel(AXIS_LABELS.get(metric, metric))
+    if np.isfinite(top) and top > 0:
+        ax.set_ylim(0, 1.25 * top)  # room for the legend above the bars
     ax.grid(axis="y", alpha=0.3)
-    ax.legend(fontsize="small")
+    ax.legend(fontsize="small", ncol=2, loc="upper center")
     return ax
 
 
@@ -533,7 +544,7 @@ def make_figures(
         if missing:
             _note(notes, f"ablations.png: no runs of {', '.join(missing)} (skipped)")
         fig, axes = _new_axes(3, width=4.8)
-        plot_learning_curves(groups, ablations, ax=axes[0])
+        plot_learning_curves(groups, ablations, ax=axes[0], legend_outside=False)
         for ax, metric in zip(axes[1:], ("time_avg_aoi", "energy_kj"), strict=True):
             plot_bars(summary, ablations, metric, ax)
         fig.suptitle("SAC-TLA ablations (mean, spread: std over seeds)")
@@ -569,7 +580,9 @@ def per_agent_columns(metrics: pd.DataFrame, prefix: str) -> list[str]:
 
 def plot_per_agent(run: Run, prefix: str, ax: Axes | None = None) -> Axes:
     """``<prefix>_uav_j`` against frames, one line per agent; the fleet-wide ``prefix``
-    column (dashed) where there is no per-agent one (AoI and Q are fleet-wide)."""
+    column where there is no per-agent one (AoI and Q are fleet-wide), and the agents'
+    mean return (dashed) beside the agents' returns. Energy and coverage of the fleet are
+    sums over the UAVs, so they are left out where the per-UAV lines are drawn."""
     if ax is None:
         ax = _new_axes()[1][0]
     columns = per_agent_columns(run.metrics, prefix)
@@ -578,12 +591,17 @@ def plot_per_agent(run: Run, prefix: str, ax: Axes | None = None) -> Axes:
     for col in columns:
         ax.plot(x, run.metrics[col], marker=marker, label=col.removeprefix(f"{prefix}_"))
     fleet = prefix if prefix in run.metrics else f"{prefix}_mean"
-    if fleet in run.metrics:
+    if fleet in run.metrics and (not columns or fleet == "return_mean"):
         style = {"color": "black", "linestyle": "--"} if columns else {}
-        name = {"return_mean": "mean of agents", "energy_kj": "all UAVs"}.get(fleet, "fleet")
+        name = "mean of agents" if fleet == "return_mean" else "fleet"
         ax.plot(x, run.metrics[fleet], marker=marker, label=name, **style)
     ax.set_xlabel("training frames")
-    ax.set_ylabel(AXIS_LABELS.get(prefix, prefix))
+    ylabel = AXIS_LABELS.get(prefix, prefix)
+    if columns and prefix in ("energy_kj", "coverage"):
+        ylabel = {"energy_kj": "energy per UAV and episode (kJ)", "coverage": "coverage per UAV"}[
+            prefix
+        ]
+    ax.set_ylabel(ylabel)
     ax.grid(alpha=0.3)
     if ax.lines:
         ax.legend(fontsize="small", loc="best")

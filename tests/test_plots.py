@@ -254,8 +254,9 @@ def test_per_agent_helpers(sweep):
     ]
     assert plots.per_agent_columns(run.metrics, "coverage") == []
     fig = plots.plot_training_overview(run)
-    # one line per agent and the agents' mean; AoI and Q are fleet-wide: one line
-    assert [len(ax.lines) for ax in fig.axes] == [3, 1, 1, 3, 1]
+    # returns: one line per agent and their mean; AoI and Q are fleet-wide: one line;
+    # energy per UAV (the fleet's is their sum); coverage: no per-UAV columns, the fleet's
+    assert [len(ax.lines) for ax in fig.axes] == [3, 1, 1, 2, 1]
 
 
 # --- The sweep configs -----------------------------------------------------------------
@@ -263,7 +264,7 @@ def test_per_agent_helpers(sweep):
 
 def _declared(group: str) -> bool:
     """Whether conf/config.yaml's defaults list has ``group`` (then no ``+`` is needed)."""
-    defaults = OmegaConf.load(CONF / "config.yaml").defaults
+    defaults = yaml.safe_load((CONF / "config.yaml").read_text())["defaults"]
     names = [next(iter(d)) if isinstance(d, dict) else str(d) for d in defaults]
     return any(n.removeprefix("optional ").strip() == group for n in names)
 
