@@ -7,7 +7,11 @@ defaults:
   - env: default
   - trainer: default
   - logger: csv
+  # a training budget: budget=quick|full (conf/budget); none: the trainer group's values
+  - optional budget: null
   - _self_
+  # an experiment: a sweep grid with its launcher, experiment=paper_figs|ablations
+  - optional experiment: null
 
 # seed of torch, numpy, python and the environments
 seed: 0

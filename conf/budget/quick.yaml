@@ -27,3 +27,5 @@ trainer:
   progress: false
   # no GIF
   gif: false
+  # one intra-op thread per job: two jobs share the 2 cores
+  num_threads: 1

@@ -22,3 +22,5 @@ max_wall_seconds: null
 progress: true
 # write a GIF of one evaluation episode at the end
 gif: false
+# intra-op torch threads (null: torch's default, all cores)
+num_threads: null

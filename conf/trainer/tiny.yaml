@@ -23,3 +23,5 @@ max_wall_seconds: null
 progress: false
 # GIF at the end
 gif: false
+# intra-op torch threads (null: torch's default, all cores)
+num_threads: null

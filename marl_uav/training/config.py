@@ -93,6 +93,7 @@ class TrainerConfig:
     max_wall_seconds: float | None = None
     progress: bool = True
     gif: bool = False
+    num_threads: int | None = None
 
     def __post_init__(self) -> None:
         for key in ("total_frames", "frames_per_batch", "eval_every_frames", "eval_episodes"):
@@ -101,6 +102,8 @@ class TrainerConfig:
         _positive("trainer", "checkpoint_every_frames", self.checkpoint_every_frames)
         if self.max_wall_seconds is not None:
             _positive("trainer", "max_wall_seconds", self.max_wall_seconds)
+        if self.num_threads is not None:
+            _positive("trainer", "num_threads", self.num_threads)
 
 
 @dataclass

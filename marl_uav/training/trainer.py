@@ -154,6 +154,8 @@ def train(cfg: DictConfig | dict[str, Any], run_dir: str | Path) -> dict[str, fl
         )
     (run_dir / SAVED_CONFIG).write_text(OmegaConf.to_yaml(cfg))
     t_cfg, scenario = settings.trainer, settings.scenario
+    if t_cfg.num_threads is not None:  # e.g. 1 per job when sweeps run jobs side by side
+        torch.set_num_threads(t_cfg.num_threads)
     _seed_everything(settings.seed)
     warnings.filterwarnings("ignore", message=".*PettingZoo in TorchRL is tested.*")
 
