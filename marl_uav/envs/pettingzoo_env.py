@@ -110,13 +110,14 @@ class UAVForwardingEnv(ParallelEnv):
         extra = sorted(set(actions) - set(self.agents))
         if extra:
             raise KeyError(f"actions given for unknown agent(s) {extra}; agents: {self.agents}")
-        try:
-            joint = np.stack([np.asarray(actions[a], dtype=np.float32) for a in self.agents])
-        except ValueError as err:
-            raise ValueError(f"every action must have shape (2,): {err}") from None
-        if joint.shape != (self.config.n_uav, 2):
-            raise ValueError(f"every action must have shape (2,), got joint shape {joint.shape}")
-        result = self.sim.step(torch.from_numpy(joint).unsqueeze(0))
+        joint = np.empty((1, self.config.n_uav, 2), dtype=np.float32)
+        for j, agent in enumerate(self.agents):
+            action = actions[agent]
+            if np.shape(action) != (2,):
+                raise ValueError(f"action of {agent} must have shape (2,), got {np.shape(action)}")
+            joint[0, j] = action
+        with torch.no_grad():  # no autograd bookkeeping on the hot path
+            result = self.sim.step(torch.from_numpy(joint))
         self._trail.append(self.sim.uav_pos[0].numpy().copy())
 
         infos = self._infos(result.info_matrix()[0].numpy())
