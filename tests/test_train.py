@@ -224,3 +224,25 @@ def test_a_fresh_run_refuses_an_occupied_run_directory(tmp_path):
     train(compose([*TINY, "algorithm=static"]), tmp_path)
     with pytest.raises(FileExistsError, match="resume=true"):
         train(compose([*TINY, "algorithm=static"]), tmp_path)
+
+
+def test_reward_scale_scales_the_loss_rewards_only():
+    settings = validate_config(compose([*TINY, "algorithm.reward_scale=0.1"]))
+    env = make_train_env(settings)
+    algo = build_algorithm(settings, env)
+    collector = Collector(
+        env,
+        algo.policy,
+        frames_per_batch=40,
+        total_frames=40,
+        auto_register_policy_transforms=False,
+    )
+    for batch in collector:
+        algo.buffer.extend(batch)
+    collector.shutdown()
+    sample = algo.buffer.sample()
+    raw = sample.get(("next", "uav", "reward")).clone()
+    scaled = algo._scaled(sample).get(("next", "uav", "reward"))
+    torch.testing.assert_close(scaled, 0.1 * raw)
+    with pytest.raises(ValueError, match="reward_scale"):
+        validate_config(compose([*TINY, "algorithm.reward_scale=-1"]))

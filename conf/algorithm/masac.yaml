@@ -24,6 +24,8 @@ algorithm:
   utd_ratio: 0.05
   # Polyak factor of the target networks
   tau: 0.005
+  # rewards are multiplied by this in the loss (value scale); metrics keep the env's
+  reward_scale: 1.0
   # initial entropy coefficient (tuned automatically)
   alpha_init: 1.0
   # target entropy per agent; null: -action_dim

@@ -21,6 +21,8 @@ buffer_size: 200000
 utd_ratio: 0.05
 # Polyak factor of the target networks
 tau: 0.005
+# rewards are multiplied by this in the loss (value scale); metrics keep the env's
+reward_scale: 1.0
 # std of the Gaussian exploration noise on collected actions (actions in [-1, 1])
 exploration_sigma: 0.1
 # std of the target policy smoothing noise

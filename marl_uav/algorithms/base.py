@@ -98,12 +98,15 @@ class OffPolicyConfig(AlgorithmConfig):
     utd_ratio: float = 0.05
     # Polyak factor of the target networks
     tau: float = 0.005
+    # rewards are multiplied by this in the loss (value scale); metrics keep the env's
+    reward_scale: float = 1.0
 
     def __post_init__(self) -> None:
         super().__post_init__()
         _positive("algorithm", "batch_size", self.batch_size)
         _positive("algorithm", "buffer_size", self.buffer_size)
         _positive("algorithm", "utd_ratio", self.utd_ratio)
+        _positive("algorithm", "reward_scale", self.reward_scale)
         if not 0.0 < self.tau <= 1.0:
             raise ValueError(f"algorithm.tau must be in (0, 1], got {self.tau!r}")
 
@@ -180,10 +183,17 @@ class OffPolicyAlgorithm(Algorithm):
         sums: dict[str, float] = defaultdict(float)
         counts: dict[str, int] = defaultdict(int)
         for _ in range(n):
-            for k, v in self.gradient_step(self.buffer.sample()).items():
+            for k, v in self.gradient_step(self._scaled(self.buffer.sample())).items():
                 sums[k] += v
                 counts[k] += 1  # per key: e.g. TD3's actor loss exists on delayed steps only
         return {k: v / counts[k] for k, v in sums.items()}
+
+    def _scaled(self, sample: TensorDictBase) -> TensorDictBase:
+        """Rewards times ``algorithm.reward_scale`` for the loss (the logs keep the env's)."""
+        if self.cfg.reward_scale != 1.0:
+            key = ("next", "uav", "reward")
+            sample.set(key, sample.get(key) * self.cfg.reward_scale)
+        return sample
 
     def gradient_step(self, sample: TensorDictBase) -> dict[str, float]:
         """One optimiser step on a sampled batch; returns the losses as floats."""

@@ -16,7 +16,6 @@ Exploration adds Gaussian noise to the actor's action while collecting (TorchRL'
 from __future__ import annotations
 
 import math
-from collections import defaultdict
 from dataclasses import dataclass
 from typing import Any
 
@@ -117,23 +116,6 @@ class TD3(OffPolicyAlgorithm):
     @property
     def policy(self) -> TensorDictModule:
         return self._exploration_policy
-
-    def update(self, batch: TensorDictBase) -> dict[str, float]:
-        # As the base class, but each loss is averaged over the steps that computed it: the
-        # actor loss exists only on every ``policy_delay``-th step.
-        self.buffer.extend(batch)
-        if len(self.buffer) < self.cfg.batch_size:
-            return {}
-        self._owed_updates += batch.numel() * self.cfg.utd_ratio
-        n = int(self._owed_updates)
-        self._owed_updates -= n
-        sums: dict[str, float] = defaultdict(float)
-        counts: dict[str, int] = defaultdict(int)
-        for _ in range(n):
-            for k, v in self.gradient_step(self.buffer.sample()).items():
-                sums[k] += v
-                counts[k] += 1
-        return {k: sums[k] / counts[k] for k in sums}
 
     def gradient_step(self, sample: TensorDictBase) -> dict[str, float]:
         """A critic step; every ``policy_delay``-th step also an actor and target step."""
