@@ -78,6 +78,26 @@ def make_encoder(model: ModelConfig, scenario: ScenarioConfig) -> nn.Module:
     return WindowEncoder(tla)
 
 
+def uses_shared_encoder(model: ModelConfig) -> bool:
+    """One TLA encoder under actor and critic(s)? Not with a centralised critic: it reads the
+    state, not the embedding, so nothing would train a shared encoder."""
+    return model.shared_encoder and model.encoder == "tla" and not model.centralised_critic
+
+
+def tanh_normal_actor(module: TensorDictModule, action_spec: object) -> ProbabilisticActor:
+    """A ``TanhNormal`` policy on ``module``'s ``("uav", "loc" / "scale")``, with log-probs."""
+    return ProbabilisticActor(
+        module,
+        in_keys=[("uav", "loc"), ("uav", "scale")],
+        out_keys=[ACTION],
+        spec=action_spec,
+        distribution_class=TanhNormal,
+        distribution_kwargs={"low": -1.0, "high": 1.0},
+        return_log_prob=True,
+        log_prob_key=("uav", "action_log_prob"),
+    )
+
+
 def build_networks(
     model: ModelConfig,
     scenario: ScenarioConfig,
@@ -97,9 +117,7 @@ def build_networks(
         device: parameter device.
     """
     keys = observation_keys(model)
-    # A centralised critic reads the state, not the embedding: nothing would train a shared
-    # encoder, so each network keeps its own.
-    shared = model.shared_encoder and model.encoder == "tla" and not model.centralised_critic
+    shared = uses_shared_encoder(model)
     encoder_module = None
     if shared:
         encoder = make_encoder(model, scenario)
@@ -118,16 +136,7 @@ def build_networks(
         actor_td = TensorDictModule(
             head, in_keys=actor_keys, out_keys=[("uav", "loc"), ("uav", "scale")]
         )
-        actor = ProbabilisticActor(
-            actor_td,
-            in_keys=[("uav", "loc"), ("uav", "scale")],
-            out_keys=[ACTION],
-            spec=action_spec,
-            distribution_class=TanhNormal,
-            distribution_kwargs={"low": -1.0, "high": 1.0},
-            return_log_prob=True,
-            log_prob_key=("uav", "action_log_prob"),
-        )
+        actor = tanh_normal_actor(actor_td, action_spec)
     else:
         head = DeterministicHead(actor_encoder, model, detach=shared, out=out)
         actor_td = TensorDictModule(head, in_keys=actor_keys, out_keys=[("uav", "param")])
@@ -244,7 +253,7 @@ def build_actor_critic(
         device: parameter device.
     """
     keys = observation_keys(model)
-    shared = model.shared_encoder and model.encoder == "tla" and not model.centralised_critic
+    shared = uses_shared_encoder(model)
     encoder_module = None
     if shared:
         encoder = make_encoder(model, scenario)
@@ -271,16 +280,7 @@ def build_actor_critic(
         else:
             value_net = ValueNet(make_encoder(model, scenario), model)
             value = TensorDictModule(value_net, in_keys=keys, out_keys=[STATE_VALUE])
-    policy = ProbabilisticActor(
-        actor_module,
-        in_keys=[("uav", "loc"), ("uav", "scale")],
-        out_keys=[ACTION],
-        spec=action_spec,
-        distribution_class=TanhNormal,
-        distribution_kwargs={"low": -1.0, "high": 1.0},
-        return_log_prob=True,
-        log_prob_key=("uav", "action_log_prob"),
-    )
+    policy = tanh_normal_actor(actor_module, action_spec)
     policy.to(device)
     value.to(device)
     return ActorCritic(policy=policy, value=value, encoder=encoder_module, observation_keys=keys)
