@@ -42,6 +42,17 @@ def run_train(args: list[str], **kwargs) -> subprocess.Popen:
     )
 
 
+def collect_into_buffer(env, algo, frames: int) -> None:
+    """Collect ``frames`` env frames with the algorithm's policy into its replay buffer."""
+    collector = Collector(
+        env, algo.policy, frames_per_batch=frames, total_frames=frames,
+        auto_register_policy_transforms=False,
+    )  # fmt: skip
+    for batch in collector:
+        algo.buffer.extend(batch)
+    collector.shutdown()
+
+
 def test_hydra_entry_point_trains_sac_tla(tmp_path):
     proc = run_train([*TINY, f"hydra.run.dir={tmp_path}"])
     out, _ = proc.communicate(timeout=600)
@@ -179,16 +190,7 @@ def test_buffer_stores_single_frames_and_fits_the_memory_target():
     env = make_train_env(settings)
     algo = build_algorithm(settings, env)
     assert WINDOW not in algo.stored_keys() and OBS in algo.stored_keys()
-    collector = Collector(
-        env,
-        algo.policy,
-        frames_per_batch=40,
-        total_frames=40,
-        auto_register_policy_transforms=False,
-    )
-    for batch in collector:
-        algo.buffer.extend(batch)
-    collector.shutdown()
+    collect_into_buffer(env, algo, frames=40)
     per_agent_transition = algo.buffer.bytes_per_frame() / settings.scenario.n_uav
     assert per_agent_transition * 1_000_000 < 4 * 2**30
     # Single frames: about two observations (this one and the next) per agent transition.
@@ -230,16 +232,7 @@ def test_reward_scale_scales_the_loss_rewards_only():
     settings = validate_config(compose([*TINY, "algorithm.reward_scale=0.1"]))
     env = make_train_env(settings)
     algo = build_algorithm(settings, env)
-    collector = Collector(
-        env,
-        algo.policy,
-        frames_per_batch=40,
-        total_frames=40,
-        auto_register_policy_transforms=False,
-    )
-    for batch in collector:
-        algo.buffer.extend(batch)
-    collector.shutdown()
+    collect_into_buffer(env, algo, frames=40)
     sample = algo.buffer.sample()
     raw = sample.get(("next", "uav", "reward")).clone()
     scaled = algo._scaled(sample).get(("next", "uav", "reward"))
