@@ -19,7 +19,7 @@ from torchrl.collectors import Collector
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from marl_uav.training.config import validate_config
-from marl_uav.training.replay import OBS, WINDOW, WindowReplayBuffer
+from marl_uav.training.replay import OBS, WINDOW, WindowReplayBuffer, assemble_windows
 from marl_uav.training.trainer import build_algorithm, make_train_env, train
 
 TINY = ["scenario=small", "trainer=tiny", "device=cpu", "env.num_envs=4"]
@@ -183,6 +183,85 @@ def test_replay_windows_equal_the_collectors_catframes_windows():
     # Episode starts really are in the sample (windows with zero padding).
     assert (sample.get("step_count") < 3).any()
     assert sample.get(WINDOW).shape == (512, 2, 4 * settings.scenario.obs_dim)
+
+
+@pytest.mark.parametrize("window", [1, 3])
+def test_n_step_transitions_match_the_collected_trajectories(window):
+    n, gamma, envs, steps = 4, 0.9, 3, 30
+    settings = validate_config(
+        compose([*TINY, "scenario.episode_length=7", f"model.window={window}"])
+    )
+    env = make_train_env(settings, num_envs=envs)
+    env.set_seed(1)
+    algo = build_algorithm(settings, env)
+    keys = [*algo.stored_keys(), ("next", *WINDOW)]
+    buffer = WindowReplayBuffer(
+        10_000, num_envs=envs, window=window, batch_size=256, keys=keys, n_steps=n, gamma=gamma
+    )
+    collector = Collector(
+        env, algo.policy, frames_per_batch=envs * 10, total_frames=envs * steps,
+        auto_register_policy_transforms=False,
+    )  # fmt: skip
+    history = []
+    for batch in collector:
+        buffer.extend(batch)
+        history.append(batch)
+    collector.shutdown()
+    history = torch.cat(history, dim=1)  # (envs, steps), episodes of 7 across batches
+    index, _ = buffer.buffer.sampler.sample(buffer.buffer.storage, 256)
+    out = assemble_windows(buffer.buffer.storage[index], window, n, gamma)
+    rewards = history.get(("next", "uav", "reward"))
+    traj = history.get(("collector", "traj_ids"))
+    for b, flat in enumerate(index[:, window - 1].tolist()):
+        e, t = flat % envs, flat // envs
+        m = 1
+        while m < n and t + m < steps and traj[e, t + m] == traj[e, t]:
+            m += 1
+        expected = sum(gamma**k * rewards[e, t + k] for k in range(m))
+        torch.testing.assert_close(out.get(("next", "uav", "reward"))[b], expected)
+        assert (out.get("steps_to_next_obs")[b] == m).all()
+        last = history[e, t + m - 1]
+        # The next window is the one CatFrames wrote after the m-th step.
+        assert torch.equal(out.get(("next", *WINDOW))[b], last.get(("next", *WINDOW)))
+        assert torch.equal(out.get(("next", "step_count"))[b], last.get(("next", "step_count")))
+        assert torch.equal(out.get(WINDOW)[b], history[e, t].get(WINDOW))
+    # Every case occurs: full n-step returns and ones cut by the episode's end.
+    assert out.get("steps_to_next_obs").eq(n).any() and out.get("steps_to_next_obs").lt(n).any()
+
+
+def test_n_step_sac_trains_through_the_loss(tmp_path):
+    result = train(compose([*TINY, "algorithm=sac", "algorithm.n_steps=3"]), tmp_path)
+    rows = read_rows(tmp_path / "metrics.csv")
+    assert all(math.isfinite(float(r["loss_qvalue"])) for r in rows[1:])
+    assert math.isfinite(result["time_avg_aoi"])
+    with pytest.raises(ValueError, match="n_steps"):
+        validate_config(compose([*TINY, "algorithm.n_steps=0"]))
+
+
+@pytest.mark.parametrize("algorithm", ["sac", "tqc"])
+def test_n_step_targets_bootstrap_with_gamma_to_the_m(algorithm):
+    gamma = 0.5
+    overrides = [f"algorithm={algorithm}", "algorithm.n_steps=3", f"algorithm.gamma={gamma}"]
+    settings = validate_config(compose([*TINY, *overrides]))
+    env = make_train_env(settings)
+    algo = build_algorithm(settings, env)
+    collect_into_buffer(env, algo, frames=80)
+    sample = algo._loss_view(algo.buffer.sample())
+    target = algo.loss.compute_target if algorithm == "tqc" else algo.loss._compute_target_v2
+    m = sample.get("steps_to_next_obs")
+    one_step = sample.clone()
+    one_step.set("steps_to_next_obs", torch.ones_like(m))
+    torch.manual_seed(0)  # the same next actions in both targets
+    with_m = target(sample.clone())
+    torch.manual_seed(0)
+    with_1 = target(one_step)
+    if with_m.ndim == 2:  # SAC: (batch, agents); TQC: (batch, agents, atoms)
+        with_m, with_1 = with_m.unsqueeze(-1), with_1.unsqueeze(-1)
+    reward = sample.get(("next", "uav", "reward")).reshape(*with_m.shape[:2], 1)
+    m = m.reshape(*with_m.shape[:2], 1)
+    # r + gamma^m V' against r + gamma V': the same V'.
+    torch.testing.assert_close((with_m - reward) / gamma**m, (with_1 - reward) / gamma)
+    assert m.gt(1).any()
 
 
 def test_buffer_stores_single_frames_and_fits_the_memory_target():

@@ -21,6 +21,8 @@ utd_ratio: 0.05
 tau: 0.005
 # rewards are multiplied by this in the loss (value scale); metrics keep the env's
 reward_scale: 1.0
+# steps of each bootstrapped return (1: one-step TD; n-step returns are rebuilt at sampling)
+n_steps: 1
 # initial entropy coefficient (tuned automatically)
 alpha_init: 1.0
 # target entropy per agent; null: -action_dim

@@ -23,6 +23,8 @@ utd_ratio: 0.05
 tau: 0.005
 # rewards are multiplied by this in the loss (value scale); metrics keep the env's
 reward_scale: 1.0
+# steps of each bootstrapped return (1: one-step TD; n-step returns are rebuilt at sampling)
+n_steps: 1
 # std of the Gaussian exploration noise on collected actions (actions in [-1, 1])
 exploration_sigma: 0.1
 # std of the target policy smoothing noise

@@ -100,10 +100,13 @@ class OffPolicyConfig(AlgorithmConfig):
     tau: float = 0.005
     # rewards are multiplied by this in the loss (value scale); metrics keep the env's
     reward_scale: float = 1.0
+    # steps of each bootstrapped return (1: one-step TD; n: n-step, rebuilt at sampling)
+    n_steps: int = 1
 
     def __post_init__(self) -> None:
         super().__post_init__()
         _positive("algorithm", "batch_size", self.batch_size)
+        _positive("algorithm", "n_steps", self.n_steps)
         _positive("algorithm", "buffer_size", self.buffer_size)
         _positive("algorithm", "utd_ratio", self.utd_ratio)
         _positive("algorithm", "reward_scale", self.reward_scale)
@@ -146,6 +149,8 @@ class OffPolicyAlgorithm(Algorithm):
             batch_size=cfg.batch_size,
             keys=self.stored_keys(),
             device=device,
+            n_steps=cfg.n_steps,
+            gamma=cfg.gamma,
         )
         self.updates = 0
         self._owed_updates = 0.0

@@ -28,6 +28,7 @@ from marl_uav.algorithms.registry import register_algorithm
 from marl_uav.algorithms.sac import soft_actor_critic_losses
 from marl_uav.training.config import _positive
 from marl_uav.training.modules import ACTION_DIM, Networks
+from marl_uav.training.replay import STEPS_TO_NEXT
 
 GROUP = "uav"
 
@@ -76,7 +77,8 @@ def agent_batched(td: TensorDictBase, n_agents: int) -> TensorDict:
     shape = (*td.batch_size, n_agents)
     out = TensorDict(batch_size=shape, device=td.device)
     for key, value in td.items(include_nested=True, leaves_only=True):
-        if not _is_group_key(key):
+        # steps_to_next_obs is shaped like the group reward already (n-step returns).
+        if not _is_group_key(key) and key != STEPS_TO_NEXT:
             value = value.unsqueeze(td.ndim).expand(*shape, *value.shape[td.ndim :])
         out.set(key, value)
     return out

@@ -8,6 +8,11 @@ returns the ``(batch, n)`` indices of their windows; ``assemble_windows`` turns 
 into ``obs_window`` / ``("next", obs_window)`` exactly as ``CatFrames`` wrote them during
 collection (zeros before the episode start), using the collector's trajectory ids and the
 step counter to find episode starts.
+
+With ``n_steps > 1`` the sampler also returns the ``n - 1`` frames after each transition
+and ``assemble_windows`` turns it into an n-step transition (discounted reward sum up to
+the episode's end, the ``next`` entries of the last step, the next window ending there)
+with ``steps_to_next_obs``, which TorchRL's TD(0) estimator reads as ``gamma ** m``.
 """
 
 from __future__ import annotations
@@ -24,30 +29,36 @@ OBS = ("uav", "observation")
 WINDOW = ("uav", "obs_window")
 TRAJ = ("collector", "traj_ids")
 STEP = "step_count"
+STEPS_TO_NEXT = "steps_to_next_obs"
+REWARD = ("next", "uav", "reward")
 
 
 class WindowSampler(Sampler):
-    """Uniform transitions, returned as the ``(batch, window)`` storage indices of their windows.
+    """Uniform transitions, returned as ``(batch, window + n_steps - 1)`` storage indices:
+    the transition's window (the transition at position ``window - 1``) and the
+    ``n_steps - 1`` frames after it.
 
     Args:
-        window: frames per window ``n`` (the sampled transition is the last).
+        window: frames per window (the sampled transition is the last).
         num_envs: environments per collector batch (the stride between a frame and its
             predecessor in the time-major storage).
+        n_steps: steps per return (1: one-step transitions).
     """
 
-    def __init__(self, window: int, num_envs: int) -> None:
+    def __init__(self, window: int, num_envs: int, n_steps: int = 1) -> None:
         super().__init__()
         self.window = window
         self.num_envs = num_envs
+        self.n_steps = n_steps
 
     def sample(self, storage: Storage, batch_size: int) -> tuple[torch.Tensor, dict]:
         filled = len(storage)
         if filled == 0:
             raise RuntimeError("cannot sample from an empty replay buffer")
         last = torch.randint(0, filled, (batch_size,))
-        back = torch.arange(self.window - 1, -1, -1) * self.num_envs
+        offset = torch.arange(1 - self.window, self.n_steps) * self.num_envs
         # Wraps around the ring; frames from another trajectory are masked when assembled.
-        index = (last.unsqueeze(-1) - back) % filled
+        index = (last.unsqueeze(-1) + offset) % filled
         return index, {}
 
     def _empty(self) -> None:
@@ -78,29 +89,51 @@ def window_mask(step_count: torch.Tensor, window: int) -> torch.Tensor:
     return back <= step_count.to(back.dtype)
 
 
-def assemble_windows(frames: TensorDictBase, window: int) -> TensorDictBase:
-    """From ``(batch, window)`` frames to a ``(batch,)`` transition with both windows.
+def assemble_windows(
+    frames: TensorDictBase, window: int, n_steps: int = 1, gamma: float = 1.0
+) -> TensorDictBase:
+    """From ``(batch, window + n_steps - 1)`` frames to a ``(batch,)`` transition.
 
     Writes ``("uav", "obs_window")`` and ``("next", "uav", "obs_window")``, each
     ``(batch, n_agents, window * obs_dim)`` like ``CatFrames(dim=-1)``, padding with zeros.
+    With ``n_steps > 1``, the transition runs ``m = min(n_steps, steps to the episode's
+    end, frames stored)`` steps: ``("next", "uav", "reward")`` is
+    ``sum_k gamma^k r_{t+k}`` over them, every other ``next`` entry is the last step's,
+    and ``steps_to_next_obs`` (``(batch, n_agents, 1)``, like the reward) holds ``m``.
     """
-    last = frames[:, -1]
-    if window == 1:
-        out = last.clone(False)
-        out.set(WINDOW, last.get(OBS))
-        out.set(("next", *WINDOW), last.get(("next", *OBS)))
+    t = window - 1  # position of the sampled transition
+    cur = frames[:, t]
+    if window == 1 and n_steps == 1:
+        out = cur.clone(False)
+        out.set(WINDOW, cur.get(OBS))
+        out.set(("next", *WINDOW), cur.get(("next", *OBS)))
         return out
-    back = torch.arange(window - 1, -1, -1)
-    same_traj = frames.get(TRAJ) == last.get(TRAJ).unsqueeze(-1)
+    batch = frames.batch_size[0]
+    offset = torch.arange(-t, n_steps)
+    same_traj = frames.get(TRAJ) == cur.get(TRAJ).unsqueeze(-1)
     steps = frames.get(STEP).squeeze(-1)
-    consistent = steps == last.get(STEP).squeeze(-1).unsqueeze(-1) - back
-    valid = same_traj & consistent  # (batch, window)
-    obs = frames.get(OBS) * valid[..., None, None]  # (batch, window, agents, obs_dim)
-    obs = obs.transpose(1, 2)  # (batch, agents, window, obs_dim)
-    next_obs = last.get(("next", *OBS)).unsqueeze(-2)
-    next_window = torch.cat([obs[..., 1:, :], next_obs], dim=-2)
-    out = last.clone(False)
-    out.set(WINDOW, obs.flatten(-2))
+    consistent = steps == cur.get(STEP).squeeze(-1).unsqueeze(-1) + offset
+    valid = same_traj & consistent  # (batch, window + n_steps - 1)
+    out = cur.clone(False)
+    if n_steps > 1:
+        ahead = valid[:, t:].long().cumprod(-1)  # this episode's frames from t on
+        m = ahead.sum(-1)  # >= 1: the transition itself is always valid
+        rows = torch.arange(batch)
+        out.set("next", frames.get("next")[rows, t + m - 1])
+        discount = gamma ** torch.arange(n_steps, dtype=torch.float32) * ahead
+        reward = frames.get(REWARD)[:, t:]
+        out.set(REWARD, (reward * discount.view(batch, n_steps, 1, 1)).sum(1))
+        out.set(STEPS_TO_NEXT, m.view(batch, 1, 1).expand_as(out.get(REWARD)).float())
+    else:
+        m = torch.ones(batch, dtype=torch.long)
+    obs = frames.get(OBS) * valid[..., None, None]  # (batch, L, agents, obs_dim)
+    obs = obs.transpose(1, 2)  # (batch, agents, L, obs_dim)
+    # The next window ends at t + m: the frames before it, then the last step's next obs.
+    padded = torch.cat([obs, torch.zeros_like(obs[..., :1, :])], dim=-2)
+    index = (m.view(batch, 1, 1) + torch.arange(window)).unsqueeze(-1)  # (batch, 1, window, 1)
+    next_window = padded.gather(-2, index.expand(-1, obs.shape[1], -1, obs.shape[-1]))
+    next_window[..., -1, :] = out.get(("next", *OBS))
+    out.set(WINDOW, obs[..., :window, :].flatten(-2))
     out.set(("next", *WINDOW), next_window.flatten(-2))
     return out
 
@@ -112,10 +145,12 @@ class WindowReplayBuffer:
         capacity: frames (env steps, all agents together) kept; rounded up to a multiple of
             ``num_envs``.
         num_envs: environments in each collected batch.
-        window: observation window ``n`` (1: plain transitions).
+        window: observation window (1: plain transitions).
         batch_size: transitions per sample.
         keys: the keys stored per frame (everything else of the batch is dropped).
         device: storage device.
+        n_steps: steps per return (1: one-step transitions).
+        gamma: discount of the n-step reward sum.
     """
 
     def __init__(
@@ -126,14 +161,18 @@ class WindowReplayBuffer:
         batch_size: int,
         keys: list[NestedKey],
         device: str | torch.device = "cpu",
+        n_steps: int = 1,
+        gamma: float = 1.0,
     ) -> None:
         capacity = -(-capacity // num_envs) * num_envs
         self.window = window
+        self.n_steps = n_steps
+        self.gamma = gamma
         self.num_envs = num_envs
         self.keys = keys
         self.buffer = TensorDictReplayBuffer(
             storage=LazyTensorStorage(capacity, device=device),
-            sampler=WindowSampler(window, num_envs),
+            sampler=WindowSampler(window, num_envs, n_steps),
             batch_size=batch_size,
         )
 
@@ -153,7 +192,7 @@ class WindowReplayBuffer:
         """A ``(batch_size,)`` batch of transitions with ``obs_window`` rebuilt."""
         frames = self.buffer.sample()
         frames = frames.exclude("index") if "index" in frames.keys() else frames  # noqa: SIM118
-        return assemble_windows(frames, self.window)
+        return assemble_windows(frames, self.window, self.n_steps, self.gamma)
 
     def bytes_per_frame(self) -> float:
         """Storage bytes per stored frame (all agents together)."""
