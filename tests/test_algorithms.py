@@ -36,7 +36,7 @@ from marl_uav.training.trainer import build_algorithm, make_train_env, train
 
 TINY = ["scenario=small", "trainer=tiny", "device=cpu", "env.num_envs=4"]
 # Small critics and batches: these tests check wiring, not learning.
-OFF_POLICY = ["algorithm.batch_size=128"]
+OFF_POLICY = ["algorithm.batch_size=128", "algorithm.utd_ratio=0.05"]
 SMALL_TQC = ["algorithm.num_qvalue_nets=3", "algorithm.n_quantiles=8"]
 TLA = ["model=tla", "model.window=4", "model.hidden_size=32"]
 ON_POLICY = [
@@ -358,3 +358,34 @@ def test_an_external_algorithm_runs_from_the_command_line(tmp_path):
     assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-3000:]
     assert read_rows(tmp_path / "metrics.csv")[-1]["frames"] == "400.0"
     assert f"name: {EXTERNAL}" in (tmp_path / "config.yaml").read_text()
+
+
+@pytest.mark.parametrize(
+    "overrides",
+    [
+        ["algorithm=sac_tla", *TLA],
+        ["algorithm=td3"],
+        ["algorithm=ppo"],
+        ["algorithm=tqc", *SMALL_TQC],
+    ],  # fmt: skip
+    ids=["sac_tla", "td3", "ppo", "tqc"],
+)
+def test_agent_id_lets_shared_weights_act_differently_on_equal_observations(overrides):
+    actions = {}
+    for agent_id in (False, True):
+        settings = validate_config(compose([*TINY, *overrides, f"model.agent_id={agent_id}"]))
+        env = make_train_env(settings, num_envs=2)
+        env.set_seed(0)
+        torch.manual_seed(0)
+        algo = build_algorithm(settings, env)
+        td = env.reset()
+        # Every UAV sees the same thing (windows are built from the observation by CatFrames).
+        for key in algo.nets.observation_keys:
+            value = td.get(key)
+            if value.ndim >= 3:
+                td.set(key, value[:, :1].expand_as(value).clone())
+        with set_exploration_type(ExplorationType.DETERMINISTIC), torch.no_grad():
+            actions[agent_id] = algo.policy(td).get(ACTION)
+    same = actions[False][:, :1].expand_as(actions[False])
+    torch.testing.assert_close(actions[False], same)  # symmetric without ids
+    assert not torch.allclose(actions[True][:, 0], actions[True][:, 1])

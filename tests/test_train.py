@@ -308,13 +308,29 @@ def test_a_fresh_run_refuses_an_occupied_run_directory(tmp_path):
 
 
 def test_reward_scale_scales_the_loss_rewards_only():
-    settings = validate_config(compose([*TINY, "algorithm.reward_scale=0.1"]))
+    settings = validate_config(compose([*TINY, "algorithm.reward_scale=0.5"]))
     env = make_train_env(settings)
     algo = build_algorithm(settings, env)
     collect_into_buffer(env, algo, frames=40)
     sample = algo.buffer.sample()
     raw = sample.get(("next", "uav", "reward")).clone()
     scaled = algo._scaled(sample).get(("next", "uav", "reward"))
-    torch.testing.assert_close(scaled, 0.1 * raw)
+    torch.testing.assert_close(scaled, 0.5 * raw)
     with pytest.raises(ValueError, match="reward_scale"):
         validate_config(compose([*TINY, "algorithm.reward_scale=-1"]))
+
+
+def test_learning_check_script_trains_then_compares_with_the_heuristics(tmp_path):
+    from marl_uav.bench.learning_check import HEURISTICS, check, verdict
+
+    overrides = ["trainer=tiny", "device=cpu", "env.num_envs=4", "trainer.num_threads=1"]
+    results = check(overrides, 0.1, tmp_path, episodes=3, eval_seed=7, scenario="small")
+    assert list(results) == ["sac_tla", *HEURISTICS]
+    assert results["sac_tla"]["frames"] > 0 and results["static"]["episodes"] == 3
+    assert all(math.isfinite(m["time_avg_aoi"]) for m in results.values())
+    beats = verdict(results, "sac_tla")
+    mine = results["sac_tla"]
+    expected = mine["time_avg_aoi"] < results["greedy"]["time_avg_aoi"] and (
+        mine["energy_kj"] <= results["greedy"]["energy_kj"]
+    )
+    assert beats["greedy"] == expected

@@ -8,23 +8,23 @@ defaults:
 # registered name (marl_uav.algorithms)
 name: td3
 # discount factor
-gamma: 0.99
+gamma: 0.95
 # Adam learning rate of the actor and the critics
 lr: 3.0e-4
 # gradient clipping (null: none)
 max_grad_norm: 10.0
 # env frames per gradient step (each frame holds every UAV)
-batch_size: 256
+batch_size: 64
 # env frames in the replay buffer
 buffer_size: 200000
 # gradient steps per collected env frame
-utd_ratio: 0.05
+utd_ratio: 0.25
 # Polyak factor of the target networks
 tau: 0.005
 # rewards are multiplied by this in the loss (value scale); metrics keep the env's
-reward_scale: 1.0
+reward_scale: 0.1
 # steps of each bootstrapped return (1: one-step TD; n-step returns are rebuilt at sampling)
-n_steps: 1
+n_steps: 3
 # std of the Gaussian exploration noise on collected actions (actions in [-1, 1])
 exploration_sigma: 0.1
 # std of the target policy smoothing noise

@@ -25,3 +25,5 @@ critic_hidden: [256, 256]
 activation: relu
 # critic on the global state and all actions (MASAC-style); off in the paper
 centralised_critic: false
+# append each UAV's one-hot index to its features (parameter sharing with agent indication)
+agent_id: false

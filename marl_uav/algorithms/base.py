@@ -91,17 +91,17 @@ class OffPolicyConfig(AlgorithmConfig):
     """Replay-buffer algorithms (SAC, TD3, TQC)."""
 
     # env frames (each holds every agent) per gradient step
-    batch_size: int = 256
+    batch_size: int = 64
     # env frames kept in the replay buffer
     buffer_size: int = 200_000
     # gradient steps per collected env frame
-    utd_ratio: float = 0.05
+    utd_ratio: float = 0.25
     # Polyak factor of the target networks
     tau: float = 0.005
     # rewards are multiplied by this in the loss (value scale); metrics keep the env's
-    reward_scale: float = 1.0
+    reward_scale: float = 0.1
     # steps of each bootstrapped return (1: one-step TD; n: n-step, rebuilt at sampling)
-    n_steps: int = 1
+    n_steps: int = 3
 
     def __post_init__(self) -> None:
         super().__post_init__()

@@ -22,7 +22,7 @@ class SACConfig(OffPolicyConfig):
     """SAC hyperparameters."""
 
     # initial entropy coefficient
-    alpha_init: float = 1.0
+    alpha_init: float = 0.01
     # target entropy per agent; null means -action_dim
     target_entropy: float | None = None
     # critics in the ensemble

@@ -38,7 +38,7 @@ class TQCConfig(OffPolicyConfig):
     """TQC hyperparameters (the paper's defaults: 5 critics, 25 quantiles, drop 2 per net)."""
 
     # initial entropy coefficient
-    alpha_init: float = 1.0
+    alpha_init: float = 0.01
     # target entropy per agent; null means -action_dim
     target_entropy: float | None = None
     # critics in the ensemble

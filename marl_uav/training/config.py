@@ -60,6 +60,7 @@ class ModelConfig:
     critic_hidden: list[int] = field(default_factory=lambda: [256, 256])
     activation: str = "relu"
     centralised_critic: bool = False
+    agent_id: bool = False
 
     def __post_init__(self) -> None:
         _choice("model", "encoder", self.encoder, ENCODERS)

@@ -41,6 +41,30 @@ class WindowEncoder(nn.Module):
         return self.encoder(window, mask.expand(window.shape[:-1]))
 
 
+class WithAgentId(nn.Module):
+    """An encoder's features ``(..., U, F)`` followed by the one-hot index of each agent.
+
+    Parameter sharing with agent indication (Terry et al. 2020; EPyMARL's
+    ``obs_agent_id``): one set of weights, yet each UAV can learn its own role.
+    """
+
+    def __init__(self, encoder: nn.Module, n_agents: int) -> None:
+        super().__init__()
+        self.encoder = encoder
+        self.n_agents = n_agents
+        self.out_dim = encoder.out_dim + n_agents
+
+    def forward(self, *inputs: Tensor) -> Tensor:
+        features = self.encoder(*inputs)
+        if features.shape[-2] != self.n_agents:
+            raise ValueError(
+                f"model.agent_id expects {self.n_agents} agents at dim -2, "
+                f"got features of shape {tuple(features.shape)}"
+            )
+        ids = torch.eye(self.n_agents, dtype=features.dtype, device=features.device)
+        return torch.cat([features, ids.expand(*features.shape[:-1], self.n_agents)], dim=-1)
+
+
 class Identity(nn.Module):
     """The features themselves, for heads on a shared encoder's output."""
 
@@ -68,14 +92,17 @@ def observation_keys(model: ModelConfig) -> list[NestedKey]:
 
 
 def make_encoder(model: ModelConfig, scenario: ScenarioConfig) -> nn.Module:
-    """A fresh encoder of one agent's observation (``MLPEncoder`` or windowed ``TLAEncoder``)."""
+    """A fresh encoder of one agent's observation (``MLPEncoder`` or windowed ``TLAEncoder``),
+    followed by the agent's one-hot index with ``model.agent_id``."""
     if model.encoder == "mlp":
-        return MLPEncoder(scenario.obs_dim, model.mlp_hidden, model.activation)
-    tla = TLAEncoder(
-        scenario.obs_dim, model.hidden_size, model.window, model.layer_norm, model.attention,
-        activation=model.activation,
-    )  # fmt: skip
-    return WindowEncoder(tla)
+        encoder: nn.Module = MLPEncoder(scenario.obs_dim, model.mlp_hidden, model.activation)
+    else:
+        tla = TLAEncoder(
+            scenario.obs_dim, model.hidden_size, model.window, model.layer_norm,
+            model.attention, activation=model.activation,
+        )  # fmt: skip
+        encoder = WindowEncoder(tla)
+    return WithAgentId(encoder, scenario.n_uav) if model.agent_id else encoder
 
 
 def uses_shared_encoder(model: ModelConfig) -> bool:
