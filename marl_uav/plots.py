@@ -8,6 +8,7 @@ every run's ``config.yaml``, ``metrics.csv`` and ``evaluation.json`` and writes,
 |---|---|
 | ``summary.csv`` | one row per method: final evaluation metrics, mean and spread over seeds |
 | ``episode_reward.png`` | the learners' evaluation return against frames, mean +- std over seeds |
+| ``aoi_curves.png`` | the learners' time-averaged AoI against frames, heuristics as dashed lines |
 | ``aoi_energy.png`` | time-averaged AoI and energy per method, heuristics included (bars) |
 | ``ablations.png`` | SAC-TLA against its ablations (no window, no layer norm, no attention) |
 | ``beamforming.png`` | coherent beamforming against ``scenario.beamforming=single`` |
@@ -524,8 +525,14 @@ def make_figures(
         )
         ax.set_title("Episode reward while training (mean, shaded: std over seeds)")
         files["episode_reward"] = _save(fig, out / "episode_reward.png", dpi)
+        fig, (ax,) = _new_axes(width=8.5, height=4.5)
+        plot_learning_curves(
+            groups, learners, "time_avg_aoi", ax=ax, flat=[m for m in HEURISTICS if m in groups]
+        )
+        ax.set_title("Time-averaged AoI while training (mean, shaded: std over seeds)")
+        files["aoi_curves"] = _save(fig, out / "aoi_curves.png", dpi)
     else:
-        _note(notes, "episode_reward.png: no trained runs (skipped)")
+        _note(notes, "episode_reward.png, aoi_curves.png: no trained runs (skipped)")
 
     present = [m for m in METHODS if m in groups]
     if present or extra:

@@ -215,6 +215,7 @@ def test_pngs_exist_and_are_not_blank(sweep, tmp_path):
     assert set(report.files) == {
         "summary",
         "episode_reward",
+        "aoi_curves",
         "aoi_energy",
         "ablations",
         "beamforming",
