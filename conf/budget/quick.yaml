@@ -1,9 +1,9 @@
 # @package _global_
 # A quick budget: a whole sweep (paper_figs: 15 training jobs and 9 heuristic ones, 2 at
-# a time; ablations: 15 SAC-TLA jobs) in well under an hour on a 2-core CPU machine. A job
-# stops at total_frames or after max_wall_seconds of training, whichever comes first:
-# MLP learners (SAC, TD3, PPO) reach the frames in 1-4 minutes, SAC-TLA and TQC hit the
-# cap (TQC with only a few thousand frames). Enough to check the pipeline and see the
+# a time; ablations: 15 SAC-TLA jobs) in about 50 minutes each on a 2-core CPU machine. A
+# job stops at total_frames or after max_wall_seconds of training, whichever comes first:
+# at the off-policy defaults SAC, SAC-TLA and TD3 reach the frames in 6-7 minutes, PPO in
+# 2, TQC hits the cap (8,000 frames). Enough to check the pipeline and see the
 # curves start to separate, not to converge: use budget=full for the paper's numbers.
 trainer:
   # env steps of all environments together (20 batches, 320 episodes of 100 slots)
