@@ -19,7 +19,13 @@ from torchrl.collectors import Collector
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from marl_uav.training.config import validate_config
-from marl_uav.training.replay import OBS, WINDOW, WindowReplayBuffer, assemble_windows
+from marl_uav.training.replay import (
+    OBS,
+    STEPS_TO_NEXT,
+    WINDOW,
+    WindowReplayBuffer,
+    assemble_windows,
+)
 from marl_uav.training.trainer import build_algorithm, make_train_env, train
 
 TINY = ["scenario=small", "trainer=tiny", "device=cpu", "env.num_envs=4"]
@@ -219,14 +225,14 @@ def test_n_step_transitions_match_the_collected_trajectories(window):
             m += 1
         expected = sum(gamma**k * rewards[e, t + k] for k in range(m))
         torch.testing.assert_close(out.get(("next", "uav", "reward"))[b], expected)
-        assert (out.get("steps_to_next_obs")[b] == m).all()
+        assert (out.get(STEPS_TO_NEXT)[b] == m).all()
         last = history[e, t + m - 1]
         # The next window is the one CatFrames wrote after the m-th step.
         assert torch.equal(out.get(("next", *WINDOW))[b], last.get(("next", *WINDOW)))
         assert torch.equal(out.get(("next", "step_count"))[b], last.get(("next", "step_count")))
         assert torch.equal(out.get(WINDOW)[b], history[e, t].get(WINDOW))
     # Every case occurs: full n-step returns and ones cut by the episode's end.
-    assert out.get("steps_to_next_obs").eq(n).any() and out.get("steps_to_next_obs").lt(n).any()
+    assert out.get(STEPS_TO_NEXT).eq(n).any() and out.get(STEPS_TO_NEXT).lt(n).any()
 
 
 def test_n_step_sac_trains_through_the_loss(tmp_path):
@@ -248,9 +254,9 @@ def test_n_step_targets_bootstrap_with_gamma_to_the_m(algorithm):
     collect_into_buffer(env, algo, frames=80)
     sample = algo._loss_view(algo.buffer.sample())
     target = algo.loss.compute_target if algorithm == "tqc" else algo.loss._compute_target_v2
-    m = sample.get("steps_to_next_obs")
+    m = sample.get(STEPS_TO_NEXT)
     one_step = sample.clone()
-    one_step.set("steps_to_next_obs", torch.ones_like(m))
+    one_step.set(STEPS_TO_NEXT, torch.ones_like(m))
     torch.manual_seed(0)  # the same next actions in both targets
     with_m = target(sample.clone())
     torch.manual_seed(0)

@@ -25,7 +25,7 @@ from torchrl.objectives import LossModule, SoftUpdate, ValueEstimators
 from marl_uav.core.config import ScenarioConfig
 from marl_uav.training.config import AlgorithmConfig, ModelConfig, _positive
 from marl_uav.training.modules import ACTION, EMBEDDING, Networks, build_networks
-from marl_uav.training.replay import OBS, STEP, TRAJ, WindowReplayBuffer
+from marl_uav.training.replay import OBS, STEP, STEPS_TO_NEXT, TRAJ, WindowReplayBuffer
 
 GROUP_KEYS = {
     "action": ACTION,
@@ -135,6 +135,7 @@ class OffPolicyAlgorithm(Algorithm):
         self.loss: LossModule = self.make_loss(self.nets, action_spec)
         self.loss.set_keys(**{k: v for k, v in GROUP_KEYS.items() if k in self._loss_keys()})
         self.loss.make_value_estimator(ValueEstimators.TD0, gamma=cfg.gamma)
+        self.loss.value_estimator.set_keys(steps_to_next_obs=STEPS_TO_NEXT)  # n-step returns
         self.target_updater = SoftUpdate(self.loss, tau=cfg.tau)
         self.target_encoder = None
         params = list(self.loss.parameters())

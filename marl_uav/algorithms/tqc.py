@@ -28,7 +28,6 @@ from marl_uav.algorithms.registry import register_algorithm
 from marl_uav.algorithms.sac import soft_actor_critic_losses
 from marl_uav.training.config import _positive
 from marl_uav.training.modules import ACTION_DIM, Networks
-from marl_uav.training.replay import STEPS_TO_NEXT
 
 GROUP = "uav"
 
@@ -77,8 +76,7 @@ def agent_batched(td: TensorDictBase, n_agents: int) -> TensorDict:
     shape = (*td.batch_size, n_agents)
     out = TensorDict(batch_size=shape, device=td.device)
     for key, value in td.items(include_nested=True, leaves_only=True):
-        # steps_to_next_obs is shaped like the group reward already (n-step returns).
-        if not _is_group_key(key) and key != STEPS_TO_NEXT:
+        if not _is_group_key(key):
             value = value.unsqueeze(td.ndim).expand(*shape, *value.shape[td.ndim :])
         out.set(key, value)
     return out

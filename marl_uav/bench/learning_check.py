@@ -25,24 +25,11 @@ import torch
 
 from marl_uav.bench.train import compose
 from marl_uav.evaluation import evaluate
-from marl_uav.training.checkpoint import find_checkpoint, load_checkpoint
-from marl_uav.training.config import validate_config
-from marl_uav.training.trainer import build_algorithm, train
+from marl_uav.plots import load_policy, load_run
+from marl_uav.training.trainer import train
 
 HEURISTICS = ("static", "greedy", "random")
 COLUMNS = ("time_avg_aoi", "energy_kj", "q_fraction", "coverage")
-
-
-def learned_policy(run_dir: Path):
-    """The deterministic policy of a run's last checkpoint, and the run's settings."""
-    path = find_checkpoint(run_dir)
-    if path is None:
-        raise FileNotFoundError(f"no checkpoint under {run_dir}")
-    ckpt = load_checkpoint(path)
-    settings = validate_config(ckpt["config"])
-    algo = build_algorithm(settings)
-    algo.load_state_dict(ckpt["algorithm"])
-    return algo.evaluation_policy(deterministic=True), settings, ckpt["frames"]
 
 
 def check(
@@ -63,10 +50,11 @@ def check(
         ]
     )
     train(cfg, run_dir)
-    policy, settings, frames = learned_policy(run_dir)
+    run = load_run(run_dir)
+    policy, settings = load_policy(run)
     name = settings.algorithm.name
     results = {name: evaluate(policy, settings.scenario, episodes=episodes, seed=eval_seed)}
-    results[name]["frames"] = float(frames)
+    results[name]["frames"] = run.final()["frames"]
     for heuristic in HEURISTICS:
         results[heuristic] = evaluate(
             heuristic, settings.scenario, episodes=episodes, seed=eval_seed

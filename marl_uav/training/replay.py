@@ -12,7 +12,7 @@ step counter to find episode starts.
 With ``n_steps > 1`` the sampler also returns the ``n - 1`` frames after each transition
 and ``assemble_windows`` turns it into an n-step transition (discounted reward sum up to
 the episode's end, the ``next`` entries of the last step, the next window ending there)
-with ``steps_to_next_obs``, which TorchRL's TD(0) estimator reads as ``gamma ** m``.
+with ``("uav", "steps_to_next_obs")``, which TorchRL's TD(0) estimator reads as ``gamma ** m``.
 """
 
 from __future__ import annotations
@@ -29,7 +29,8 @@ OBS = ("uav", "observation")
 WINDOW = ("uav", "obs_window")
 TRAJ = ("collector", "traj_ids")
 STEP = "step_count"
-STEPS_TO_NEXT = "steps_to_next_obs"
+# In the group, like the reward it discounts (so per-agent views keep its shape).
+STEPS_TO_NEXT = ("uav", "steps_to_next_obs")
 REWARD = ("next", "uav", "reward")
 
 
@@ -99,7 +100,8 @@ def assemble_windows(
     With ``n_steps > 1``, the transition runs ``m = min(n_steps, steps to the episode's
     end, frames stored)`` steps: ``("next", "uav", "reward")`` is
     ``sum_k gamma^k r_{t+k}`` over them, every other ``next`` entry is the last step's,
-    and ``steps_to_next_obs`` (``(batch, n_agents, 1)``, like the reward) holds ``m``.
+    and ``("uav", "steps_to_next_obs")`` (``(batch, n_agents, 1)``, like the reward)
+    holds ``m``.
     """
     t = window - 1  # position of the sampled transition
     cur = frames[:, t]
