@@ -389,3 +389,43 @@ def test_agent_id_lets_shared_weights_act_differently_on_equal_observations(over
     same = actions[False][:, :1].expand_as(actions[False])
     torch.testing.assert_close(actions[False], same)  # symmetric without ids
     assert not torch.allclose(actions[True][:, 0], actions[True][:, 1])
+
+
+# --------------------------------------------------------------------------- torch.compile
+@pytest.mark.parametrize(
+    "overrides",
+    [["algorithm=sac_tla", *OFF_POLICY, *TLA[1:]], ["algorithm=ppo", *ON_POLICY, *TLA]],
+    ids=["sac_tla", "ppo"],
+)
+def test_compiled_encoder_gives_the_same_updates_and_checkpoints(overrides):
+    results = {}
+    for compiled in (False, True):
+        settings = validate_config(compose([*TINY, *overrides, f"model.compile={compiled}"]))
+        env = make_train_env(settings)
+        env.set_seed(0)
+        torch.manual_seed(0)
+        algo = build_algorithm(settings, env)
+        torch.manual_seed(1)
+        batch = collect_batch(settings, algo)
+        torch.manual_seed(2)
+        metrics = algo.update(batch)
+        results[compiled] = (metrics, algo.state_dict(), algo.nets.encoder.module)
+    (plain, plain_state, plain_enc), (fused, fused_state, fused_enc) = results[False], results[True]
+    assert plain_enc._compiled_call_impl is None and fused_enc._compiled_call_impl is not None
+    assert plain.keys() == fused.keys() and plain
+    for key in plain:
+        assert math.isclose(plain[key], fused[key], rel_tol=1e-3, abs_tol=1e-5), key
+    # Same checkpoint layout: a compiled run resumes an uncompiled one and back.
+    assert plain_state.keys() == fused_state.keys()
+    for part in ("encoder", "target_encoder"):
+        if part in plain_state:
+            assert plain_state[part].keys() == fused_state[part].keys()
+
+
+@pytest.mark.parametrize(
+    "overrides",
+    [["model=mlp"], ["model.shared_encoder=false"], ["model.centralised_critic=true"]],
+)
+def test_compile_needs_the_shared_tla_encoder(overrides):
+    with pytest.raises(ValueError, match="model.compile=true"):
+        validate_config(compose([*TINY, "algorithm=sac_tla", *overrides, "model.compile=true"]))

@@ -27,3 +27,6 @@ activation: relu
 centralised_critic: false
 # append each UAV's one-hot index to its features (parameter sharing with agent indication)
 agent_id: false
+# torch.compile the shared TLA encoder and its target (fewer kernels; the first updates
+# and each new batch shape pay the compilation, about a minute in all)
+compile: false

@@ -142,6 +142,11 @@ class OffPolicyAlgorithm(Algorithm):
         if self.nets.encoder is not None:
             self.target_encoder = copy.deepcopy(self.nets.encoder).requires_grad_(False)
             params += list(self.nets.encoder.parameters())
+            if model.compile:
+                # Fuses the LNGRU's small ops; state_dict keys stay the same. After the
+                # deepcopy: a copy drops the compiled call.
+                self.nets.encoder.module.compile()
+                self.target_encoder.module.compile()
         self.optimizer = torch.optim.Adam(params, lr=cfg.lr)
         self.buffer = WindowReplayBuffer(
             capacity=cfg.buffer_size,

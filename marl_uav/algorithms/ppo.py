@@ -88,6 +88,8 @@ class PPO(Algorithm):
         super().__init__(cfg, model, scenario, env, device)
         action_spec = env.full_action_spec["uav", "action"]
         self.nets: ActorCritic = build_actor_critic(model, scenario, action_spec, device)
+        if model.compile:
+            self.nets.encoder.module.compile()  # the shared trunk (the config checks it exists)
         # functional=False: the modules are used as they are, so a trunk shared by the
         # policy and the value is one set of parameters trained by both losses.
         self.loss = ClipPPOLoss(

@@ -61,9 +61,19 @@ class ModelConfig:
     activation: str = "relu"
     centralised_critic: bool = False
     agent_id: bool = False
+    compile: bool = False
 
     def __post_init__(self) -> None:
         _choice("model", "encoder", self.encoder, ENCODERS)
+        if self.compile and not (
+            self.encoder == "tla" and self.shared_encoder and not self.centralised_critic
+        ):
+            raise ValueError(
+                "model.compile=true compiles the shared TLA encoder: it needs model.encoder=tla, "
+                f"model.shared_encoder=true and model.centralised_critic=false (got encoder="
+                f"{self.encoder}, shared_encoder={self.shared_encoder}, "
+                f"centralised_critic={self.centralised_critic})"
+            )
         _positive("model", "window", self.window)
         _positive("model", "hidden_size", self.hidden_size)
         if self.encoder == "mlp" and self.window != 1:
