@@ -326,6 +326,22 @@ def test_reward_scale_scales_the_loss_rewards_only():
         validate_config(compose([*TINY, "algorithm.reward_scale=-1"]))
 
 
+def test_team_reward_gives_every_uav_the_mean_of_the_scaled_rewards():
+    settings = validate_config(
+        compose([*TINY, "algorithm.team_reward=true", "algorithm.reward_scale=0.5"])
+    )
+    env = make_train_env(settings)
+    algo = build_algorithm(settings, env)
+    collect_into_buffer(env, algo, frames=40)
+    sample = algo.buffer.sample()
+    raw = sample.get(("next", "uav", "reward")).clone()
+    assert raw.shape[-2:] == (settings.scenario.n_uav, 1)
+    assert not torch.allclose(raw, raw[..., :1, :].expand_as(raw))  # the UAVs' rewards differ
+    team = algo._scaled(sample).get(("next", "uav", "reward"))
+    expected = 0.5 * raw.mean(dim=-2, keepdim=True).expand_as(raw)
+    torch.testing.assert_close(team, expected)
+
+
 def test_learning_check_script_trains_then_compares_with_the_heuristics(tmp_path):
     from marl_uav.bench.learning_check import HEURISTICS, check, verdict
 

@@ -28,6 +28,8 @@ algorithm:
   reward_scale: 0.1
   # steps of each bootstrapped return (1: one-step TD; n-step returns are rebuilt at sampling)
   n_steps: 3
+  # learn from the mean of the UAVs' rewards (cooperative) instead of each UAV's own
+  team_reward: false
   # initial entropy coefficient (tuned automatically)
   alpha_init: 0.01
   # target entropy per agent; null: -action_dim

@@ -25,6 +25,8 @@ tau: 0.005
 reward_scale: 0.1
 # steps of each bootstrapped return (1: one-step TD; n-step returns are rebuilt at sampling)
 n_steps: 3
+# learn from the mean of the UAVs' rewards (cooperative) instead of each UAV's own
+team_reward: false
 # std of the Gaussian exploration noise on collected actions (actions in [-1, 1])
 exploration_sigma: 0.1
 # std of the target policy smoothing noise

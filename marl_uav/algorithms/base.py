@@ -102,6 +102,8 @@ class OffPolicyConfig(AlgorithmConfig):
     reward_scale: float = 0.1
     # steps of each bootstrapped return (1: one-step TD; n: n-step, rebuilt at sampling)
     n_steps: int = 3
+    # learn from the mean of the UAVs' rewards (cooperative) instead of each UAV's own
+    team_reward: bool = False
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -200,10 +202,17 @@ class OffPolicyAlgorithm(Algorithm):
         return {k: v / counts[k] for k, v in sums.items()}
 
     def _scaled(self, sample: TensorDictBase) -> TensorDictBase:
-        """Rewards times ``algorithm.reward_scale`` for the loss (the logs keep the env's)."""
+        """The loss's rewards: the team's mean with ``algorithm.team_reward``, times
+        ``algorithm.reward_scale`` (the logs keep the env's per-agent rewards)."""
+        key = ("next", "uav", "reward")
+        reward = sample.get(key)  # (..., n_agents, 1); n-step sums are linear, so mean later
+        if self.cfg.team_reward:
+            # Each UAV's own coverage bonus is zero-sum between UAVs (DPAM gives an SN to
+            # the nearest one); the mean rewards covering new SNs, not taking a neighbour's.
+            reward = reward.mean(dim=-2, keepdim=True).expand_as(reward)
         if self.cfg.reward_scale != 1.0:
-            key = ("next", "uav", "reward")
-            sample.set(key, sample.get(key) * self.cfg.reward_scale)
+            reward = reward * self.cfg.reward_scale
+        sample.set(key, reward)
         return sample
 
     def gradient_step(self, sample: TensorDictBase) -> dict[str, float]:

@@ -23,6 +23,8 @@ from marl_uav.training.trainer import build_algorithm, make_train_env
 CASES = {
     "sac": ["algorithm=sac"],
     "sac_tla (shared encoder)": ["algorithm=sac_tla"],
+    # Warm-up (one collection, two updates) pays the compilation before the timing.
+    "sac_tla (shared, compiled)": ["algorithm=sac_tla", "model.compile=true"],
     "sac_tla (separate encoders)": ["algorithm=sac_tla", "model.shared_encoder=false"],
 }
 
