@@ -356,3 +356,4 @@ def test_learning_check_script_trains_then_compares_with_the_heuristics(tmp_path
         mine["energy_kj"] <= results["greedy"]["energy_kj"]
     )
     assert beats["greedy"] == expected
+    assert set(beats) == {"static", "greedy"}  # random is listed for scale only

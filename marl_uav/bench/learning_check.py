@@ -8,8 +8,8 @@ with ``trainer.max_wall_seconds`` set from ``--minutes``, then evaluates the fin
 and the ``static``, ``greedy`` and ``random`` heuristics on the same ``--episodes`` held-out
 episodes (``--eval-seed``, not the training run's evaluation seed) and prints one table:
 time-averaged AoI, energy, Q and coverage, each with its spread over episodes, and whether
-the learner beats each heuristic on AoI at no more energy. The run directory keeps the
-usual outputs (``metrics.csv`` has the learning curve).
+the learner beats ``static`` and ``greedy`` on AoI at no more energy (``random`` is listed
+for scale). The run directory keeps the usual outputs (``metrics.csv`` has the learning curve).
 """
 
 from __future__ import annotations
@@ -29,6 +29,8 @@ from marl_uav.plots import load_policy, load_run
 from marl_uav.training.trainer import train
 
 HEURISTICS = ("static", "greedy", "random")
+# What the learner must beat; random is in the table for scale (it flies cheaply and badly).
+TARGETS = ("static", "greedy")
 COLUMNS = ("time_avg_aoi", "energy_kj", "q_fraction", "coverage")
 
 
@@ -63,12 +65,12 @@ def check(
 
 
 def verdict(results: dict[str, dict[str, float]], learner: str) -> dict[str, bool]:
-    """Per heuristic: lower time-averaged AoI at no more energy than it."""
+    """Per target heuristic: lower time-averaged AoI at no more energy than it."""
     mine = results[learner]
     return {
         h: mine["time_avg_aoi"] < results[h]["time_avg_aoi"]
         and mine["energy_kj"] <= results[h]["energy_kj"]
-        for h in HEURISTICS
+        for h in TARGETS
     }
 
 
