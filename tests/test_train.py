@@ -357,3 +357,14 @@ def test_learning_check_script_trains_then_compares_with_the_heuristics(tmp_path
     )
     assert beats["greedy"] == expected
     assert set(beats) == {"static", "greedy"}  # random is listed for scale only
+
+
+def test_sampled_batches_are_contiguous():
+    # Strided samples make the vmapped critics copy their inputs in every layer (3.5x slower).
+    settings = validate_config(compose([*TINY, "algorithm=sac"]))
+    env = make_train_env(settings)
+    algo = build_algorithm(settings, env)
+    collect_into_buffer(env, algo, frames=40)
+    sample = algo.buffer.sample()
+    strided = [k for k, v in sample.items(True, True) if not v.is_contiguous()]
+    assert not strided, strided

@@ -194,7 +194,9 @@ class WindowReplayBuffer:
         """A ``(batch_size,)`` batch of transitions with ``obs_window`` rebuilt."""
         frames = self.buffer.sample()
         frames = frames.exclude("index") if "index" in frames.keys() else frames  # noqa: SIM118
-        return assemble_windows(frames, self.window, self.n_steps, self.gamma)
+        # Contiguous: the first frame of each sampled run is a strided view, and strided
+        # inputs make every vmapped critic layer copy (3.5x slower SAC updates at n_steps=3).
+        return assemble_windows(frames, self.window, self.n_steps, self.gamma).contiguous()
 
     def bytes_per_frame(self) -> float:
         """Storage bytes per stored frame (all agents together)."""
