@@ -313,12 +313,17 @@ def test_a_fresh_run_refuses_an_occupied_run_directory(tmp_path):
         train(compose([*TINY, "algorithm=static"]), tmp_path)
 
 
-def test_reward_scale_scales_the_loss_rewards_only():
-    settings = validate_config(compose([*TINY, "algorithm.reward_scale=0.5"]))
+def sampled(*overrides: str):
+    """Settings, algorithm and one replay sample after 40 collected frames."""
+    settings = validate_config(compose([*TINY, *overrides]))
     env = make_train_env(settings)
     algo = build_algorithm(settings, env)
     collect_into_buffer(env, algo, frames=40)
-    sample = algo.buffer.sample()
+    return settings, algo, algo.buffer.sample()
+
+
+def test_reward_scale_scales_the_loss_rewards_only():
+    _, algo, sample = sampled("algorithm.reward_scale=0.5")
     raw = sample.get(("next", "uav", "reward")).clone()
     scaled = algo._scaled(sample).get(("next", "uav", "reward"))
     torch.testing.assert_close(scaled, 0.5 * raw)
@@ -327,13 +332,7 @@ def test_reward_scale_scales_the_loss_rewards_only():
 
 
 def test_team_reward_gives_every_uav_the_mean_of_the_scaled_rewards():
-    settings = validate_config(
-        compose([*TINY, "algorithm.team_reward=true", "algorithm.reward_scale=0.5"])
-    )
-    env = make_train_env(settings)
-    algo = build_algorithm(settings, env)
-    collect_into_buffer(env, algo, frames=40)
-    sample = algo.buffer.sample()
+    settings, algo, sample = sampled("algorithm.team_reward=true", "algorithm.reward_scale=0.5")
     raw = sample.get(("next", "uav", "reward")).clone()
     assert raw.shape[-2:] == (settings.scenario.n_uav, 1)
     assert not torch.allclose(raw, raw[..., :1, :].expand_as(raw))  # the UAVs' rewards differ
@@ -361,10 +360,6 @@ def test_learning_check_script_trains_then_compares_with_the_heuristics(tmp_path
 
 def test_sampled_batches_are_contiguous():
     # Strided samples make the vmapped critics copy their inputs in every layer (3.5x slower).
-    settings = validate_config(compose([*TINY, "algorithm=sac"]))
-    env = make_train_env(settings)
-    algo = build_algorithm(settings, env)
-    collect_into_buffer(env, algo, frames=40)
-    sample = algo.buffer.sample()
+    _, _, sample = sampled("algorithm=sac")
     strided = [k for k, v in sample.items(True, True) if not v.is_contiguous()]
     assert not strided, strided

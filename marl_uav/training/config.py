@@ -63,11 +63,15 @@ class ModelConfig:
     agent_id: bool = False
     compile: bool = False
 
+    @property
+    def uses_shared_encoder(self) -> bool:
+        """One TLA encoder under actor and critic(s)? Not with a centralised critic: it reads
+        the state, not the embedding, so nothing would train a shared encoder."""
+        return self.shared_encoder and self.encoder == "tla" and not self.centralised_critic
+
     def __post_init__(self) -> None:
         _choice("model", "encoder", self.encoder, ENCODERS)
-        if self.compile and not (
-            self.encoder == "tla" and self.shared_encoder and not self.centralised_critic
-        ):
+        if self.compile and not self.uses_shared_encoder:
             raise ValueError(
                 "model.compile=true compiles the shared TLA encoder: it needs model.encoder=tla, "
                 f"model.shared_encoder=true and model.centralised_critic=false (got encoder="

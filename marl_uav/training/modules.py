@@ -105,12 +105,6 @@ def make_encoder(model: ModelConfig, scenario: ScenarioConfig) -> nn.Module:
     return WithAgentId(encoder, scenario.n_uav) if model.agent_id else encoder
 
 
-def uses_shared_encoder(model: ModelConfig) -> bool:
-    """One TLA encoder under actor and critic(s)? Not with a centralised critic: it reads the
-    state, not the embedding, so nothing would train a shared encoder."""
-    return model.shared_encoder and model.encoder == "tla" and not model.centralised_critic
-
-
 def tanh_normal_actor(module: TensorDictModule, action_spec: object) -> ProbabilisticActor:
     """A ``TanhNormal`` policy on ``module``'s ``("uav", "loc" / "scale")``, with log-probs."""
     return ProbabilisticActor(
@@ -144,7 +138,7 @@ def build_networks(
         device: parameter device.
     """
     keys = observation_keys(model)
-    shared = uses_shared_encoder(model)
+    shared = model.uses_shared_encoder
     encoder_module = None
     if shared:
         encoder = make_encoder(model, scenario)
@@ -280,7 +274,7 @@ def build_actor_critic(
         device: parameter device.
     """
     keys = observation_keys(model)
-    shared = uses_shared_encoder(model)
+    shared = model.uses_shared_encoder
     encoder_module = None
     if shared:
         encoder = make_encoder(model, scenario)
