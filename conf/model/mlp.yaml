@@ -21,6 +21,8 @@ mlp_hidden: [256, 256]
 actor_hidden: [256]
 # hidden layers of each critic head after the encoder
 critic_hidden: [256]
+# LayerNorm before each hidden activation of the Q heads (RLPD, BRO); PPO's value: no
+critic_layer_norm: false
 # activation of every MLP
 activation: relu
 # critic on the global state and all actions (MASAC-style); off in the paper

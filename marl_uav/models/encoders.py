@@ -58,18 +58,24 @@ def mlp(
     hidden_sizes: Sequence[int],
     out_dim: int | None = None,
     activation: Activation = "relu",
+    layer_norm: bool = False,
 ) -> nn.Sequential:
-    """Builds ``Linear -> activation`` per hidden size, then an optional linear output layer.
+    """Builds ``Linear -> [LayerNorm ->] activation`` per hidden size, then an optional linear
+    output layer.
 
     Args:
         in_dim: input size.
         hidden_sizes: sizes of the hidden layers, each followed by the activation.
         out_dim: size of a final linear layer without activation; none when ``None``.
         activation: activation name or class.
+        layer_norm: a ``LayerNorm`` before each hidden activation (critics in RLPD, BRO).
     """
     layers: list[nn.Module] = []
     for size in hidden_sizes:
-        layers += [nn.Linear(in_dim, size), make_activation(activation)]
+        layers.append(nn.Linear(in_dim, size))
+        if layer_norm:
+            layers.append(nn.LayerNorm(size))
+        layers.append(make_activation(activation))
         in_dim = size
     if out_dim is not None:
         layers.append(nn.Linear(in_dim, out_dim))

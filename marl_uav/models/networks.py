@@ -83,6 +83,7 @@ class QNet(nn.Module):
         hidden_sizes: hidden layers of the head on ``[features, action]``.
         n_outputs: output size (1 for SAC/TD3, the number of quantiles for TQC).
         activation: activation name or class of the head.
+        layer_norm: a ``LayerNorm`` before each hidden activation of the head.
     """
 
     def __init__(
@@ -92,12 +93,15 @@ class QNet(nn.Module):
         hidden_sizes: Sequence[int] = (256, 256),
         n_outputs: int = 1,
         activation: Activation = "relu",
+        layer_norm: bool = False,
     ) -> None:
         super().__init__()
         self.encoder = encoder
         self.action_dim = action_dim
         self.n_outputs = n_outputs
-        self.head = mlp(_out_dim(encoder) + action_dim, hidden_sizes, n_outputs, activation)
+        self.head = mlp(
+            _out_dim(encoder) + action_dim, hidden_sizes, n_outputs, activation, layer_norm
+        )
 
     def forward(self, *inputs: Tensor) -> Tensor:
         """Computes Q.
@@ -130,6 +134,7 @@ class CentralisedQNet(nn.Module):
         activation: activation name or class.
         state_encoder: optional encoder of the state inputs (e.g. a ``TLAEncoder`` over a state
             window); without one the state is used as it is.
+        layer_norm: a ``LayerNorm`` before each hidden activation.
     """
 
     def __init__(
@@ -141,6 +146,7 @@ class CentralisedQNet(nn.Module):
         n_outputs: int = 1,
         activation: Activation = "relu",
         state_encoder: nn.Module | None = None,
+        layer_norm: bool = False,
     ) -> None:
         super().__init__()
         if not hidden_sizes:
@@ -153,8 +159,9 @@ class CentralisedQNet(nn.Module):
         self.joint_layer = nn.Linear(feature_dim + n_agents * action_dim, hidden_sizes[0])
         self.agent_embedding = nn.Parameter(torch.zeros(n_agents, hidden_sizes[0]))
         nn.init.normal_(self.agent_embedding, std=hidden_sizes[0] ** -0.5)
+        self.joint_norm = nn.LayerNorm(hidden_sizes[0]) if layer_norm else nn.Identity()
         self.activation = make_activation(activation)
-        self.head = mlp(hidden_sizes[0], hidden_sizes[1:], n_outputs, activation)
+        self.head = mlp(hidden_sizes[0], hidden_sizes[1:], n_outputs, activation, layer_norm)
 
     def forward(self, *inputs: Tensor) -> Tensor:
         """Computes every agent's Q.
@@ -179,5 +186,5 @@ class CentralisedQNet(nn.Module):
         else:
             raise ValueError(f"expected (state, actions), got {len(inputs)} inputs")
         joint = self.joint_layer(torch.cat([state, actions.flatten(-2)], dim=-1))
-        hidden = self.activation(joint.unsqueeze(-2) + self.agent_embedding)
+        hidden = self.activation(self.joint_norm(joint.unsqueeze(-2) + self.agent_embedding))
         return self.head(hidden)

@@ -58,6 +58,8 @@ class ModelConfig:
     mlp_hidden: list[int] = field(default_factory=lambda: [256, 256])
     actor_hidden: list[int] = field(default_factory=lambda: [256, 256])
     critic_hidden: list[int] = field(default_factory=lambda: [256, 256])
+    # LayerNorm before each hidden activation of the Q heads (RLPD, BRO); not PPO's value
+    critic_layer_norm: bool = False
     activation: str = "relu"
     centralised_critic: bool = False
     agent_id: bool = False

@@ -173,7 +173,7 @@ def build_networks(
     if model.centralised_critic:
         critic_net = CentralisedQNet(
             scenario.state_dim, ACTION_DIM, scenario.n_uav, model.critic_hidden, n_outputs,
-            model.activation,
+            model.activation, layer_norm=model.critic_layer_norm,
         )  # fmt: skip
         critic_keys: list[NestedKey] = ["state", ACTION]
     else:
@@ -181,7 +181,8 @@ def build_networks(
             Identity(encoder_module.module.out_dim) if shared else make_encoder(model, scenario)
         )
         critic_net = QNet(
-            critic_encoder, ACTION_DIM, model.critic_hidden, n_outputs, model.activation
+            critic_encoder, ACTION_DIM, model.critic_hidden, n_outputs, model.activation,
+            layer_norm=model.critic_layer_norm,
         )
         critic_keys = [*(actor_keys if shared else keys), ACTION]
     critic = TensorDictModule(
