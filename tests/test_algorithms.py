@@ -391,6 +391,30 @@ def test_agent_id_lets_shared_weights_act_differently_on_equal_observations(over
     assert not torch.allclose(actions[True][:, 0], actions[True][:, 1])
 
 
+@pytest.mark.parametrize(
+    "overrides",
+    [
+        ["algorithm=sac_tla", *TLA],
+        ["algorithm=td3"],
+        ["algorithm=tqc", *SMALL_TQC],
+        ["algorithm=masac"],
+    ],  # fmt: skip
+    ids=["sac_tla", "td3", "tqc", "masac"],
+)
+def test_critic_layer_norm_is_trained_in_every_q_head(overrides):
+    settings = validate_config(compose([*TINY, *OFF_POLICY, *overrides,
+                                        "model.critic_layer_norm=true"]))  # fmt: skip
+    algo = build_algorithm(settings, make_train_env(settings))
+    norms = [m for m in algo.nets.critic.modules() if isinstance(m, torch.nn.LayerNorm)]
+    assert len(norms) == len(settings.model.critic_hidden)
+    algo.buffer.extend(collect_batch(settings, algo))
+    before = [p.detach().clone() for p in algo.loss.qvalue_network_params.values(True, True)]
+    metrics = algo.gradient_step(algo.buffer.sample())
+    assert all(math.isfinite(v) for v in metrics.values())
+    after = list(algo.loss.qvalue_network_params.values(True, True))
+    assert all(not torch.equal(b, a) for b, a in zip(before, after, strict=True))
+
+
 # --------------------------------------------------------------------------- torch.compile
 @pytest.mark.parametrize(
     "overrides",

@@ -303,6 +303,30 @@ def test_qnet_output_shape(n_outputs: int) -> None:
     assert mlp_qnet(obs[..., -1, :], action).shape == (5, 4, n_outputs)
 
 
+def test_critic_layer_norm_makes_each_hidden_layer_scale_invariant() -> None:
+    """With ``layer_norm`` every hidden pre-activation is normalised: scaling a hidden layer's
+    weight and bias changes nothing; without it the output moves."""
+    obs, action = torch.randn(5, 4, OBS_DIM), torch.rand(5, 4, ACTION_DIM)
+    for layer_norm in (True, False):
+        qnet = QNet(MLPEncoder(OBS_DIM, (32,)), ACTION_DIM, (32, 32), layer_norm=layer_norm)
+        norms = [m for m in qnet.head if isinstance(m, nn.LayerNorm)]
+        assert len(norms) == (2 if layer_norm else 0)
+        before = qnet(obs, action)
+        with torch.no_grad():
+            for linear in [m for m in qnet.head if isinstance(m, nn.Linear)][:-1]:
+                linear.weight.mul_(3.0)
+                linear.bias.mul_(3.0)
+        moved = (qnet(obs, action) - before).abs().max()
+        assert (moved < 1e-5) if layer_norm else (moved > 1e-3)
+    central = CentralisedQNet(20, ACTION_DIM, 4, (32, 32), layer_norm=True)
+    state, actions = torch.randn(5, 20), torch.rand(5, 4, ACTION_DIM)
+    before = central(state, actions)
+    with torch.no_grad():
+        for p in (central.joint_layer.weight, central.joint_layer.bias, central.agent_embedding):
+            p.mul_(3.0)
+    assert (central(state, actions) - before).abs().max() < 1e-5
+
+
 @pytest.mark.parametrize("n_outputs", [1, 25])
 def test_centralised_qnet_output_shape_and_agent_dependence(n_outputs: int) -> None:
     n_agents, state_dim = 4, 20

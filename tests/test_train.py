@@ -342,7 +342,7 @@ def test_team_reward_gives_every_uav_the_mean_of_the_scaled_rewards():
 
 
 def test_learning_check_script_trains_then_compares_with_the_heuristics(tmp_path):
-    from marl_uav.bench.learning_check import HEURISTICS, check, verdict
+    from marl_uav.bench.learning_check import HEURISTICS, aoi_gap, check, verdict
 
     overrides = ["trainer=tiny", "device=cpu", "env.num_envs=4", "trainer.num_threads=1"]
     results = check(overrides, 0.1, tmp_path, episodes=3, eval_seed=7, scenario="small")
@@ -356,6 +356,19 @@ def test_learning_check_script_trains_then_compares_with_the_heuristics(tmp_path
     )
     assert beats["greedy"] == expected
     assert set(beats) == {"static", "greedy"}  # random is listed for scale only
+    gap, se = aoi_gap(results, "sac_tla", "greedy", 3)
+    assert gap == results["greedy"]["time_avg_aoi"] - mine["time_avg_aoi"]
+    spreads = mine["time_avg_aoi_std"] ** 2 + results["greedy"]["time_avg_aoi_std"] ** 2
+    assert se == (spreads / 3) ** 0.5
+
+
+def test_learning_check_plot_draws_the_committed_runs(tmp_path):
+    from marl_uav.bench.learning_check import plot_checks
+
+    runs = sorted((REPO / "docs" / "results" / "learning_check").glob("seed*"))
+    assert runs, "the committed learning-check runs are missing"
+    out = plot_checks(runs, tmp_path / "curves.png")
+    assert out.stat().st_size > 10_000 and out.read_bytes()[:4] == b"\x89PNG"
 
 
 def test_sampled_batches_are_contiguous():

@@ -21,7 +21,7 @@ mlp_hidden: [256, 256]
 actor_hidden: [256]
 # hidden layers of each critic head after the encoder
 critic_hidden: [256]
-# LayerNorm before each hidden activation of the Q heads (RLPD, BRO); PPO's value: no
+# LayerNorm before each hidden activation of the Q heads (RLPD, BRO; not PPO's value)
 critic_layer_norm: false
 # activation of every MLP
 activation: relu

@@ -21,8 +21,8 @@ mlp_hidden: [256, 256]
 actor_hidden: [256, 256]
 # hidden layers of each critic head
 critic_hidden: [256, 256]
-# LayerNorm before each hidden activation of the Q heads (RLPD, BRO); PPO's value: no
-critic_layer_norm: false
+# LayerNorm before each hidden activation of the Q heads (RLPD, BRO; not PPO's value)
+critic_layer_norm: true
 # activation of every MLP
 activation: relu
 # critic on the global state and all actions (MASAC-style); off in the paper

@@ -1,7 +1,7 @@
 """The learning check: train for a wall-clock budget, then compare with the heuristics.
 
     python -m marl_uav.bench.learning_check [--minutes 29] [--seed 0] [--threads 1]
-        [--episodes 32] [--eval-seed 999] [--scenario paper] [--run-dir DIR] [OVERRIDE ...]
+        [--episodes 256] [--eval-seed 999] [--scenario paper] [--run-dir DIR] [OVERRIDE ...]
 
 Trains ``algorithm=sac_tla`` (or whatever the Hydra overrides pick) on the paper scenario
 with ``trainer.max_wall_seconds`` set from ``--minutes``, then evaluates the final policy
@@ -10,6 +10,11 @@ episodes (``--eval-seed``, not the training run's evaluation seed) and prints on
 time-averaged AoI, energy, Q and coverage, each with its spread over episodes, and whether
 the learner beats ``static`` and ``greedy`` on AoI at no more energy (``random`` is listed
 for scale). The run directory keeps the usual outputs (``metrics.csv`` has the learning curve).
+
+    python -m marl_uav.bench.learning_check --plot OUT.png RUN_DIR [RUN_DIR ...]
+
+draws the runs' learning curves (the trainer's evaluation AoI against training minutes)
+with the heuristics' held-out AoI from each run's ``learning_check.json`` as dashed lines.
 """
 
 from __future__ import annotations
@@ -74,17 +79,77 @@ def verdict(results: dict[str, dict[str, float]], learner: str) -> dict[str, boo
     }
 
 
+def aoi_gap(results: dict[str, dict[str, float]], learner: str, other: str, episodes: int):
+    """``other``'s AoI minus the learner's, and that difference's standard error."""
+    a, b = results[learner], results[other]
+    gap = b["time_avg_aoi"] - a["time_avg_aoi"]
+    se = ((a["time_avg_aoi_std"] ** 2 + b["time_avg_aoi_std"] ** 2) / episodes) ** 0.5
+    return gap, se
+
+
+def plot_checks(run_dirs: list[Path], out: Path) -> Path:
+    """Each run's evaluation AoI against wall minutes, the heuristics' held-out AoI dashed,
+    and each run's held-out AoI as a marker at its end."""
+    from matplotlib.figure import Figure
+
+    from marl_uav.plots import AXIS_LABELS, color
+
+    fig = Figure(figsize=(7.0, 4.0), layout="constrained")
+    ax = fig.subplots()
+    heuristics: dict[str, float] = {}
+    for run_dir in run_dirs:
+        run = load_run(run_dir)
+        check_file = json.loads((run_dir / "learning_check.json").read_text())["results"]
+        learner = next(iter(check_file))
+        m = run.metrics.dropna(subset=["time_avg_aoi"])
+        minutes = m["wall_seconds"].to_numpy() / 60
+        seed = run.config.get("seed", "?")
+        (line,) = ax.plot(minutes, m["time_avg_aoi"], marker="o", markersize=3,
+                          label=f"{learner}, seed {seed} (trainer's evaluation)")  # fmt: skip
+        ax.plot(minutes[-1], check_file[learner]["time_avg_aoi"], marker="*", markersize=12,
+                color=line.get_color(), linestyle="none")  # fmt: skip
+        for h in TARGETS:
+            heuristics.setdefault(h, check_file[h]["time_avg_aoi"])
+    for h, aoi in heuristics.items():
+        ax.axhline(aoi, color=color(h), linestyle="--", linewidth=1.2, label=f"{h} (held-out)")
+    ax.plot([], [], marker="*", color="grey", linestyle="none", markersize=10,
+            label="final policy, held-out")  # fmt: skip
+    ax.set_xlabel("training wall time (minutes)")
+    ax.set_ylabel(AXIS_LABELS["time_avg_aoi"])
+    ax.set_yscale("log")
+    low, high = ax.get_ylim()
+    ticks = [t for t in (2, 3, 4, 5, 6, 8, 10, 15, 20, 30) if low <= t <= high]
+    ax.set_yticks(ticks, [str(t) for t in ticks])
+    ax.minorticks_off()
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize="small")
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=120)
+    return out
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--minutes", type=float, default=29.0, help="training wall budget")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--threads", type=int, default=1, help="intra-op torch threads")
-    parser.add_argument("--episodes", type=int, default=32, help="held-out episodes")
+    # greedy's AoI spreads by ~3 slots over episodes (its split depends on where the UAVs
+    # start): 256 episodes put its standard error near 0.2, 32 left it at ~0.6.
+    parser.add_argument("--episodes", type=int, default=256, help="held-out episodes")
     parser.add_argument("--eval-seed", type=int, default=999)
     parser.add_argument("--scenario", default="paper")
     parser.add_argument("--run-dir", type=Path, default=None, help="default: a temp dir")
+    parser.add_argument(
+        "--plot",
+        type=Path,
+        default=None,
+        help="draw the run dirs given as arguments into this PNG, then exit",
+    )
     parser.add_argument("overrides", nargs="*", help="Hydra overrides, e.g. algorithm=sac")
     args = parser.parse_args()
+    if args.plot is not None:
+        print(plot_checks([Path(p) for p in args.overrides], args.plot))
+        return
     warnings.filterwarnings("ignore")
     run_dir = args.run_dir or Path(tempfile.mkdtemp(prefix="learning_check_"))
     overrides = [
@@ -108,7 +173,12 @@ def main() -> None:
         print(f"{name:<10}{cells}")
     beats = verdict(results, learner)
     for h, ok in beats.items():
-        print(f"{learner} beats {h} on AoI at no more energy: {'yes' if ok else 'no'}")
+        gap, se = aoi_gap(results, learner, h, args.episodes)
+        print(
+            f"{learner} beats {h} on AoI at no more energy: {'yes' if ok else 'no'} "
+            f"(AoI {gap:+.2f} +- {se:.2f} s.e. in its favour, "
+            f"energy {results[h]['energy_kj'] - results[learner]['energy_kj']:+.1f} kJ)"
+        )
     (run_dir / "learning_check.json").write_text(
         json.dumps({"results": results, "beats": beats}, indent=2)
     )

@@ -58,8 +58,9 @@ class ModelConfig:
     mlp_hidden: list[int] = field(default_factory=lambda: [256, 256])
     actor_hidden: list[int] = field(default_factory=lambda: [256, 256])
     critic_hidden: list[int] = field(default_factory=lambda: [256, 256])
-    # LayerNorm before each hidden activation of the Q heads (RLPD, BRO); not PPO's value
-    critic_layer_norm: bool = False
+    # LayerNorm before each hidden activation of the Q heads (RLPD, BRO); not PPO's value.
+    # On for model=tla: SAC-TLA learned ~2x faster per frame with it (README, learning check).
+    critic_layer_norm: bool = True
     activation: str = "relu"
     centralised_critic: bool = False
     agent_id: bool = False

@@ -67,6 +67,7 @@ model:
   critic_hidden:
   - 256
   - 256
+  critic_layer_norm: true
   activation: relu
   centralised_critic: false
   agent_id: false
