@@ -317,14 +317,15 @@ def test_critic_layer_norm_makes_each_hidden_layer_scale_invariant() -> None:
                 linear.weight.mul_(3.0)
                 linear.bias.mul_(3.0)
         moved = (qnet(obs, action) - before).abs().max()
-        assert (moved < 1e-5) if layer_norm else (moved > 1e-3)
+        # (up to the norms' epsilon, next to small pre-activations at initialisation)
+        assert (moved < 1e-3) if layer_norm else (moved > 1e-1)
     central = CentralisedQNet(20, ACTION_DIM, 4, (32, 32), layer_norm=True)
     state, actions = torch.randn(5, 20), torch.rand(5, 4, ACTION_DIM)
     before = central(state, actions)
     with torch.no_grad():
         for p in (central.joint_layer.weight, central.joint_layer.bias, central.agent_embedding):
             p.mul_(3.0)
-    assert (central(state, actions) - before).abs().max() < 1e-5
+    assert (central(state, actions) - before).abs().max() < 1e-3
 
 
 @pytest.mark.parametrize("n_outputs", [1, 25])

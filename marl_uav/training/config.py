@@ -59,7 +59,7 @@ class ModelConfig:
     actor_hidden: list[int] = field(default_factory=lambda: [256, 256])
     critic_hidden: list[int] = field(default_factory=lambda: [256, 256])
     # LayerNorm before each hidden activation of the Q heads (RLPD, BRO); not PPO's value.
-    # On for model=tla: SAC-TLA learned ~2x faster per frame with it (README, learning check).
+    # On for model=tla: it took SAC-TLA past greedy in the learning check (README).
     critic_layer_norm: bool = True
     activation: str = "relu"
     centralised_critic: bool = False
