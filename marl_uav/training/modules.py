@@ -181,7 +181,11 @@ def build_networks(
             Identity(encoder_module.module.out_dim) if shared else make_encoder(model, scenario)
         )
         critic_net = QNet(
-            critic_encoder, ACTION_DIM, model.critic_hidden, n_outputs, model.activation,
+            critic_encoder,
+            ACTION_DIM,
+            model.critic_hidden,
+            n_outputs,
+            model.activation,
             layer_norm=model.critic_layer_norm,
         )
         critic_keys = [*(actor_keys if shared else keys), ACTION]
