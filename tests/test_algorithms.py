@@ -415,6 +415,18 @@ def test_critic_layer_norm_is_trained_in_every_q_head(overrides):
     assert all(not torch.equal(b, a) for b, a in zip(before, after, strict=True))
 
 
+def test_critic_layer_norm_is_on_for_tla_and_off_for_configs_saved_without_it():
+    from omegaconf import OmegaConf
+
+    cfg = compose([*TINY, "algorithm=sac_tla"])
+    assert validate_config(cfg).model.critic_layer_norm  # conf/model/tla.yaml
+    assert not validate_config(compose([*TINY, "algorithm=sac"])).model.critic_layer_norm
+    # A run saved before the key existed had plain Q heads; its checkpoint must still load.
+    saved = OmegaConf.to_container(cfg, resolve=True)
+    del saved["model"]["critic_layer_norm"]
+    assert not validate_config(saved).model.critic_layer_norm
+
+
 # --------------------------------------------------------------------------- torch.compile
 @pytest.mark.parametrize(
     "overrides",

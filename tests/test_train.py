@@ -356,7 +356,7 @@ def test_learning_check_script_trains_then_compares_with_the_heuristics(tmp_path
     )
     assert beats["greedy"] == expected
     assert set(beats) == {"static", "greedy"}  # random is listed for scale only
-    gap, se = aoi_gap(results, "sac_tla", "greedy", 3)
+    gap, se = aoi_gap(results, "sac_tla", "greedy")
     assert gap == results["greedy"]["time_avg_aoi"] - mine["time_avg_aoi"]
     spreads = mine["time_avg_aoi_std"] ** 2 + results["greedy"]["time_avg_aoi_std"] ** 2
     assert se == (spreads / 3) ** 0.5

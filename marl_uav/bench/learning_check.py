@@ -79,11 +79,12 @@ def verdict(results: dict[str, dict[str, float]], learner: str) -> dict[str, boo
     }
 
 
-def aoi_gap(results: dict[str, dict[str, float]], learner: str, other: str, episodes: int):
-    """``other``'s AoI minus the learner's, and that difference's standard error."""
+def aoi_gap(results: dict[str, dict[str, float]], learner: str, other: str):
+    """``other``'s AoI minus the learner's, and that difference's standard error (both were
+    evaluated on the same ``episodes`` episodes)."""
     a, b = results[learner], results[other]
     gap = b["time_avg_aoi"] - a["time_avg_aoi"]
-    se = ((a["time_avg_aoi_std"] ** 2 + b["time_avg_aoi_std"] ** 2) / episodes) ** 0.5
+    se = ((a["time_avg_aoi_std"] ** 2 + b["time_avg_aoi_std"] ** 2) / a["episodes"]) ** 0.5
     return gap, se
 
 
@@ -173,7 +174,7 @@ def main() -> None:
         print(f"{name:<10}{cells}")
     beats = verdict(results, learner)
     for h, ok in beats.items():
-        gap, se = aoi_gap(results, learner, h, args.episodes)
+        gap, se = aoi_gap(results, learner, h)
         print(
             f"{learner} beats {h} on AoI at no more energy: {'yes' if ok else 'no'} "
             f"(AoI {gap:+.2f} +- {se:.2f} s.e. in its favour, "

@@ -59,8 +59,9 @@ class ModelConfig:
     actor_hidden: list[int] = field(default_factory=lambda: [256, 256])
     critic_hidden: list[int] = field(default_factory=lambda: [256, 256])
     # LayerNorm before each hidden activation of the Q heads (RLPD, BRO); not PPO's value.
-    # On for model=tla: it took SAC-TLA past greedy in the learning check (README).
-    critic_layer_norm: bool = True
+    # conf/model/tla.yaml turns it on (it took SAC-TLA past greedy, README); off here so a
+    # config saved before the key existed rebuilds the plain heads its checkpoint holds.
+    critic_layer_norm: bool = False
     activation: str = "relu"
     centralised_critic: bool = False
     agent_id: bool = False
