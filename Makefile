@@ -19,6 +19,7 @@ run: install
 test: install
 	$(BIN)/ruff check .
 	$(BIN)/python -m pytest -n 2 tests
+	$(BIN)/mkdocs build --strict --site-dir $(VENV)/site
 
 bench: install
 	$(BIN)/python -m marl_uav.bench.env
