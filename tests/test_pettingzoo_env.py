@@ -146,6 +146,29 @@ def test_out_of_box_actions_are_clipped():
     assert infos["uav_0"]["speed"] == pytest.approx(20.0)
 
 
+@pytest.mark.parametrize("big", [1e39, -1e39, np.finfo(np.float64).max])
+def test_finite_action_beyond_float32_is_clipped_not_rejected(big):
+    # 1e39 is finite as float64 but inf as float32: clipping must come before the cast.
+    starts = {"uav_positions": np.array([[100.0, 100.0], [20.0, 20.0]])}
+    env, reference = parallel_env("small"), parallel_env("small")
+    env.reset(seed=0, options=starts)
+    reference.reset(seed=0, options=starts)
+    action = np.array([big, 0.0], dtype=np.float64)
+    obs, _, _, _, infos = env.step({"uav_0": action, "uav_1": np.zeros(2)})
+    clipped = np.array([np.sign(big), 0.0], dtype=np.float32)
+    ref_obs, _, _, _, _ = reference.step({"uav_0": clipped, "uav_1": np.zeros(2)})
+    assert infos["uav_0"]["speed"] == pytest.approx(20.0)
+    np.testing.assert_array_equal(obs["uav_0"], ref_obs["uav_0"])
+
+
+@pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
+def test_non_finite_float64_action_is_still_rejected(bad):
+    env = parallel_env("small")
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match=r"NaN or inf.*uav_1"):
+        env.step({"uav_0": np.zeros(2), "uav_1": np.array([0.5, bad], dtype=np.float64)})
+
+
 def test_missing_or_unknown_agent_key():
     env = parallel_env("small")
     env.reset(seed=0)

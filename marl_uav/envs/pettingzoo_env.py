@@ -112,10 +112,12 @@ class UAVForwardingEnv(ParallelEnv):
             raise KeyError(f"actions given for unknown agent(s) {extra}; agents: {self.agents}")
         joint = np.empty((1, self.config.n_uav, 2), dtype=np.float32)
         for j, agent in enumerate(self.agents):
-            action = actions[agent]
-            if np.shape(action) != (2,):
-                raise ValueError(f"action of {agent} must have shape (2,), got {np.shape(action)}")
-            joint[0, j] = action
+            action = np.asarray(actions[agent])
+            if action.shape != (2,):
+                raise ValueError(f"action of {agent} must have shape (2,), got {action.shape}")
+            # Clip in the input's dtype: a finite 1e39 (float64) would turn into inf as float32.
+            # NaN and inf stay NaN, so the simulator still rejects them, naming the agent.
+            joint[0, j] = np.where(np.isfinite(action), np.clip(action, -1.0, 1.0), np.nan)
         with torch.no_grad():  # no autograd bookkeeping on the hot path
             result = self.sim.step(torch.from_numpy(joint))
         self._trail.append(self.sim.uav_pos[0].numpy().copy())
