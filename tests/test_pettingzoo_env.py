@@ -126,7 +126,7 @@ def test_render_rgb_array():
     assert frame.dtype == np.uint8 and frame.ndim == 3 and frame.shape[2] == 3
     assert parallel_env("small").render() is None
     with pytest.raises(ValueError, match="render_mode"):
-        parallel_env("small", render_mode="human")
+        parallel_env("small", render_mode="ansi")
 
 
 # ---------------------------------------------------------------- bad input

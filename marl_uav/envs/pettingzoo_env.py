@@ -7,7 +7,8 @@
 | observation space | ``Box(0, 1, (2 N_UAV + 3 N_SN,), float32)`` (188 in ``paper``) |
 | state space | ``Box(0, 1, (2 N_UAV + 3 N_SN,), float32)``: UAVs, SNs, AoI |
 | episode | ``episode_length`` slots, then every agent is truncated |
-| arguments | ``scenario`` (preset or config), ``render_mode`` (``None``, ``"rgb_array"``), fields |
+| arguments | ``scenario`` (preset or config), ``render_mode``, scenario fields |
+| render modes | ``None``, ``"human"`` (a window, or inline in a notebook), ``"rgb_array"`` |
 | reset options | ``sn_positions (N_SN, 2)``, ``uav_positions (N_UAV, 2)``, ``aoi (N_SN,)`` |
 """
 
@@ -34,7 +35,7 @@ class UAVForwardingEnv(ParallelEnv):
 
     metadata = {
         "name": "marl_uav_forwarding_v0",
-        "render_modes": ["rgb_array"],
+        "render_modes": ["human", "rgb_array"],
         "render_fps": 8,
         "is_parallelizable": True,
     }
@@ -57,6 +58,7 @@ class UAVForwardingEnv(ParallelEnv):
         self.action_spaces = {a: act_space for a in self.possible_agents}
         self.state_space = spaces.Box(0.0, 1.0, (config.state_dim,), np.float32)
         self._trail: list[np.ndarray] = []
+        self._window: Any = None  # render.HumanWindow, opened by the first human render
 
     def observation_space(self, agent: str) -> spaces.Box:
         return self.observation_spaces[agent]
@@ -98,6 +100,8 @@ class UAVForwardingEnv(ParallelEnv):
         self.sim.reset(**{k: options[k] for k in RESET_OPTIONS if options.get(k) is not None})
         self.agents = self.possible_agents[:]
         self._trail = [self.sim.uav_pos[0].numpy().copy()]
+        if self.render_mode == "human":  # human mode draws by itself, as in Gymnasium
+            self.render()
         return self._observations(), self._infos(np.zeros((len(INFO_KEYS), self.config.n_uav)))
 
     def step(self, actions: dict[str, Any]) -> tuple[dict, dict, dict, dict, dict]:
@@ -121,6 +125,8 @@ class UAVForwardingEnv(ParallelEnv):
         with torch.no_grad():  # no autograd bookkeeping on the hot path
             result = self.sim.step(torch.from_numpy(joint))
         self._trail.append(self.sim.uav_pos[0].numpy().copy())
+        if self.render_mode == "human":
+            self.render()
 
         infos = self._infos(result.info_matrix()[0].numpy())
         rewards = dict(zip(self.agents, result.reward[0].tolist(), strict=True))
@@ -137,17 +143,28 @@ class UAVForwardingEnv(ParallelEnv):
         return self.sim.state()[0].numpy()
 
     def render(self) -> np.ndarray | None:
-        """An RGB frame ``(H, W, 3)`` with ``render_mode="rgb_array"``; ``None`` otherwise."""
+        """The current frame: ``rgb_array`` returns it ``(H, W, 3)`` uint8; ``human`` shows it
+        (a matplotlib window, or the notebook's output) and returns ``None``, as ``None`` does.
+        """
         if self.render_mode is None:
             return None
-        from marl_uav.envs.render import render_frame  # matplotlib only when drawing
+        from marl_uav.envs.render import HumanWindow, render_frame  # matplotlib only when drawing
 
-        return render_frame(
+        frame = render_frame(
             self.sim, 0, trails=torch.from_numpy(np.stack(self._trail)), result=self.sim.last
         )
+        if self.render_mode == "rgb_array":
+            return frame
+        if self._window is None:
+            self._window = HumanWindow(fps=self.metadata["render_fps"])
+        self._window.show(frame)
+        return None
 
     def close(self) -> None:
-        pass
+        """Close the human render window, if one is open."""
+        if self._window is not None:
+            self._window.close()
+            self._window = None
 
 
 def parallel_env(
@@ -159,7 +176,8 @@ def parallel_env(
 
     Args:
         scenario: preset name (``paper``, ``small``, ``large``, ``sparse``) or a config.
-        render_mode: ``None`` or ``"rgb_array"``.
+        render_mode: ``None``, ``"human"`` (a window, or inline in a notebook) or
+            ``"rgb_array"``.
         **overrides: scenario fields by name, e.g. ``n_sn=30``.
     """
     return UAVForwardingEnv(make_scenario(scenario, **overrides), render_mode=render_mode)

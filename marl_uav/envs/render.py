@@ -7,6 +7,7 @@ forwarded fraction Q and the energy of the last slot.
 
 The figure is drawn off screen through ``FigureCanvasAgg`` (no pyplot, so the caller's
 backend is left alone) and reused between frames: only the artists' data change.
+``HumanWindow`` puts those frames on screen for ``render_mode="human"`` (pyplot, only then).
 """
 
 from __future__ import annotations
@@ -16,9 +17,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import matplotlib
 import numpy as np
 import torch
 from matplotlib import animation
+from matplotlib.backend_bases import FigureManagerBase
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.collections import LineCollection
 from matplotlib.colors import PowerNorm
@@ -338,6 +341,81 @@ def render_frame(
     """
     renderer = get_renderer(sim.config, fig_size, dpi)
     return renderer.draw(frame_data(sim, env_index, result), trails)
+
+
+def _inline_backend() -> bool:
+    """Whether figures go to a notebook's output (Jupyter's default ``inline`` backend)."""
+    return "inline" in matplotlib.get_backend()
+
+
+class HumanWindow:
+    """Shows RGB frames for ``render_mode="human"``, one figure replaced frame by frame.
+
+    With a GUI backend it is a pyplot window (``plt.show(block=False)``, then the event loop
+    runs ``1 / fps`` s per frame); in a notebook (inline backend) it is one output image that
+    each frame updates; with a non-interactive backend (``MPLBACKEND=Agg``, no screen) the
+    frame is only drawn into ``fig``, so headless runs work.
+
+    Args:
+        fps: frames per second a window holds each frame for.
+    """
+
+    def __init__(self, fps: float = 8.0) -> None:
+        self.fps = fps
+        self.fig: Figure | None = None
+        self._image: Any = None
+        self._notebook: Any = None  # IPython's display handle
+
+    def show(self, frame: np.ndarray) -> None:
+        """Put ``frame`` (``(H, W, 3)`` uint8) on screen; opens the figure on first use."""
+        import matplotlib.pyplot as plt
+
+        # The first frame, or the user closed the window: (re)open it.
+        if self.fig is None or (self._notebook is None and not plt.fignum_exists(self.fig.number)):
+            self._open(frame)
+            return
+        self._image.set_data(frame)
+        if self._notebook is not None:
+            self._notebook.update(self.fig)
+        elif self._has_window():
+            self.fig.canvas.draw_idle()
+            self.fig.canvas.start_event_loop(1.0 / self.fps)
+        else:
+            self.fig.canvas.draw()
+
+    def _open(self, frame: np.ndarray) -> None:
+        import matplotlib.pyplot as plt
+
+        height, width = frame.shape[:2]
+        # pyplot, not a bare Figure: the backend's window belongs to a pyplot figure.
+        self.fig = plt.figure(figsize=(width / DEFAULT_DPI, height / DEFAULT_DPI), dpi=DEFAULT_DPI)
+        screen = self.fig.add_axes((0.0, 0.0, 1.0, 1.0))
+        screen.set_axis_off()
+        self._image = screen.imshow(frame, interpolation="none")
+        if _inline_backend():
+            from IPython.display import display
+
+            # Closed for pyplot, so the cell does not show it a second time when it ends.
+            plt.close(self.fig)
+            self._notebook = display(self.fig, display_id=True)
+        elif self._has_window():
+            plt.show(block=False)
+            self.fig.canvas.start_event_loop(1.0 / self.fps)
+        else:
+            self.fig.canvas.draw()
+
+    def _has_window(self) -> bool:
+        # GUI backends' managers override show(); Agg's base manager has no window.
+        manager = self.fig.canvas.manager
+        return manager is not None and type(manager).show is not FigureManagerBase.show
+
+    def close(self) -> None:
+        """Close the window (a notebook's output image stays)."""
+        if self.fig is not None:
+            import matplotlib.pyplot as plt
+
+            plt.close(self.fig)
+        self.fig, self._image, self._notebook = None, None, None
 
 
 def _resolve(
