@@ -1,5 +1,6 @@
 # Two entry points for a fresh machine; each creates .venv and installs what it needs first.
-PYTHON ?= python3.11
+# python3.11 where there is one (what the project is tested on), else python3.
+PYTHON ?= $(shell command -v python3.11 || command -v python3)
 VENV ?= .venv
 BIN := $(VENV)/bin
 

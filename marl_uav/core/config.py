@@ -126,14 +126,24 @@ SCENARIO_KEYS = tuple(f.name for f in dataclasses.fields(ScenarioConfig))
 
 
 def conf_dir() -> Path:
-    """The repository's ``conf/`` folder (the package is installed editable, as the README says)."""
-    path = Path(__file__).resolve().parents[2] / "conf"
-    if not path.is_dir():
-        raise FileNotFoundError(
-            f"marl_uav could not find its config folder at {path}; install the package in "
-            "editable mode from a checkout (pip install -e .)"
-        )
-    return path
+    """The Hydra config folder: the checkout's ``conf/``, else the wheel's ``marl_uav/conf``.
+
+    A checkout (run in place or installed editable) edits ``conf/`` directly; a regular
+    ``pip install`` of the wheel has only the copy the wheel carries (see pyproject.toml).
+    """
+    package = Path(__file__).resolve().parents[1]
+    checkout = package.parent / "conf"
+    # pyproject.toml as well: site-packages/conf of some other distribution is not ours.
+    if (checkout / "config.yaml").is_file() and (package.parent / "pyproject.toml").is_file():
+        return checkout
+    packaged = package / "conf"
+    if (packaged / "config.yaml").is_file():
+        return packaged
+    raise FileNotFoundError(
+        f"marl_uav found no config folder: neither {checkout} (a checkout) nor {packaged} "
+        "(an installed wheel); reinstall the package (pip install marl-uav, or pip install -e . "
+        "from a checkout)"
+    )
 
 
 def scenario_presets() -> list[str]:
