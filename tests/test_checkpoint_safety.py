@@ -145,3 +145,17 @@ def test_convert_command_line_writes_to_output(tmp_path):
     assert load_checkpoint(output)["frames"] == 400
     with pytest.raises(UnsafeCheckpointError):
         load_checkpoint(path)  # the original is untouched
+
+
+def test_unsafe_conversion_never_writes_a_file_that_would_be_refused(tmp_path):
+    from fractions import Fraction  # any class outside the allowlist that survives conversion
+
+    path = tmp_path / LAST
+    torch.save({"frames": 1, "last_eval": {"aoi": Fraction(1, 3)}}, path)
+    before = path.read_bytes()
+    with pytest.raises(UnsafeCheckpointError, match="left as it is"):
+        convert_checkpoint(path, unsafe=True)
+    assert path.read_bytes() == before
+    old = tmp_path / "old.pt"
+    torch.save(old_checkpoint()[0], old)
+    assert load_checkpoint(convert_checkpoint(old, unsafe=True))["frames"] == 400

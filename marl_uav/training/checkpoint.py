@@ -4,7 +4,7 @@ duplicated rows.
 A checkpoint holds only tensors and plain containers (dicts, lists, tuples, ints, floats, str,
 bool, None), so ``load_checkpoint`` reads it with ``torch.load(weights_only=True)``: opening a
 checkpoint someone shared cannot run code hidden in its pickle. A checkpoint saved before that
-(numpy arrays in its RNG state) is refused with the command that converts it once::
+(numpy arrays in its RNG state) is refused with the command that converts it once:
 
     python -m marl_uav.training.checkpoint convert outputs/<date>/<time>/checkpoints/last.pt
 """
