@@ -14,6 +14,7 @@ from pathlib import Path
 
 import hydra
 from hydra.core.hydra_config import HydraConfig
+from hydra.types import RunMode
 from omegaconf import DictConfig
 
 from marl_uav.core.config import conf_dir
@@ -27,7 +28,14 @@ register_configs()
 def main(cfg: DictConfig) -> float:
     from marl_uav.training.trainer import train
 
-    metrics = train(cfg, Path(HydraConfig.get().runtime.output_dir))
+    hydra_cfg = HydraConfig.get()
+    metrics = train(
+        cfg,
+        Path(hydra_cfg.runtime.output_dir),
+        overrides=list(hydra_cfg.overrides.task),
+        # In a sweep, resume=true starts the jobs that never ran.
+        start_if_missing=hydra_cfg.mode == RunMode.MULTIRUN,
+    )
     # The returned value is what Hydra sweepers optimise.
     return float(metrics.get("time_avg_aoi", float("nan")))
 

@@ -465,3 +465,54 @@ def test_compiled_encoder_gives_the_same_updates_and_checkpoints(overrides):
 def test_compile_needs_the_shared_tla_encoder(overrides):
     with pytest.raises(ValueError, match="model.compile=true"):
         validate_config(compose([*TINY, "algorithm=sac_tla", *overrides, "model.compile=true"]))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    "overrides",
+    [
+        ["algorithm=sac_tla", *TLA[1:]],
+        ["algorithm=td3"],  # the delayed actor: one graph with, one without the actor step
+        ["algorithm=tqc", *SMALL_TQC],
+    ],
+    ids=["sac_tla", "td3", "tqc"],
+)
+def test_compiled_gradient_step_matches_the_eager_one(overrides):
+    # algorithm.compile=true hands losses, backward, Adam and the target updates to
+    # torch.compile in one piece: same losses, same parameters after the steps.
+    import torch._inductor.config
+
+    results = {}
+    for compiled in (False, True):
+        cfg = [*TINY, *overrides, "algorithm.batch_size=32", f"algorithm.compile={compiled}"]
+        settings = validate_config(compose(cfg))
+        env = make_train_env(settings)
+        torch.manual_seed(0)
+        algo = build_algorithm(settings, env)
+        torch.manual_seed(1)
+        algo.buffer.extend(collect_batch(settings, algo))
+        torch.manual_seed(2)
+        samples = [algo.buffer.sample() for _ in range(3)]
+        torch.manual_seed(3)
+        with torch._inductor.config.patch(fallback_random=True):  # eager's RNG draws
+            metrics = [algo.gradient_step(s) for s in samples]
+        results[compiled] = metrics, algo.state_dict()
+    (plain, plain_state), (fused, fused_state) = results[False], results[True]
+    for a, b in zip(plain, fused, strict=True):
+        assert a.keys() == b.keys()
+        for key in a:
+            assert math.isclose(a[key], b[key], rel_tol=1e-3, abs_tol=1e-4), key
+    for name, value in plain_state["loss"].items():
+        torch.testing.assert_close(fused_state["loss"][name], value, rtol=1e-3, atol=1e-4)
+
+
+def test_sac_critic_ln_is_sac_with_layer_norm_in_the_q_heads_only():
+    def layer_norms(algo, part):
+        return sum(isinstance(m, torch.nn.LayerNorm) for m in getattr(algo.nets, part).modules())
+
+    for name, expected in (("sac", 0), ("sac_critic_ln", 1)):
+        settings = validate_config(compose([*TINY, f"algorithm={name}"]))
+        algo = build_algorithm(settings)
+        assert settings.model.encoder == "mlp"
+        assert layer_norms(algo, "critic") == expected  # the Q head's hidden layer (mlp.yaml)
+        assert layer_norms(algo, "actor") == 0

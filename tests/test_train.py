@@ -376,3 +376,75 @@ def test_sampled_batches_are_contiguous():
     _, _, sample = sampled("algorithm=sac")
     strided = [k for k, v in sample.items(True, True) if not v.is_contiguous()]
     assert not strided, strided
+
+
+def test_resume_takes_only_the_budget_keys_given_on_the_command_line(tmp_path):
+    # A 400-frame run resumed with a config composed at tiny's 800 frames: without the key on
+    # the command line the saved 400 stands (finished: nothing is touched), with it the run
+    # continues to 800.
+    train(compose([*TINY, "trainer.total_frames=400"]), tmp_path)
+    files = {p: p.stat().st_mtime_ns for p in tmp_path.rglob("*") if p.is_file()}
+    again = train(compose([*TINY, "resume=true"]), tmp_path, overrides=["resume=true"])
+    assert again == json.loads((tmp_path / "evaluation.json").read_text())
+    assert {p: p.stat().st_mtime_ns for p in tmp_path.rglob("*") if p.is_file()} == files
+    train(
+        compose([*TINY, "resume=true", "trainer.total_frames=800"]), tmp_path,
+        overrides=["resume=true", "trainer.total_frames=800"],
+    )  # fmt: skip
+    assert torch.load(tmp_path / "checkpoints" / "last.pt", weights_only=False)["frames"] == 800
+    assert [int(float(r["frames"])) for r in read_rows(tmp_path / "metrics.csv")] == [400, 800]
+    git = json.loads((tmp_path / "git.json").read_text())
+    assert [r["frames"] for r in git["resumes"]] == [400]
+
+
+def test_a_resumed_off_policy_run_refills_its_buffer_before_updating(tmp_path, monkeypatch):
+    from marl_uav.algorithms.base import OffPolicyAlgorithm
+
+    train(compose([*TINY, "trainer.total_frames=400"]), tmp_path)
+    seen: list[int] = []
+    original = OffPolicyAlgorithm.update
+
+    def spy(self, batch):
+        seen.append(len(self.buffer))  # before this batch is stored
+        return original(self, batch)
+
+    monkeypatch.setattr(OffPolicyAlgorithm, "update", spy)
+    cfg = compose([*TINY, "resume=true", "trainer.total_frames=800"])
+    train(cfg, tmp_path, overrides=["trainer.total_frames=800"])
+    settings = validate_config(cfg)
+    # tiny: 200 random warm-up frames, refilled with the policy before the first update
+    assert seen and seen[0] >= settings.trainer.init_random_frames
+    assert torch.load(tmp_path / "checkpoints" / "last.pt", weights_only=False)["frames"] == 800
+
+
+def test_resume_in_a_sweep_starts_a_job_that_never_ran(tmp_path):
+    result = train(compose([*TINY, "resume=true"]), tmp_path, start_if_missing=True)
+    assert math.isfinite(result["time_avg_aoi"])
+
+
+def test_the_final_evaluation_is_on_held_out_episodes(tmp_path):
+    cfg = compose([*TINY, "algorithm=static", "trainer.final_eval_episodes=3"])
+    result = train(cfg, tmp_path)
+    assert result["episodes"] == 3 and result["seed"] == 999
+    periodic = read_rows(tmp_path / "metrics.csv")[-1]
+    assert float(periodic["time_avg_aoi"]) != result["time_avg_aoi"]  # other starts
+    with pytest.raises(ValueError, match="final_eval_seed"):
+        validate_config(compose([*TINY, "trainer.final_eval_seed=12345"]))
+
+
+def test_a_run_records_its_git_commit(tmp_path):
+    train(compose([*TINY, "algorithm=static"]), tmp_path)
+    git = json.loads((tmp_path / "git.json").read_text())
+    assert len(git["commit"]) == 40 and isinstance(git["dirty"], bool)
+    assert git["resumes"] == []
+
+
+def test_compile_auto_is_on_for_long_off_policy_runs_only():
+    from marl_uav.training.config import resolve_compile
+
+    assert not resolve_compile(validate_config(compose(TINY)))
+    assert resolve_compile(validate_config(compose(["budget=standard"])))
+    assert not resolve_compile(validate_config(compose(["budget=standard", "algorithm=ppo"])))
+    assert not resolve_compile(validate_config(compose(["algorithm.compile=false"])))
+    with pytest.raises(ValueError, match="algorithm.compile"):
+        validate_config(compose(["algorithm=ppo", "algorithm.compile=true"]))

@@ -11,6 +11,8 @@ name: td3
 gamma: 0.95
 # Adam learning rate of the actor and the critics
 lr: 3.0e-4
+# torch.compile the whole gradient step (null: auto, on for runs of 10,000+ updates)
+compile: null
 # gradient clipping (null: none)
 max_grad_norm: 10.0
 # env frames per gradient step (each frame holds every UAV)

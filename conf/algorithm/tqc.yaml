@@ -11,6 +11,8 @@ name: tqc
 gamma: 0.95
 # Adam learning rate of every network and of the entropy coefficient
 lr: 3.0e-4
+# torch.compile the whole gradient step (null: auto, on for runs of 10,000+ updates)
+compile: null
 # gradient clipping (null: none)
 max_grad_norm: 10.0
 # env frames per gradient step (each frame holds every UAV)
@@ -31,8 +33,9 @@ team_reward: false
 alpha_init: 0.01
 # target entropy per agent; null: -action_dim
 target_entropy: null
-# critics in the ensemble
-num_qvalue_nets: 5
+# critics in the ensemble (TQC's N=2 setting: 5 made an update 6x SAC's at batch 64 and
+# 14x at 256; 2 keeps 25 quantiles and drops the same 8 % of the pooled atoms, 4 of 50)
+num_qvalue_nets: 2
 # quantiles per critic (critic output: ..., n_agents, n_quantiles)
 n_quantiles: 25
 # largest target atoms dropped per critic (times num_qvalue_nets in all)

@@ -14,6 +14,9 @@ trainer:
   eval_episodes: 32
   # seed of the evaluation episodes (the same for every method and seed)
   eval_seed: 12345
+  # held-out episodes of the final evaluation (evaluation.json) and their seed
+  final_eval_episodes: 64
+  final_eval_seed: 999
   # checkpoint cadence (a killed job resumes from it)
   checkpoint_every_frames: 50000
   # no wall-time cap (the frame budget ends the run)

@@ -18,6 +18,9 @@ trainer:
   eval_episodes: 8
   # seed of the evaluation episodes (the same for every method and seed)
   eval_seed: 12345
+  # held-out episodes of the final evaluation (evaluation.json) and their seed
+  final_eval_episodes: 64
+  final_eval_seed: 999
   # checkpoint cadence (one at the end anyway)
   checkpoint_every_frames: 16000
   # hard cap on training wall time per job, in seconds (start-up and the last

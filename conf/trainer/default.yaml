@@ -14,6 +14,10 @@ eval_every_frames: 20000
 eval_episodes: 8
 # seed of the evaluation episodes (fixed, so evaluations compare)
 eval_seed: 12345
+# held-out episodes of the final evaluation (evaluation.json) and their seed (used
+# neither in training nor by the periodic evaluation)
+final_eval_episodes: 64
+final_eval_seed: 999
 # atomic checkpoint every this many frames
 checkpoint_every_frames: 20000
 # stop (with a checkpoint) after this much wall time; null: no limit

@@ -15,6 +15,9 @@ eval_every_frames: 400
 eval_episodes: 2
 # seed of the evaluation episodes
 eval_seed: 12345
+# held-out episodes of the final evaluation (evaluation.json) and their seed
+final_eval_episodes: 2
+final_eval_seed: 999
 # checkpoint cadence
 checkpoint_every_frames: 400
 # wall time limit

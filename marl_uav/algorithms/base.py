@@ -17,7 +17,7 @@ from dataclasses import dataclass
 from typing import Any, ClassVar
 
 import torch
-from tensordict import NestedKey, TensorDictBase
+from tensordict import NestedKey, TensorDict, TensorDictBase
 from tensordict.nn import TensorDictModule
 from torchrl.envs import EnvBase
 from torchrl.objectives import LossModule, SoftUpdate, ValueEstimators
@@ -77,6 +77,13 @@ class Algorithm(ABC):
     @abstractmethod
     def update(self, batch: TensorDictBase) -> dict[str, float]:
         """Learn from one collected ``(num_envs, T)`` batch; returns mean losses etc."""
+
+    def refill_frames(self, warmup_frames: int) -> int:
+        """Frames to collect without learning when a run resumes (its memory is empty)."""
+        return 0
+
+    def store(self, batch: TensorDictBase) -> None:  # noqa: B027  (nothing kept by default)
+        """Keep a collected batch without learning from it (the refill after a resume)."""
 
     @abstractmethod
     def state_dict(self) -> dict[str, Any]:
@@ -150,6 +157,13 @@ class OffPolicyAlgorithm(Algorithm):
                 self.nets.encoder.module.compile()
                 self.target_encoder.module.compile()
         self.optimizer = torch.optim.Adam(params, lr=cfg.lr)
+        if self.target_encoder is not None:
+            # Parameter views for the Polyak update (the module's own tensors, not copies).
+            self._encoder_online = TensorDict.from_module(self.nets.encoder)
+            self._encoder_target = TensorDict.from_module(self.target_encoder)
+        if cfg.compile:  # resolved by the trainer when null (auto)
+            # One graph per value of step_actor; sample shapes are fixed by batch_size.
+            self._update_step = torch.compile(self._update_step)
         self.buffer = WindowReplayBuffer(
             capacity=cfg.buffer_size,
             num_envs=env.batch_size[0] if env.batch_size else 1,
@@ -193,13 +207,21 @@ class OffPolicyAlgorithm(Algorithm):
         self._owed_updates += batch.numel() * self.cfg.utd_ratio
         n = int(self._owed_updates)
         self._owed_updates -= n
-        sums: dict[str, float] = defaultdict(float)
+        sums: dict[str, torch.Tensor] = {}
         counts: dict[str, int] = defaultdict(int)
         for _ in range(n):
-            for k, v in self.gradient_step(self._scaled(self.buffer.sample())).items():
-                sums[k] += v
+            for k, v in self._gradient_step(self._scaled(self.buffer.sample())).items():
+                sums[k] = sums[k] + v if k in sums else v
                 counts[k] += 1  # per key: e.g. TD3's actor loss exists on delayed steps only
-        return {k: v / counts[k] for k, v in sums.items()}
+        # One host sync per collected batch, not one per gradient step.
+        return {k: float(v) / counts[k] for k, v in sums.items()}
+
+    def refill_frames(self, warmup_frames: int) -> int:
+        # The warm-up of a fresh run, and at least one sample's worth.
+        return max(warmup_frames, self.cfg.batch_size)
+
+    def store(self, batch: TensorDictBase) -> None:
+        self.buffer.extend(batch)
 
     def _scaled(self, sample: TensorDictBase) -> TensorDictBase:
         """The loss's rewards: the team's mean with ``algorithm.team_reward``, times
@@ -217,33 +239,48 @@ class OffPolicyAlgorithm(Algorithm):
 
     def gradient_step(self, sample: TensorDictBase) -> dict[str, float]:
         """One optimiser step on a sampled batch; returns the losses as floats."""
-        sample = sample.to(self.device)
+        return {k: float(v) for k, v in self._gradient_step(sample).items()}
+
+    def _gradient_step(self, sample: TensorDictBase) -> dict[str, torch.Tensor]:
+        step_actor = self.actor_step_due()
+        self.updates += 1
+        return self._update_step(sample.to(self.device), step_actor)
+
+    def actor_step_due(self) -> bool:
+        """Whether this gradient step also updates the actor and the targets (TD3 delays)."""
+        return True
+
+    def losses(
+        self, sample: TensorDictBase, step_actor: bool
+    ) -> tuple[dict[str, torch.Tensor], dict[str, torch.Tensor]]:
+        """The losses to minimise on one sample, and extra scalars to log."""
         if self.nets.encoder is None:
             out = self.loss(sample)
             losses = {k: out[k] for k in (*self.critic_loss_keys, *self.actor_loss_keys)}
         else:
             losses, out = self._shared_encoder_losses(sample)
-        total = sum(losses.values())
-        self.optimizer.zero_grad(set_to_none=True)
-        total.backward()
+        extras = {k: out[k] for k in ("alpha", "entropy") if k in out.keys()}  # noqa: SIM118
+        return losses, extras
+
+    def _update_step(self, sample: TensorDictBase, step_actor: bool) -> dict[str, torch.Tensor]:
+        """Losses, backward, clipping, Adam and the target updates: the whole step, which
+        ``algorithm.compile`` hands to ``torch.compile`` in one piece (TorchRL's sota SAC)."""
+        losses, extras = self.losses(sample, step_actor)
+        sum(losses.values()).backward()
+        params = self.optimizer.param_groups[0]["params"]
         if self.cfg.max_grad_norm is not None:
-            grad_norm = torch.nn.utils.clip_grad_norm_(
-                self.optimizer.param_groups[0]["params"], self.cfg.max_grad_norm
-            )
+            grad_norm = torch.nn.utils.clip_grad_norm_(params, self.cfg.max_grad_norm)
         else:
-            grad_norm = torch.tensor(math.nan)
-        self.optimizer.step()
-        self.target_updater.step()
-        if self.target_encoder is not None:
-            online = list(self.nets.encoder.parameters())
-            target = list(self.target_encoder.parameters())
-            torch._foreach_lerp_(target, online, self.cfg.tau)
-        self.updates += 1
-        metrics = {k: float(v.detach()) for k, v in losses.items()}
-        metrics["grad_norm"] = float(grad_norm)
-        for key in ("alpha", "entropy"):
-            if key in out.keys():  # noqa: SIM118  (TensorDict has no `in`)
-                metrics[key] = float(out[key])
+            grad_norm = torch.full((), math.nan)
+        self.optimizer.step()  # parameters without a gradient (TD3's actor off-steps) stay
+        self.optimizer.zero_grad(set_to_none=True)
+        if step_actor:
+            self.target_updater.step()
+            if self.target_encoder is not None:
+                self._encoder_target.data.lerp_(self._encoder_online.data, self.cfg.tau)
+        metrics = {k: v.detach() for k, v in losses.items()}
+        metrics["grad_norm"] = grad_norm.detach()
+        metrics.update({k: v.detach() for k, v in extras.items()})
         return metrics
 
     def _loss_view(self, td: TensorDictBase) -> TensorDictBase:

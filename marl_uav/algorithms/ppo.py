@@ -66,6 +66,11 @@ class PPOConfig(AlgorithmConfig):
 
     def __post_init__(self) -> None:
         super().__post_init__()
+        if self.compile:
+            raise ValueError(
+                "algorithm.compile=true compiles the off-policy gradient step (sac, sac_tla, "
+                "sac_critic_ln, td3, tqc, masac); PPO runs eager: leave it null or false"
+            )
         if not 0.0 <= self.gae_lambda <= 1.0:
             raise ValueError(f"algorithm.gae_lambda must be in [0, 1], got {self.gae_lambda!r}")
         _positive("algorithm", "clip_epsilon", self.clip_epsilon)

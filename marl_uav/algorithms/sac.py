@@ -68,6 +68,11 @@ class SAC(SACAlgorithm):
     """Soft actor-critic with parameters shared by all UAVs (the paper's SAC baseline)."""
 
 
+@register_algorithm("sac_critic_ln", SACConfig)
+class SACCriticLN(SACAlgorithm):
+    """SAC whose Q heads have SAC-TLA's layer norm (``model=mlp_ln``): a control row."""
+
+
 @register_algorithm("sac_tla", SACConfig)
 class SACTLA(SACAlgorithm):
     """SAC-TLA: SAC on a window of observations through an LNGRU and temporal attention."""

@@ -15,7 +15,6 @@ Exploration adds Gaussian noise to the actor's action while collecting (TorchRL'
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import Any
 
@@ -117,11 +116,11 @@ class TD3(OffPolicyAlgorithm):
     def policy(self) -> TensorDictModule:
         return self._exploration_policy
 
-    def gradient_step(self, sample: TensorDictBase) -> dict[str, float]:
-        """A critic step; every ``policy_delay``-th step also an actor and target step."""
-        cfg: TD3Config = self.cfg
-        sample = sample.to(self.device)
-        update_actor = self.updates % cfg.policy_delay == 0
+    def actor_step_due(self) -> bool:
+        """One actor (and target) step every ``policy_delay`` critic steps."""
+        return self.updates % self.cfg.policy_delay == 0
+
+    def losses(self, sample: TensorDictBase, step_actor: bool):
         actor_view = sample
         if self.nets.encoder is not None:
             with torch.no_grad():
@@ -131,24 +130,8 @@ class TD3(OffPolicyAlgorithm):
             actor_view.set(EMBEDDING, sample.get(EMBEDDING).detach())
         loss_qvalue, _ = self.loss.value_loss(sample)
         losses = {"loss_qvalue": loss_qvalue}
-        if update_actor:
+        if step_actor:
             # The critic parameters enter the actor loss detached (TD3Loss), so one
             # optimiser step updates each network with its own loss only.
             losses["loss_actor"], _ = self.loss.actor_loss(actor_view)
-        self.optimizer.zero_grad(set_to_none=True)
-        sum(losses.values()).backward()
-        grad_norm = math.nan
-        if cfg.max_grad_norm is not None:
-            params = self.optimizer.param_groups[0]["params"]
-            grad_norm = float(torch.nn.utils.clip_grad_norm_(params, cfg.max_grad_norm))
-        self.optimizer.step()  # parameters without a gradient (the actor, off-steps) stay put
-        if update_actor:
-            self.target_updater.step()
-            if self.target_encoder is not None:
-                online = list(self.nets.encoder.parameters())
-                target = list(self.target_encoder.parameters())
-                torch._foreach_lerp_(target, online, cfg.tau)
-        self.updates += 1
-        metrics = {k: float(v.detach()) for k, v in losses.items()}
-        metrics["grad_norm"] = grad_norm
-        return metrics
+        return losses, {}

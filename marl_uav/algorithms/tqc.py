@@ -34,14 +34,15 @@ GROUP = "uav"
 
 @dataclass
 class TQCConfig(OffPolicyConfig):
-    """TQC hyperparameters (the paper's defaults: 5 critics, 25 quantiles, drop 2 per net)."""
+    """TQC hyperparameters (25 quantiles and 2 dropped per net as in Kuznetsov et al.; 2
+    critics, their N=2 setting, instead of 5: see conf/algorithm/tqc.yaml)."""
 
     # initial entropy coefficient
     alpha_init: float = 0.01
     # target entropy per agent; null means -action_dim
     target_entropy: float | None = None
     # critics in the ensemble
-    num_qvalue_nets: int = 5
+    num_qvalue_nets: int = 2
     # quantiles predicted by each critic
     n_quantiles: int = 25
     # largest target atoms dropped per critic (times num_qvalue_nets in all)
@@ -131,11 +132,11 @@ class TQC(OffPolicyAlgorithm):
             target_entropy=target,
         )
 
-    def gradient_step(self, sample: TensorDictBase) -> dict[str, float]:
+    def losses(self, sample: TensorDictBase, step_actor: bool):
         if self.nets.encoder is None:
-            sample = self._loss_view(sample.to(self.device))
+            sample = self._loss_view(sample)
         # With a shared encoder the view is taken after encoding (_shared_encoder_losses).
-        return super().gradient_step(sample)
+        return super().losses(sample, step_actor)
 
     def _loss_view(self, td: TensorDictBase) -> TensorDictBase:
         return agent_batched(td, self.scenario.n_uav)

@@ -17,6 +17,9 @@ from omegaconf import MISSING, DictConfig, OmegaConf
 from marl_uav.core.config import ScenarioConfig, make_scenario
 
 ENCODERS = ("tla", "mlp")
+# algorithm.compile=null compiles runs with at least this many planned gradient steps: the
+# compiled step saves ~25 % of a 30-50 ms update on 1 thread and costs 0.5-1 min to build.
+COMPILE_AUTO_UPDATES = 10_000
 BACKENDS = ("native", "pettingzoo")
 LOGGERS = ("csv", "tensorboard", "wandb")
 
@@ -108,6 +111,10 @@ class TrainerConfig:
     eval_every_frames: int = 20_000
     eval_episodes: int = 8
     eval_seed: int = 12345
+    # The final evaluation (evaluation.json): held-out episodes whose starts come from a
+    # seed used neither in training (seed, seed + frames) nor by the periodic evaluation.
+    final_eval_episodes: int = 64
+    final_eval_seed: int = 999
     checkpoint_every_frames: int = 20_000
     max_wall_seconds: float | None = None
     progress: bool = True
@@ -115,7 +122,10 @@ class TrainerConfig:
     num_threads: int | None = None
 
     def __post_init__(self) -> None:
-        for key in ("total_frames", "frames_per_batch", "eval_every_frames", "eval_episodes"):
+        for key in (
+            "total_frames", "frames_per_batch", "eval_every_frames", "eval_episodes",
+            "final_eval_episodes",
+        ):  # fmt: skip
             _positive("trainer", key, getattr(self, key))
         _positive("trainer", "init_random_frames", self.init_random_frames, allow_zero=True)
         _positive("trainer", "checkpoint_every_frames", self.checkpoint_every_frames)
@@ -123,6 +133,11 @@ class TrainerConfig:
             _positive("trainer", "max_wall_seconds", self.max_wall_seconds)
         if self.num_threads is not None:
             _positive("trainer", "num_threads", self.num_threads)
+        if self.final_eval_seed == self.eval_seed:
+            raise ValueError(
+                "trainer.final_eval_seed must differ from trainer.eval_seed (held-out "
+                f"episodes), got {self.final_eval_seed} for both"
+            )
 
 
 @dataclass
@@ -145,6 +160,9 @@ class AlgorithmConfig:
     gamma: float = 0.99
     lr: float = 3e-4
     max_grad_norm: float | None = 10.0
+    # torch.compile the whole gradient step; null: auto, on when the run plans at least
+    # COMPILE_AUTO_UPDATES gradient steps (the compilation, ~0.5-1 min, then pays back)
+    compile: bool | None = None
 
     def __post_init__(self) -> None:
         if not 0.0 < self.gamma <= 1.0:
@@ -242,6 +260,15 @@ def validate_config(cfg: DictConfig | dict[str, Any]) -> Settings:
         logger=_section(LoggerConfig, cfg.get("logger", {}), "logger"),
         algorithm=_section(spec.config_class, algo_cfg, "algorithm"),
     )
+
+
+def resolve_compile(settings: Settings) -> bool:
+    """``algorithm.compile``, with null (auto) decided from the run's planned updates."""
+    algo = settings.algorithm
+    if algo.compile is not None:
+        return bool(algo.compile)
+    utd = getattr(algo, "utd_ratio", None)  # off-policy algorithms only
+    return utd is not None and settings.trainer.total_frames * utd >= COMPILE_AUTO_UPDATES
 
 
 def register_configs() -> None:

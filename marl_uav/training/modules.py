@@ -167,7 +167,12 @@ def build_networks(
             out_keys=[ACTION],
             spec=action_spec,
             distribution_class=TanhDelta,
-            distribution_kwargs={"low": -torch.ones(ACTION_DIM), "high": torch.ones(ACTION_DIM)},
+            # safe=False: no log-prob to guard, and the safe tanh does not compile
+            distribution_kwargs={
+                "low": -torch.ones(ACTION_DIM),
+                "high": torch.ones(ACTION_DIM),
+                "safe": False,
+            },
         )
 
     if model.centralised_critic:

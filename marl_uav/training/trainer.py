@@ -38,7 +38,7 @@ from marl_uav.training.checkpoint import (
     rng_state,
     set_rng_state,
 )
-from marl_uav.training.config import Settings, validate_config
+from marl_uav.training.config import Settings, resolve_compile, validate_config
 from marl_uav.training.replay import OBS, WINDOW
 
 SAVED_CONFIG = "config.yaml"
@@ -50,6 +50,7 @@ RESUME_OVERRIDES = (
     "device",
 )
 EVALUATION = "evaluation.json"
+GIT = "git.json"
 
 
 def make_train_env(settings: Settings, num_envs: int | None = None) -> EnvBase:
@@ -78,6 +79,7 @@ def make_train_env(settings: Settings, num_envs: int | None = None) -> EnvBase:
 
 def build_algorithm(settings: Settings, env: EnvBase | None = None) -> Algorithm:
     env = env if env is not None else make_train_env(settings, num_envs=1)
+    settings.algorithm.compile = resolve_compile(settings)
     spec = get_algorithm(settings.algorithm.name)
     algo = spec.builder(settings.algorithm, settings.model, settings.scenario, env, settings.device)
     algo.seed = settings.seed
@@ -115,45 +117,116 @@ def _episode_returns(
     return finished, running
 
 
-def _load_settings(cfg: DictConfig, run_dir: Path) -> tuple[DictConfig, dict[str, Any] | None]:
-    """On resume, the run's saved config wins (budget keys may be raised on the command line)."""
+def override_keys(overrides: list[str] | None) -> set[str]:
+    """The dotted keys that command-line overrides (``key=value``, ``+key=``, ``++key=``) set."""
+    keys = set()
+    for item in overrides or []:
+        key = item.split("=", 1)[0].lstrip("+~")
+        keys.add(key)
+    return keys
+
+
+def _load_settings(
+    cfg: DictConfig, run_dir: Path, overrides: list[str] | None, start_if_missing: bool
+) -> tuple[DictConfig, dict[str, Any] | None]:
+    """On resume, the run's saved config wins; of ``RESUME_OVERRIDES`` only the keys given
+    on the command line (``overrides``) replace the saved values (a raised budget)."""
     checkpoint = None
     if cfg.get("checkpoint"):
         checkpoint = load_checkpoint(cfg.checkpoint)
     elif cfg.get("resume"):
         path = find_checkpoint(run_dir)
-        if path is None:
+        if path is not None:
+            checkpoint = load_checkpoint(path)
+        elif not start_if_missing:
             raise FileNotFoundError(
                 f"resume=true but {run_dir / CHECKPOINT_DIR / LAST} does not exist; "
                 "pass hydra.run.dir=<the run's directory> or checkpoint=PATH"
             )
-        checkpoint = load_checkpoint(path)
     if checkpoint is not None:
         saved = OmegaConf.create(checkpoint["config"])
-        for key in (*RESUME_OVERRIDES,):
-            OmegaConf.update(saved, key, OmegaConf.select(cfg, key), merge=False)
+        given = override_keys(overrides)
+        for key in RESUME_OVERRIDES:
+            if key in given:
+                OmegaConf.update(saved, key, OmegaConf.select(cfg, key), merge=False)
         cfg = saved
     return cfg, checkpoint
 
 
-def train(cfg: DictConfig | dict[str, Any], run_dir: str | Path) -> dict[str, float]:
+def git_provenance() -> dict[str, Any]:
+    """The code's git commit and whether the work tree had changes (None outside a checkout)."""
+    import subprocess
+
+    repo = Path(__file__).resolve().parents[2]
+    try:
+        commit = subprocess.run(
+            ["git", "-C", str(repo), "rev-parse", "HEAD"], capture_output=True, text=True,
+            check=True, timeout=10,
+        ).stdout.strip()  # fmt: skip
+        status = subprocess.run(
+            ["git", "-C", str(repo), "status", "--porcelain", "--untracked-files=no"],
+            capture_output=True, text=True, check=True, timeout=10,
+        ).stdout  # fmt: skip
+    except (OSError, subprocess.SubprocessError):
+        return {"commit": None, "dirty": None}
+    return {"commit": commit, "dirty": bool(status.strip())}
+
+
+def _record_provenance(run_dir: Path, frames: int) -> None:
+    """``git.json``: the commit that started the run, and each commit that resumed it."""
+    path = run_dir / GIT
+    info = json.loads(path.read_text()) if path.exists() else None
+    current = {**git_provenance(), "frames": frames}
+    if info is None:
+        info = {**current, "resumes": []}
+    else:
+        info.setdefault("resumes", []).append(current)
+    path.write_text(json.dumps(info, indent=2))
+
+
+def _finished(run_dir: Path, checkpoint: dict[str, Any] | None, total_frames: int) -> bool:
+    """A run that reached its budget and wrote its final evaluation (nothing left to do)."""
+    if not (run_dir / EVALUATION).exists():
+        return False
+    return checkpoint is None or checkpoint["frames"] >= total_frames
+
+
+def train(
+    cfg: DictConfig | dict[str, Any],
+    run_dir: str | Path,
+    overrides: list[str] | None = None,
+    start_if_missing: bool = False,
+) -> dict[str, float]:
     """Train with the composed Hydra ``cfg``, writing everything into ``run_dir``.
 
+    Args:
+        cfg: the composed config.
+        run_dir: the run's directory.
+        overrides: the command line's overrides (``HydraConfig.get().overrides.task``): on
+            resume, only ``RESUME_OVERRIDES`` keys named here replace the saved config's.
+        start_if_missing: with ``resume=true`` and no checkpoint, start a new run instead of
+            failing (a sweep job that never started).
+
     Returns:
-        The last evaluation's metrics.
+        The final evaluation's metrics (held-out episodes).
     """
     run_dir = Path(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
     cfg = OmegaConf.create(cfg) if isinstance(cfg, dict) else cfg
-    cfg, checkpoint = _load_settings(cfg, run_dir)
+    resuming = bool(cfg.get("resume"))  # the command line's, not the saved config's
+    cfg, checkpoint = _load_settings(cfg, run_dir, overrides, start_if_missing)
     settings = validate_config(cfg)
+    t_cfg, scenario = settings.trainer, settings.scenario
+    if resuming and _finished(run_dir, checkpoint, t_cfg.total_frames):
+        # A finished sweep job: its files stay as they are.
+        return json.loads((run_dir / EVALUATION).read_text())
     if checkpoint is None and (run_dir / "metrics.csv").exists():
         raise FileExistsError(
             f"{run_dir} already holds a run (metrics.csv); pass resume=true to continue it, "
             "or choose a new hydra.run.dir"
         )
     (run_dir / SAVED_CONFIG).write_text(OmegaConf.to_yaml(cfg))
-    t_cfg, scenario = settings.trainer, settings.scenario
+    _record_provenance(run_dir, checkpoint["frames"] if checkpoint else 0)
     if t_cfg.num_threads is not None:  # e.g. 1 per job when sweeps run jobs side by side
         torch.set_num_threads(t_cfg.num_threads)
     _seed_everything(settings.seed)
@@ -167,10 +240,7 @@ def train(cfg: DictConfig | dict[str, Any], run_dir: str | Path) -> dict[str, fl
     if not algo.trainable:  # a heuristic: evaluation only, same outputs as a trained run
         result = evaluate_policy(algo, settings, t_cfg.eval_episodes, t_cfg.eval_seed)
         MetricsCSV(run_dir / "metrics.csv").append(_row(0, scenario.n_uav, result, [], [], 0.0))
-        (run_dir / EVALUATION).write_text(json.dumps(result, indent=2))
-        if t_cfg.gif:
-            _write_gif(algo, settings, run_dir)
-        return result
+        return _finish(algo, settings, run_dir)
 
     # Counters, restored on resume.
     frames, next_eval, next_ckpt = 0, t_cfg.eval_every_frames, t_cfg.checkpoint_every_frames
@@ -182,14 +252,17 @@ def train(cfg: DictConfig | dict[str, Any], run_dir: str | Path) -> dict[str, fl
         env.set_seed(settings.seed + frames)
         source = Path(checkpoint["run_dir"]) / "metrics.csv"
         metrics_csv.truncate_after(frames, source=source)
-    if frames >= t_cfg.total_frames:
-        return checkpoint.get("last_eval", {})
+    if frames >= t_cfg.total_frames:  # e.g. checkpoint= a finished run: evaluate it again
+        return _finish(algo, settings, run_dir)
+    # A resumed off-policy run starts with an empty replay buffer: refill it with the
+    # current policy before any update (these frames are not counted in the budget).
+    refill = algo.refill_frames(t_cfg.init_random_frames) if checkpoint is not None else 0
 
     collector = Collector(
         env,
         algo.policy,
         frames_per_batch=t_cfg.frames_per_batch,
-        total_frames=t_cfg.total_frames - frames,
+        total_frames=t_cfg.total_frames - frames + refill,
         # Random warm-up frames carry no log-probs: on-policy learners start from their policy.
         init_random_frames=0 if algo.on_policy else max(0, t_cfg.init_random_frames - frames),
         exploration_type=ExplorationType.RANDOM,
@@ -228,7 +301,12 @@ def train(cfg: DictConfig | dict[str, Any], run_dir: str | Path) -> dict[str, fl
     start, pending, train_returns = time.perf_counter(), [], []
     running = torch.zeros(settings.env.num_envs)
     last_eval: dict[str, float] = checkpoint.get("last_eval", {}) if checkpoint else {}
+    out_of_time = False
     for batch in collector:
+        if refill > 0:
+            algo.store(batch)
+            refill -= batch.numel()
+            continue
         frames += batch.numel()
         pending.append(algo.update(batch))
         finished, running = _episode_returns(batch, running)
@@ -272,10 +350,20 @@ def train(cfg: DictConfig | dict[str, Any], run_dir: str | Path) -> dict[str, fl
     collector.shutdown()
     if progress is not None:
         progress.close()
-    (run_dir / EVALUATION).write_text(json.dumps(last_eval, indent=2))
+    # Also after the wall cap: resume=true continues such a run (its checkpoint's frames
+    # are short of the budget) and rewrites evaluation.json at the end.
+    return _finish(algo, settings, run_dir)
+
+
+def _finish(algo: Algorithm, settings: Settings, run_dir: Path) -> dict[str, float]:
+    """The final evaluation on held-out episodes into ``evaluation.json`` (and the GIF)."""
+    t_cfg = settings.trainer
+    result = evaluate_policy(algo, settings, t_cfg.final_eval_episodes, t_cfg.final_eval_seed)
+    result = {**result, "seed": t_cfg.final_eval_seed}
+    (run_dir / EVALUATION).write_text(json.dumps(result, indent=2))
     if t_cfg.gif:
         _write_gif(algo, settings, run_dir)
-    return last_eval
+    return result
 
 
 def _write_gif(algo: Algorithm, settings: Settings, run_dir: Path) -> Path:

@@ -1,0 +1,37 @@
+# SAC with LayerNorm in its Q heads (model=mlp_ln): the control row that separates what
+# SAC-TLA's temporal encoder adds from what the Q heads' layer norm (on in model=tla) adds.
+defaults:
+  - sac_critic_ln_schema
+  - /model@_global_.model: mlp_ln
+  - _self_
+
+# registered name (marl_uav.algorithms)
+name: sac_critic_ln
+# discount factor
+gamma: 0.95
+# Adam learning rate of every network and of the entropy coefficient
+lr: 3.0e-4
+# torch.compile the whole gradient step (null: auto, on for runs of 10,000+ updates)
+compile: null
+# gradient clipping (null: none)
+max_grad_norm: 10.0
+# env frames per gradient step (each frame holds every UAV)
+batch_size: 64
+# env frames in the replay buffer
+buffer_size: 200000
+# gradient steps per collected env frame
+utd_ratio: 0.25
+# Polyak factor of the target networks
+tau: 0.005
+# rewards are multiplied by this in the loss (value scale); metrics keep the env's
+reward_scale: 0.1
+# steps of each bootstrapped return (1: one-step TD; n-step returns are rebuilt at sampling)
+n_steps: 3
+# learn from the mean of the UAVs' rewards (cooperative) instead of each UAV's own
+team_reward: false
+# initial entropy coefficient (tuned automatically)
+alpha_init: 0.01
+# target entropy per agent; null: -action_dim
+target_entropy: null
+# critics in the ensemble (twin Q)
+num_qvalue_nets: 2
