@@ -98,6 +98,55 @@ class SlotResult:
         """The result of environment ``i`` (keeps a batch dim of 1)."""
         return SlotResult(**{f.name: getattr(self, f.name)[i : i + 1] for f in fields(self)})
 
+    def branch(self, k: int) -> SlotResult:
+        """Every environment's result repeated ``k`` times: copy j of env b at index ``b k + j``."""
+        return SlotResult(
+            **{f.name: getattr(self, f.name).repeat_interleave(k, 0) for f in fields(self)}
+        )
+
+
+@dataclass
+class SimulatorState:
+    """Everything a ``Simulator`` carries from one call to the next, for every environment.
+
+    ``step`` reads ``uav_pos``, ``sn_pos``, ``aoi`` and ``t``; it draws no random numbers.
+    ``generator_state`` is the state of the generator that ``reset`` draws starts (and
+    resampled layouts) from, so a reset after ``restore`` repeats too. ``last`` is the
+    result of the latest slot (read by the env adapters, not by the step).
+
+    Shapes: ``uav_pos`` ``(B, N_UAV, 2)``, ``sn_pos`` ``(B, N_SN, 2)``, ``aoi`` ``(B, N_SN)``,
+    ``t`` ``(B,)`` long.
+    """
+
+    uav_pos: Tensor
+    sn_pos: Tensor
+    aoi: Tensor
+    t: Tensor
+    generator_state: Tensor
+    last: SlotResult | None = None
+
+    @property
+    def num_envs(self) -> int:
+        return self.uav_pos.shape[0]
+
+    def branch(self, k: int) -> SimulatorState:
+        """Each environment repeated ``k`` times, ``(B, ...) -> (B k, ...)``.
+
+        Copy ``j`` of environment ``b`` sits at index ``b k + j``, so a ``(B, k, ...)`` tensor
+        of per-copy actions flattens straight onto the branched batch. The generator state
+        is shared (the step is deterministic; only a later ``reset`` would draw from it).
+        """
+        if k < 1:
+            raise ValueError(f"branch factor k must be >= 1, got {k}")
+        return SimulatorState(
+            uav_pos=self.uav_pos.repeat_interleave(k, 0),
+            sn_pos=self.sn_pos.repeat_interleave(k, 0),
+            aoi=self.aoi.repeat_interleave(k, 0),
+            t=self.t.repeat_interleave(k, 0),
+            generator_state=self.generator_state.clone(),
+            last=None if self.last is None else self.last.branch(k),
+        )
+
 
 class Simulator:
     """The system model of MODEL.md over ``num_envs`` environments at once.
@@ -363,6 +412,71 @@ class Simulator:
             collision=collision, sn_served=sn_served, truncated=self.t >= c.episode_length,
         )  # fmt: skip
         return self.last
+
+    # ------------------------------------------------------------------ branching
+    def snapshot(self) -> SimulatorState:
+        """A copy of the full state; later steps and resets do not change it."""
+        return SimulatorState(
+            uav_pos=self.uav_pos.clone(),
+            sn_pos=self.sn_pos.clone(),
+            aoi=self.aoi.clone(),
+            t=self.t.clone(),
+            generator_state=self.generator.get_state(),
+            last=self.last,
+        )
+
+    def restore(self, state: SimulatorState) -> None:
+        """Put the simulator back into ``state`` (copied, so it can be restored again).
+
+        Raises:
+            ValueError: ``state`` has another batch size or other N_UAV / N_SN.
+        """
+        c = self.config
+        expected = {
+            "uav_pos": (self.num_envs, c.n_uav, 2),
+            "sn_pos": (self.num_envs, c.n_sn, 2),
+            "aoi": (self.num_envs, c.n_sn),
+            "t": (self.num_envs,),
+        }
+        for name, shape in expected.items():
+            got = tuple(getattr(state, name).shape)
+            if got != shape:
+                raise ValueError(f"state.{name} must have shape {shape}, got {got}")
+        # Clones: reset writes into these tensors in place and step adds to ``t`` in place.
+        self.uav_pos = state.uav_pos.to(self.device, torch.float32, copy=True)
+        self.sn_pos = state.sn_pos.to(self.device, torch.float32, copy=True)
+        self.aoi = state.aoi.to(self.device, torch.float32, copy=True)
+        self.t = state.t.to(self.device, torch.long, copy=True)
+        self.generator.set_state(state.generator_state)
+        self.last = state.last
+
+    def branch(self, k: int, into: Simulator | None = None) -> Simulator:
+        """A simulator of ``B k`` environments, ``k`` copies of each of this one's.
+
+        Copy ``j`` of environment ``b`` is environment ``b k + j`` (see
+        ``SimulatorState.branch``), so ``k`` futures of every present run in one batched
+        ``step``. This simulator is left as it is.
+
+        Args:
+            k: copies per environment.
+            into: a simulator of the same scenario with ``B k`` environments to restore the
+                copies into (saves building one per call); default a new one.
+
+        Raises:
+            ValueError: ``k < 1``, or ``into`` has another scenario or batch size.
+        """
+        state = self.snapshot().branch(k)
+        if into is None:
+            # seed=0: any fixed seed, so building it draws nothing from torch's global RNG;
+            # restore then replaces the generator state anyway.
+            into = Simulator(self.config, self.num_envs * k, device=self.device, seed=0)
+        elif into.config != self.config or into.num_envs != self.num_envs * k:
+            raise ValueError(
+                f"into must be a simulator of this scenario with {self.num_envs * k} "
+                f"environments, got {into.num_envs} of scenario {into.config.name!r}"
+            )
+        into.restore(state)
+        return into
 
     # ------------------------------------------------------------------ views
     def _aoi_feature(self) -> Tensor:
