@@ -222,8 +222,8 @@ def run_evaluation(
 
     log.info(
         "evaluating %s (%s) on scenario '%s': %d episodes, seed %d",
-        algo.name, source["checkpoint"] or "heuristic", scenario.name, options.episodes,
-        options.seed,
+        algo.name, source["checkpoint"] or getattr(algo, "description", "heuristic"),
+        scenario.name, options.episodes, options.seed,
     )  # fmt: skip
     metrics = evaluate(
         algo.evaluation_policy(deterministic=True), scenario, episodes=options.episodes,

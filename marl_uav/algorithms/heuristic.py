@@ -2,7 +2,8 @@
 
 ``algorithm=static`` runs through the same apps and writes the same outputs
 (``evaluation.json``, ``metrics.csv``, a GIF) as a trained policy, so sweeps and plots treat
-heuristics and learners alike.
+heuristics and learners alike. ``algorithm=mppi`` is evaluation-only too, but it is a
+privileged reference (it plans with the simulator itself), not a heuristic baseline.
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ from tensordict import TensorDictBase
 from marl_uav.algorithms.base import Algorithm
 from marl_uav.algorithms.registry import register_algorithm
 from marl_uav.policies.heuristics import make_heuristic
+from marl_uav.policies.mppi import MPPIPlanner, check_planner_settings
 from marl_uav.training.config import AlgorithmConfig
 
 
@@ -27,6 +29,8 @@ class HeuristicConfig(AlgorithmConfig):
 
 class HeuristicAlgorithm(Algorithm):
     trainable: ClassVar[bool] = False
+    # What the evaluate app logs this as.
+    description: ClassVar[str] = "heuristic"
 
     @property
     def policy(self):
@@ -51,3 +55,47 @@ for _name in ("random", "static", "greedy"):
     register_algorithm(_name, HeuristicConfig)(
         type(f"{_name.title()}Heuristic", (HeuristicAlgorithm,), {})
     )
+
+
+@dataclass
+class MPPIConfig(AlgorithmConfig):
+    """Settings of the MPPI planner (``marl_uav.policies.mppi.MPPIPlanner``).
+
+    ``gamma`` is the discount of the planning return (1: the plain sum, like the episode
+    return); ``seed`` seeds the planner's noise, apart from the run's seed of the episodes.
+    """
+
+    gamma: float = 1.0
+    samples: int = 128
+    horizon: int = 20
+    iterations: int = 3
+    temperature: float = 0.5
+    noise_std: float = 0.3
+    method: str = "mppi"
+    elites: int = 16
+    seed: int = 0
+    num_threads: int | None = 1
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        check_planner_settings(
+            self.samples, self.horizon, self.iterations, self.temperature, self.noise_std,
+            self.gamma, self.method, self.elites, section="algorithm",
+        )  # fmt: skip
+        if self.num_threads is not None and self.num_threads < 1:
+            raise ValueError(f"algorithm.num_threads must be >= 1 or null, got {self.num_threads}")
+
+
+@register_algorithm("mppi", MPPIConfig)
+class MPPIReference(HeuristicAlgorithm):
+    """MPPI over the simulator: a privileged reference (an upper bound for learners)."""
+
+    description: ClassVar[str] = "privileged reference: plans with the simulator itself"
+
+    def evaluation_policy(self, deterministic: bool = True) -> MPPIPlanner:
+        c: MPPIConfig = self.cfg
+        return MPPIPlanner(
+            self.scenario, samples=c.samples, horizon=c.horizon, iterations=c.iterations,
+            temperature=c.temperature, noise_std=c.noise_std, discount=c.gamma,
+            method=c.method, elites=c.elites, seed=c.seed, num_threads=c.num_threads,
+        )  # fmt: skip
