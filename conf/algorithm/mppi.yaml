@@ -11,9 +11,9 @@ name: mppi
 # discount of the planning return sum_h gamma^h sum_j r_j (1: the plain sum)
 gamma: 1.0
 # candidate joint action sequences K per environment and iteration (candidate 0: greedy's)
-samples: 128
+samples: 256
 # slots H each candidate covers (cut at the episode's end)
-horizon: 20
+horizon: 30
 # refinement rounds per slot
 iterations: 3
 # MPPI softmax temperature, in units of the candidates' return standard deviation

@@ -66,8 +66,8 @@ class MPPIConfig(AlgorithmConfig):
     """
 
     gamma: float = 1.0
-    samples: int = 128
-    horizon: int = 20
+    samples: int = 256
+    horizon: int = 30
     iterations: int = 3
     temperature: float = 0.5
     noise_std: float = 0.3

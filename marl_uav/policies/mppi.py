@@ -12,8 +12,8 @@ At every slot, for every environment of the batch:
    its actions are candidate 0 of every iteration. The step is deterministic, so this
    open-loop sequence replays greedy exactly and the chosen plan never scores below it.
 2. ``iterations`` rounds: ``K`` joint action sequences ``(H, N_UAV, 2)`` (candidate 0 greedy,
-   candidate 1 the best plan so far, the rest the centre plus Gaussian noise, projected
-   on the unit disc) are rolled out from the present in one batched call
+   then the best plan so far and the centre, unperturbed, the rest the centre plus Gaussian
+   noise, projected on the unit disc) are rolled out from the present in one batched call
    (``Simulator.branch``: ``B`` environments become ``B K``) and scored by the fleet's
    summed reward ``sum_h gamma^h sum_j r_j`` over the slots left in the episode. The
    centre moves to the softmax-weighted mean of the candidates (``method="mppi"``,
@@ -27,6 +27,7 @@ At every slot, for every environment of the batch:
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Iterator
 from contextlib import contextmanager
 from typing import NamedTuple
@@ -158,8 +159,8 @@ class MPPIPlanner:
     def __init__(
         self,
         config: ScenarioConfig,
-        samples: int = 128,
-        horizon: int = 10,
+        samples: int = 256,
+        horizon: int = 30,
         iterations: int = 3,
         temperature: float = 0.5,
         noise_std: float = 0.3,
@@ -283,12 +284,14 @@ class MPPIPlanner:
         if self._previous is not None and self._previous.shape[0] == b:
             shifted = torch.cat([self._previous[:, 1:], self._previous[:, -1:]], 1)
             warm[self._has_previous] = shifted[self._has_previous]
-        present = state.branch(k)
+        # The copies need no last result (the step does not read it).
+        present = dataclasses.replace(state, last=None).branch(k)
 
         best, best_value, greedy_value = greedy, None, None
         centre, scale = warm, torch.full_like(warm, self.noise_std)
         for i in range(self.iterations):
-            fixed = [greedy, best if i > 0 else warm]
+            # Kept unperturbed: greedy (the floor), the best so far and the refitted centre.
+            fixed = ([greedy, warm] if i == 0 else [greedy, best, centre])[:k]
             n_noisy = k - len(fixed)
             noise = self._noise(b, n_noisy, device) * scale.unsqueeze(1)
             if i == 0:
