@@ -19,7 +19,6 @@ the networks' input sizes depend on them, so changing them is an error.
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import logging
 import math
@@ -137,6 +136,7 @@ def build_policy_source(
             checkpoint, an algorithm that disagrees with the checkpoint's, or a size change.
     """
     from marl_uav.algorithms import get_algorithm, registered_algorithms
+    from marl_uav.runs import load_algorithm
     from marl_uav.training.checkpoint import find_checkpoint, load_checkpoint
     from marl_uav.training.config import validate_config
     from marl_uav.training.trainer import build_algorithm
@@ -158,13 +158,8 @@ def build_policy_source(
             OmegaConf.to_container(cfg.scenario, resolve=True),
             overrides,
         )
-        saved.scenario = dataclasses.asdict(scenario)
-        # The run may have trained on another device (or have none now).
-        saved.device = device
-        settings = validate_config(saved)
-        algo = build_algorithm(settings)
-        algo.load_state_dict(checkpoint["algorithm"])
-        source = {"checkpoint": str(path), "frames": int(checkpoint["frames"])}
+        algo, settings = load_algorithm(path, device, scenario=scenario)
+        source = {"checkpoint": str(path), "frames": algo.frames}
         return algo, settings.scenario, source
 
     heuristics = [n for n in registered_algorithms() if not get_algorithm(n).builder.trainable]

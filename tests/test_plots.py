@@ -15,16 +15,20 @@ from conftest import CONF
 from omegaconf import OmegaConf
 
 from marl_uav import plots
+from marl_uav import runs as run_lib
 from marl_uav.training.config import validate_config
 
 N_UAV = 2
 ABLATION_OF = {
-    "none": "sac_tla",
     "no_window": "sac_tla_no_window",
     "no_layer_norm": "sac_tla_no_layer_norm",
     "no_attention": "sac_tla_no_attention",
     "single_bf": "sac_tla_single_bf",
+    "greedy_single_bf": "greedy_single_bf",
+    "static_single_bf": "static_single_bf",
 }
+# The paper_figs grid: every method but the planner (a privileged reference, run apart).
+PAPER_FIGS = [m for m in run_lib.METHODS if m != "mppi"]
 
 
 def write_run(
@@ -133,23 +137,23 @@ def sweep(tmp_path: Path) -> Path:
 
 
 def test_method_names_from_configs():
-    assert plots.method_name({"algorithm": {"name": "sac"}, "model": {"window": 1}}) == "sac"
+    assert run_lib.method_name({"algorithm": {"name": "sac"}, "model": {"window": 1}}) == "sac"
     tla = {"encoder": "tla", "window": 1, "layer_norm": False, "attention": True}
     assert (
-        plots.method_name({"algorithm": {"name": "sac_tla"}, "model": tla})
+        run_lib.method_name({"algorithm": {"name": "sac_tla"}, "model": tla})
         == "sac_tla_no_window_no_layer_norm"
     )
     cfg = {"algorithm": {"name": "greedy"}, "scenario": {"beamforming": "single"}}
-    assert plots.method_name(cfg) == "greedy_single_bf"
+    assert run_lib.method_name(cfg) == "greedy_single_bf"
 
 
 def test_find_runs_skips_hydra_dirs_and_unfinished_jobs(sweep):
     notes: list[str] = []
-    runs = plots.find_runs(sweep, notes)
+    runs = run_lib.find_runs(sweep, notes)
     assert len(runs) == 9
     assert not any(".hydra" in str(r.path) for r in runs)
     assert any("99_tqc_seed0" in n for n in notes)
-    assert len(plots.find_runs(runs[0].path)) == 1  # a run directory on its own
+    assert len(run_lib.find_runs(runs[0].path)) == 1  # a run directory on its own
 
 
 def test_summary_rows_columns_means_and_spreads(sweep, tmp_path):
@@ -193,19 +197,58 @@ def test_summary_rows_columns_means_and_spreads(sweep, tmp_path):
     assert row.loc["sac_tla_no_window", "seeds"] == 1
     assert row.loc["sac_tla_no_window", "time_avg_aoi_std"] == 0.0
     assert row.loc["sac_tla_single_bf", "time_avg_aoi"] == pytest.approx(25.0)
+    # 95 % bootstrap interval of the mean over seeds: two seeds 10 and 14 resample to
+    # means 10, 12, 14 (probability 1/4, 1/2, 1/4), so the percentile interval is [10, 14]
+    assert row.loc["sac_tla", "time_avg_aoi_ci_low"] == pytest.approx(10.0)
+    assert row.loc["sac_tla", "time_avg_aoi_ci_high"] == pytest.approx(14.0)
+    assert row.loc["greedy", "time_avg_aoi_ci_low"] == row.loc["greedy", "time_avg_aoi_ci_high"]
+    assert math.isnan(row.loc["sac_tla_no_window", "energy_kj_ci_low"])  # one seed
+    assert row.loc["sac_tla", "commit"] == "?"  # no git.json in these hand-made runs
     # missing methods are notes, not errors
     assert any("td3" in n and "tqc" in n and "ppo" in n for n in report.notes)
     assert any("no_layer_norm" in n for n in report.notes)
 
 
 def test_learning_curve_mean_and_spread_over_seeds(sweep):
-    groups = plots.group_runs(plots.find_runs(sweep))
-    curve = plots.learning_curve(groups["sac_tla"], "return_mean")
+    groups = run_lib.group_runs(run_lib.find_runs(sweep))
+    curve = run_lib.learning_curve(groups["sac_tla"], "return_mean")
     np.testing.assert_array_equal(curve.frames, [3200, 6400, 9600])
     np.testing.assert_array_equal(curve.n, [2, 2, 1])
     np.testing.assert_allclose(curve.mean, [-310.0, -190.0, -100.0])
     np.testing.assert_allclose(curve.std, [np.std([-300, -320], ddof=1), np.sqrt(200), 0.0])
-    assert plots.learning_curve(groups["sac_tla"], "no_such_column") is None
+    assert run_lib.learning_curve(groups["sac_tla"], "no_such_column") is None
+    np.testing.assert_allclose(curve.ci_low[:2], [-320.0, -200.0])
+    assert np.isnan(curve.ci_low[2])  # one seed at 9600 frames: no interval
+    # against wall time: the runs' own clocks (here frames / 100 seconds)
+    wall = run_lib.learning_curve(groups["sac_tla"], "return_mean", x="wall_seconds")
+    np.testing.assert_array_equal(wall.x, [32.0, 64.0, 96.0])
+
+
+def test_mean_ci_covers_the_mean_like_a_normal_interval():
+    rng = np.random.default_rng(1)
+    x = rng.normal(5.0, 2.0, size=400)
+    mean, low, high = run_lib.mean_ci(x)
+    half = 1.96 * x.std(ddof=1) / np.sqrt(x.size)
+    assert mean == pytest.approx(x.mean())
+    assert low == pytest.approx(mean - half, abs=0.06) and high == pytest.approx(
+        mean + half, abs=0.06
+    )
+    assert all(math.isnan(v) for v in run_lib.mean_ci([3.0])[1:])
+
+
+def test_summary_names_the_commits_and_finished_only_leaves_out_running_jobs(sweep, tmp_path):
+    for run in sorted(sweep.glob("*_sac_tla_seed*")):
+        (run / "config.yaml").write_text(
+            (run / "config.yaml").read_text() + "trainer:\n  total_frames: 9600\n"
+        )
+        (run / "git.json").write_text(json.dumps({"commit": "a" * 40, "dirty": False}))
+    summary = plots.make_figures(sweep, tmp_path / "all").summary.set_index("algorithm")
+    assert summary.loc["sac_tla", "commit"] == "aaaaaaaaaa"
+    report = plots.make_figures(sweep, tmp_path / "done", finished_only=True)
+    done = report.summary.set_index("algorithm")
+    # seed 1 stopped at 6400 of its 9600 frames, so only seed 0 (AoI 10) is left
+    assert done.loc["sac_tla", "seeds"] == 1 and done.loc["sac_tla", "time_avg_aoi"] == 10.0
+    assert any("not finished" in n for n in report.notes)
 
 
 def test_pngs_exist_and_are_not_blank(sweep, tmp_path):
@@ -219,6 +262,7 @@ def test_pngs_exist_and_are_not_blank(sweep, tmp_path):
         "aoi_energy",
         "ablations",
         "beamforming",
+        "wall_time",
     }
     for name, path in report.files.items():
         if name == "summary":
@@ -246,14 +290,14 @@ def test_command_line_accepts_key_value(sweep, tmp_path, capsys):
 
 
 def test_per_agent_helpers(sweep):
-    run = plots.pick_run(plots.find_runs(sweep))
+    run = run_lib.pick_run(run_lib.find_runs(sweep))
     assert run.method == "sac_tla" and run.seed == 0
-    assert plots.per_agent_columns(run.metrics, "return") == ["return_uav_0", "return_uav_1"]
-    assert plots.per_agent_columns(run.metrics, "energy_kj") == [
+    assert run_lib.per_agent_columns(run.metrics, "return") == ["return_uav_0", "return_uav_1"]
+    assert run_lib.per_agent_columns(run.metrics, "energy_kj") == [
         "energy_kj_uav_0",
         "energy_kj_uav_1",
     ]
-    assert plots.per_agent_columns(run.metrics, "coverage") == []
+    assert run_lib.per_agent_columns(run.metrics, "coverage") == []
     fig = plots.plot_training_overview(run)
     # returns: one line per agent and their mean; AoI and Q are fleet-wide: one line;
     # energy per UAV (the fleet's is their sum); coverage: no per-UAV columns, the fleet's
@@ -299,13 +343,13 @@ PLUGINS = {
 }
 
 
-@pytest.mark.parametrize("budget", ["quick", "full"])
+@pytest.mark.parametrize("budget", ["quick", "standard", "full"])
 @pytest.mark.parametrize("launcher", sorted(LAUNCHERS))
 def test_paper_figs_composes_with_each_budget_and_launcher(budget, launcher):
     pytest.importorskip(PLUGINS[launcher], reason=f"{launcher}'s Hydra plugin is not installed")
     cfg = compose_sweep("paper_figs", budget, f"hydra/launcher={launcher}")
     grid = sweep_grid(cfg)
-    assert sorted(grid["algorithm"]) == sorted(plots.METHODS)
+    assert sorted(grid["algorithm"]) == sorted(PAPER_FIGS)
     assert len(grid["seed"]) >= 3
     assert cfg.scenario.name == "paper"
     assert cfg.hydra.launcher._target_ == LAUNCHERS[launcher]
@@ -318,6 +362,10 @@ def test_paper_figs_composes_with_each_budget_and_launcher(budget, launcher):
     if budget == "quick":
         assert trainer.max_wall_seconds is not None and trainer.max_wall_seconds <= 600
         assert trainer.total_frames <= 50_000 and not trainer.progress
+    elif budget == "standard":  # a frame budget, not a wall cap; held-out final episodes
+        assert trainer.total_frames == 200_000 and trainer.max_wall_seconds is None
+        assert trainer.num_threads == 1 and trainer.final_eval_episodes == 64
+        assert trainer.final_eval_seed not in (trainer.eval_seed, 0, 1, 2)
     else:
         assert trainer.total_frames >= 500_000
 
@@ -328,7 +376,7 @@ def test_default_launcher_of_the_experiment_is_joblib():
     assert cfg.hydra.runtime.choices["hydra/launcher"] == "joblib_2"
 
 
-@pytest.mark.parametrize("algorithm", plots.METHODS)
+@pytest.mark.parametrize("algorithm", PAPER_FIGS)
 def test_every_grid_point_validates(algorithm):
     cfg = compose_sweep("paper_figs", "quick", f"algorithm={algorithm}", "seed=2")
     settings = validate_config(cfg)
@@ -345,4 +393,4 @@ def test_ablations_grid_gives_the_plot_rows():
         validate_config(cfg)
         config = OmegaConf.to_container(cfg, resolve=False)
         config.pop("hydra")
-        assert plots.method_name(config) == method
+        assert run_lib.method_name(config) == method

@@ -30,7 +30,7 @@ import torch
 
 from marl_uav.bench.train import compose
 from marl_uav.evaluation import evaluate
-from marl_uav.plots import load_policy, load_run
+from marl_uav.runs import load_policy, load_run
 from marl_uav.training.trainer import train
 
 HEURISTICS = ("static", "greedy", "random")

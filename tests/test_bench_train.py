@@ -1,0 +1,32 @@
+"""The training benchmark: FLOPs of an update, its time and the fraction of the matmul rate."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+import torch
+
+from marl_uav.bench.train import FlopCount, main
+
+
+def test_flop_count_sums_the_registry_formulas():
+    a, b, w = torch.randn(64, 128), torch.randn(128, 32), torch.randn(16, 32)
+    with FlopCount() as counter:
+        torch.nn.functional.linear(a @ b, w)
+    assert counter.flops == 2 * 64 * 128 * 32 + 2 * 64 * 32 * 16
+
+
+def test_bench_writes_the_update_cost_and_its_fraction_of_the_matmul_rate(tmp_path):
+    out = tmp_path / "bench.json"
+    args = ["--scenario", "small", "--batch-size", "16", "--num-envs", "4", "--seconds", "0.4"]
+    main([*args, "--threads", "1", "--algorithms", "sac,sac_tla", "--modes", "eager",
+          "--json", str(out)])  # fmt: skip
+    result = json.loads(out.read_text())
+    assert result["matmul_gflops"] > 0 and result["threads"] == 1 and result["batch"] == 16
+    sac, tla = result["eager"]["sac"], result["eager"]["sac_tla"]
+    for row in (sac, tla):
+        assert row["update_ms"] > 0 and 0 < row["peak_fraction"] < 1
+        achieved = row["gflops"] / (row["update_ms"] / 1e3)
+        assert row["peak_fraction"] == pytest.approx(achieved / result["matmul_gflops"])
+    assert tla["gflops"] > sac["gflops"]  # the recurrent encoder over the window adds work
