@@ -52,8 +52,7 @@ plugins:
       default_handler: python
       handlers:
         python:
-          # marl_uav/training/ has no __init__.py: griffe reads it from marl_uav/ (docs/api.md)
-          paths: [., marl_uav]
+          paths: [.]
           options:
             docstring_style: google
             show_source: false

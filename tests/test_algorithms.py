@@ -29,9 +29,10 @@ from torchrl.objectives import DDPGLoss, LossModule
 
 from marl_uav.algorithms import register_algorithm
 from marl_uav.algorithms.base import OffPolicyAlgorithm, OffPolicyConfig
-from marl_uav.algorithms.ppo import ADVANTAGE, LOG_PROB, PPO, VALUE_TARGET
+from marl_uav.algorithms.networks import Networks
+from marl_uav.algorithms.ppo import PPO
+from marl_uav.envs.keys import ACTION, ADVANTAGE, LOG_PROB, VALUE_TARGET
 from marl_uav.training.config import validate_config
-from marl_uav.training.modules import ACTION, Networks
 from marl_uav.training.trainer import build_algorithm, make_train_env, train
 
 TINY = ["scenario=small", "trainer=tiny", "device=cpu", "env.num_envs=4"]

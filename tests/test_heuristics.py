@@ -193,7 +193,7 @@ def test_run_episodes_shapes_and_consistency() -> None:
 def test_heuristic_algorithms_evaluate_like_their_names(name: str) -> None:
     """The registry's evaluation-only entries run the same policy as the heuristic's name."""
     from marl_uav.algorithms import get_algorithm
-    from marl_uav.training.config import ModelConfig
+    from marl_uav.algorithms.config import ModelConfig
 
     cfg = make_scenario("small")
     spec = get_algorithm(name)

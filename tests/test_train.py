@@ -18,14 +18,9 @@ from conftest import CONF, REPO, compose
 from torchrl.collectors import Collector
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
+from marl_uav.algorithms.replay import WindowReplayBuffer, assemble_windows
+from marl_uav.envs.keys import OBSERVATION, STEPS_TO_NEXT, WINDOW
 from marl_uav.training.config import validate_config
-from marl_uav.training.replay import (
-    OBS,
-    STEPS_TO_NEXT,
-    WINDOW,
-    WindowReplayBuffer,
-    assemble_windows,
-)
 from marl_uav.training.trainer import build_algorithm, make_train_env, train
 
 TINY = ["scenario=small", "trainer=tiny", "device=cpu", "env.num_envs=4"]
@@ -180,8 +175,6 @@ def test_replay_windows_equal_the_collectors_catframes_windows():
     sample = buffer.sample()
     # Rebuilt windows vs the ones CatFrames wrote during collection (stored here for the test).
     frames = buffer.buffer.sample()  # raw frames with the stored windows
-    from marl_uav.training.replay import assemble_windows
-
     stored = frames[:, -1]
     rebuilt = assemble_windows(frames.exclude("index"), 4)
     assert torch.equal(rebuilt.get(WINDOW), stored.get(WINDOW))
@@ -274,7 +267,7 @@ def test_buffer_stores_single_frames_and_fits_the_memory_target():
     settings = validate_config(compose(["scenario=paper", "device=cpu", "env.num_envs=4"]))
     env = make_train_env(settings)
     algo = build_algorithm(settings, env)
-    assert WINDOW not in algo.stored_keys() and OBS in algo.stored_keys()
+    assert WINDOW not in algo.stored_keys() and OBSERVATION in algo.stored_keys()
     collect_into_buffer(env, algo, frames=40)
     per_agent_transition = algo.buffer.bytes_per_frame() / settings.scenario.n_uav
     assert per_agent_transition * 1_000_000 < 4 * 2**30
@@ -292,7 +285,7 @@ def test_learned_policy_adapter_matches_the_collection_policy():
     adapter = algo.evaluation_policy(deterministic=True)
     adapter.reset()
     for t in range(10):
-        action = adapter(rollout[:, t].get(OBS))
+        action = adapter(rollout[:, t].get(OBSERVATION))
         torch.testing.assert_close(action, rollout[:, t].get(("uav", "action")))
 
 

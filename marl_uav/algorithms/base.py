@@ -22,17 +22,33 @@ from tensordict.nn import TensorDictModule
 from torchrl.envs import EnvBase
 from torchrl.objectives import LossModule, SoftUpdate, ValueEstimators
 
+from marl_uav.algorithms.config import AlgorithmConfig, ModelConfig
+from marl_uav.algorithms.networks import Networks, build_networks
+from marl_uav.algorithms.policy import LearnedPolicy
+from marl_uav.algorithms.replay import WindowReplayBuffer
+from marl_uav.checks import check_positive
 from marl_uav.core.config import ScenarioConfig
-from marl_uav.training.config import AlgorithmConfig, ModelConfig, _positive
-from marl_uav.training.modules import ACTION, EMBEDDING, Networks, build_networks
-from marl_uav.training.replay import OBS, STEP, STEPS_TO_NEXT, TRAJ, WindowReplayBuffer
+from marl_uav.envs.keys import (
+    ACTION,
+    DONE,
+    EMBEDDING,
+    OBSERVATION,
+    REWARD,
+    STATE,
+    STATE_ACTION_VALUE,
+    STEP_COUNT,
+    STEPS_TO_NEXT,
+    TERMINATED,
+    TRAJ_IDS,
+)
 
+# A TorchRL loss's key names -> ours (terminated: truncation still bootstraps).
 GROUP_KEYS = {
     "action": ACTION,
-    "state_action_value": ("uav", "state_action_value"),
-    "reward": ("uav", "reward"),
-    "done": ("uav", "done"),
-    "terminated": ("uav", "terminated"),
+    "state_action_value": STATE_ACTION_VALUE,
+    "reward": REWARD,
+    "done": DONE,
+    "terminated": TERMINATED,
 }
 
 
@@ -70,8 +86,6 @@ class Algorithm(ABC):
         self, deterministic: bool = True
     ) -> Callable[[torch.Tensor], torch.Tensor]:
         """``obs (B, U, D) -> actions (B, U, 2)`` for ``marl_uav.evaluation`` (with ``reset``)."""
-        from marl_uav.training.policy import LearnedPolicy
-
         return LearnedPolicy(self.policy, self.model.window, deterministic=deterministic)
 
     @abstractmethod
@@ -114,11 +128,11 @@ class OffPolicyConfig(AlgorithmConfig):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        _positive("algorithm", "batch_size", self.batch_size)
-        _positive("algorithm", "n_steps", self.n_steps)
-        _positive("algorithm", "buffer_size", self.buffer_size)
-        _positive("algorithm", "utd_ratio", self.utd_ratio)
-        _positive("algorithm", "reward_scale", self.reward_scale)
+        check_positive("algorithm", "batch_size", self.batch_size)
+        check_positive("algorithm", "n_steps", self.n_steps)
+        check_positive("algorithm", "buffer_size", self.buffer_size)
+        check_positive("algorithm", "utd_ratio", self.utd_ratio)
+        check_positive("algorithm", "reward_scale", self.reward_scale)
         if not 0.0 < self.tau <= 1.0:
             raise ValueError(f"algorithm.tau must be in (0, 1], got {self.tau!r}")
 
@@ -137,7 +151,7 @@ class OffPolicyAlgorithm(Algorithm):
 
     def __init__(self, cfg: OffPolicyConfig, model, scenario, env, device) -> None:
         super().__init__(cfg, model, scenario, env, device)
-        action_spec = env.full_action_spec["uav", "action"]
+        action_spec = env.full_action_spec[ACTION]
         self.nets: Networks = build_networks(
             model, scenario, action_spec, self.stochastic, self.n_outputs(), device
         )
@@ -188,11 +202,11 @@ class OffPolicyAlgorithm(Algorithm):
         return set(self.loss.tensor_keys.__dataclass_fields__)
 
     def stored_keys(self) -> list[NestedKey]:
-        keys: list[NestedKey] = [OBS, ACTION, STEP, TRAJ]
-        keys += [("next", OBS), ("next", STEP)]
-        keys += [("next", "uav", k) for k in ("reward", "done", "terminated")]
+        keys: list[NestedKey] = [OBSERVATION, ACTION, STEP_COUNT, TRAJ_IDS]
+        keys += [("next", *OBSERVATION), ("next", STEP_COUNT)]
+        keys += [("next", *k) for k in (REWARD, DONE, TERMINATED)]
         if self.model.centralised_critic:
-            keys += ["state", ("next", "state")]
+            keys += [STATE, ("next", STATE)]
         return keys
 
     # ----------------------------------------------------------------- API
@@ -226,7 +240,7 @@ class OffPolicyAlgorithm(Algorithm):
     def _scaled(self, sample: TensorDictBase) -> TensorDictBase:
         """The loss's rewards: the team's mean with ``algorithm.team_reward``, times
         ``algorithm.reward_scale`` (the logs keep the env's per-agent rewards)."""
-        key = ("next", "uav", "reward")
+        key = ("next", *REWARD)
         reward = sample.get(key)  # (..., n_agents, 1); n-step sums are linear, so mean later
         if self.cfg.team_reward:
             # Each UAV's own coverage bonus is zero-sum between UAVs (DPAM gives an SN to

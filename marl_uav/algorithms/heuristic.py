@@ -16,10 +16,10 @@ import torch
 from tensordict import TensorDictBase
 
 from marl_uav.algorithms.base import Algorithm
+from marl_uav.algorithms.config import AlgorithmConfig
 from marl_uav.algorithms.registry import register_algorithm
 from marl_uav.policies.heuristics import make_heuristic
 from marl_uav.policies.mppi import MPPIPlanner, check_planner_settings
-from marl_uav.training.config import AlgorithmConfig
 
 
 @dataclass

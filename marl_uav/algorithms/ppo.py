@@ -1,14 +1,14 @@
 """PPO: on-policy clipped PPO (TorchRL's ``ClipPPOLoss``) with GAE, parameters shared by all UAVs.
 
-Per collected ``(num_envs, T)`` batch: GAE writes ``("uav", "advantage")``,
-``("uav", "value_target")`` and ``("uav", "state_value")`` per agent (each agent's reward,
+Per collected ``(num_envs, T)`` batch: GAE writes ``ADVANTAGE``, ``VALUE_TARGET`` and
+``STATE_VALUE`` (``marl_uav.envs.keys``) per agent (each agent's reward,
 ``done`` and ``terminated``: truncation still bootstraps); the batch is flattened to
 ``num_envs * T`` frames; then ``ppo_epochs`` passes over shuffled minibatches of
 ``minibatch_size`` frames, one Adam step each (clipped gradient norm). Nothing is kept
 between batches, so every update uses data of the policy it updates.
 
 The policy is a ``ProbabilisticActor`` (``TanhNormal``) that writes its log-prob to
-``("uav", "action_log_prob")``, ClipPPOLoss's ``sample_log_prob``. With ``model=tla`` both the
+``LOG_PROB``, ClipPPOLoss's ``sample_log_prob``. With ``model=tla`` both the
 policy and the value read the observation window; ``model.shared_encoder=true`` gives them
 one TLA trunk trained by the whole PPO loss, ``false`` one encoder each (see
 ``build_actor_critic``). ``model.centralised_critic=true`` makes the value a function of the
@@ -33,14 +33,11 @@ from torchrl.objectives import ClipPPOLoss
 from torchrl.objectives.value import GAE
 
 from marl_uav.algorithms.base import GROUP_KEYS, Algorithm
+from marl_uav.algorithms.config import AlgorithmConfig
+from marl_uav.algorithms.networks import ActorCritic, build_actor_critic
 from marl_uav.algorithms.registry import register_algorithm
-from marl_uav.training.config import AlgorithmConfig, _choice, _positive
-from marl_uav.training.modules import ACTION, STATE_VALUE, ActorCritic, build_actor_critic
-
-LOG_PROB = ("uav", "action_log_prob")
-ADVANTAGE = ("uav", "advantage")
-VALUE_TARGET = ("uav", "value_target")
-SCALE = ("uav", "scale")
+from marl_uav.checks import check_choice, check_positive
+from marl_uav.envs.keys import ACTION, ADVANTAGE, LOG_PROB, SCALE, STATE_VALUE, VALUE_TARGET
 
 
 @dataclass
@@ -73,12 +70,12 @@ class PPOConfig(AlgorithmConfig):
             )
         if not 0.0 <= self.gae_lambda <= 1.0:
             raise ValueError(f"algorithm.gae_lambda must be in [0, 1], got {self.gae_lambda!r}")
-        _positive("algorithm", "clip_epsilon", self.clip_epsilon)
-        _positive("algorithm", "entropy_coef", self.entropy_coef, allow_zero=True)
-        _positive("algorithm", "critic_coef", self.critic_coef)
-        _choice("algorithm", "critic_loss", self.critic_loss, ("l2", "l1", "smooth_l1"))
-        _positive("algorithm", "ppo_epochs", self.ppo_epochs)
-        _positive("algorithm", "minibatch_size", self.minibatch_size)
+        check_positive("algorithm", "clip_epsilon", self.clip_epsilon)
+        check_positive("algorithm", "entropy_coef", self.entropy_coef, allow_zero=True)
+        check_positive("algorithm", "critic_coef", self.critic_coef)
+        check_choice("algorithm", "critic_loss", self.critic_loss, ("l2", "l1", "smooth_l1"))
+        check_positive("algorithm", "ppo_epochs", self.ppo_epochs)
+        check_positive("algorithm", "minibatch_size", self.minibatch_size)
 
 
 @register_algorithm("ppo", PPOConfig)
@@ -91,7 +88,7 @@ class PPO(Algorithm):
 
     def __init__(self, cfg: PPOConfig, model, scenario, env, device) -> None:
         super().__init__(cfg, model, scenario, env, device)
-        action_spec = env.full_action_spec["uav", "action"]
+        action_spec = env.full_action_spec[ACTION]
         self.nets: ActorCritic = build_actor_critic(model, scenario, action_spec, device)
         if model.compile:
             self.nets.encoder.module.compile()  # the shared trunk (the config checks it exists)

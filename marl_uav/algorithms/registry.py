@@ -11,7 +11,7 @@ from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
     from marl_uav.algorithms.base import Algorithm
-    from marl_uav.training.config import AlgorithmConfig
+    from marl_uav.algorithms.config import AlgorithmConfig
 
 
 @dataclass(frozen=True)

@@ -13,8 +13,8 @@ from typing import Any
 from torchrl.objectives import LossModule, SACLoss
 
 from marl_uav.algorithms.base import OffPolicyAlgorithm, OffPolicyConfig
+from marl_uav.algorithms.networks import ACTION_DIM, Networks
 from marl_uav.algorithms.registry import register_algorithm
-from marl_uav.training.modules import ACTION_DIM, Networks
 
 
 @dataclass

@@ -26,9 +26,10 @@ from torchrl.modules import AdditiveGaussianModule
 from torchrl.objectives import LossModule, TD3Loss
 
 from marl_uav.algorithms.base import OffPolicyAlgorithm, OffPolicyConfig
+from marl_uav.algorithms.networks import Networks
 from marl_uav.algorithms.registry import register_algorithm
-from marl_uav.training.config import _positive
-from marl_uav.training.modules import ACTION, EMBEDDING, Networks
+from marl_uav.checks import check_positive
+from marl_uav.envs.keys import ACTION, EMBEDDING
 
 
 @dataclass
@@ -48,11 +49,11 @@ class TD3Config(OffPolicyConfig):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        _positive("algorithm", "exploration_sigma", self.exploration_sigma, allow_zero=True)
-        _positive("algorithm", "policy_noise", self.policy_noise, allow_zero=True)
-        _positive("algorithm", "noise_clip", self.noise_clip, allow_zero=True)
-        _positive("algorithm", "policy_delay", self.policy_delay)
-        _positive("algorithm", "num_qvalue_nets", self.num_qvalue_nets)
+        check_positive("algorithm", "exploration_sigma", self.exploration_sigma, allow_zero=True)
+        check_positive("algorithm", "policy_noise", self.policy_noise, allow_zero=True)
+        check_positive("algorithm", "noise_clip", self.noise_clip, allow_zero=True)
+        check_positive("algorithm", "policy_delay", self.policy_delay)
+        check_positive("algorithm", "num_qvalue_nets", self.num_qvalue_nets)
 
 
 class PassThrough(nn.Module):
@@ -79,7 +80,7 @@ class TD3(OffPolicyAlgorithm):
 
     def __init__(self, cfg: TD3Config, model, scenario, env, device) -> None:
         super().__init__(cfg, model, scenario, env, device)
-        spec = per_agent_action_spec(env.full_action_spec["uav", "action"])
+        spec = per_agent_action_spec(env.full_action_spec[ACTION])
         self.exploration = AdditiveGaussianModule(
             spec=spec,
             sigma_init=float(cfg.exploration_sigma),

@@ -24,12 +24,11 @@ from tensordict.nn import ProbabilisticTensorDictSequential, TensorDictModuleBas
 from torchrl.objectives import LossModule, TQCLoss
 
 from marl_uav.algorithms.base import OffPolicyAlgorithm, OffPolicyConfig
+from marl_uav.algorithms.networks import ACTION_DIM, Networks
 from marl_uav.algorithms.registry import register_algorithm
 from marl_uav.algorithms.sac import soft_actor_critic_losses
-from marl_uav.training.config import _positive
-from marl_uav.training.modules import ACTION_DIM, Networks
-
-GROUP = "uav"
+from marl_uav.checks import check_positive
+from marl_uav.envs.keys import GROUP
 
 
 @dataclass
@@ -50,9 +49,9 @@ class TQCConfig(OffPolicyConfig):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        _positive("algorithm", "num_qvalue_nets", self.num_qvalue_nets)
-        _positive("algorithm", "n_quantiles", self.n_quantiles)
-        _positive(
+        check_positive("algorithm", "num_qvalue_nets", self.num_qvalue_nets)
+        check_positive("algorithm", "n_quantiles", self.n_quantiles)
+        check_positive(
             "algorithm", "top_quantiles_to_drop_per_net", self.top_quantiles_to_drop_per_net,
             allow_zero=True,
         )  # fmt: skip
@@ -71,7 +70,7 @@ def _is_group_key(key: NestedKey) -> bool:
 def agent_batched(td: TensorDictBase, n_agents: int) -> TensorDict:
     """A ``(*batch, n_agents)`` view of ``(*batch,)`` transitions.
 
-    Group entries (``("uav", ...)``, ``("next", "uav", ...)``) already have the agent
+    Group entries (``(GROUP, ...)``, ``("next", GROUP, ...)``) already have the agent
     dimension; root entries (``step_count``, ``state``, ...) are expanded along it.
     """
     shape = (*td.batch_size, n_agents)

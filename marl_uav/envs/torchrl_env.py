@@ -24,9 +24,9 @@ from torchrl.envs import EnvBase, PettingZooWrapper, SerialEnv
 
 from marl_uav.core.config import ScenarioConfig, make_scenario
 from marl_uav.core.simulator import INFO_KEYS, Simulator
+from marl_uav.envs.keys import GROUP, GROUP_RESET, RESET
 from marl_uav.envs.pettingzoo_env import UAVForwardingEnv
 
-GROUP = "uav"
 BACKENDS = ("native", "pettingzoo")
 
 
@@ -129,7 +129,7 @@ class NativeUAVEnv(EnvBase):
     def _reset(self, tensordict: TensorDictBase | None = None, **kwargs: Any) -> TensorDictBase:
         mask = None
         if tensordict is not None:
-            for key in ("_reset", (GROUP, "_reset")):
+            for key in (RESET, GROUP_RESET):
                 flag = tensordict.get(key, None)
                 if flag is not None:
                     flag = flag.reshape(*self.batch_size, -1).any(-1)

@@ -18,12 +18,23 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
+import torch
 from torch import Tensor, nn
 
+from marl_uav.envs.window import unflatten_window, window_mask
 from marl_uav.models.attention import TemporalAttention
 from marl_uav.models.lngru import LNGRU
 
-__all__ = ["ACTIVATIONS", "MLPEncoder", "TLAEncoder", "make_activation", "mlp"]
+__all__ = [
+    "ACTIVATIONS",
+    "Identity",
+    "MLPEncoder",
+    "TLAEncoder",
+    "WindowEncoder",
+    "WithAgentId",
+    "make_activation",
+    "mlp",
+]
 
 # Names usable from yaml configs.
 ACTIVATIONS: dict[str, type[nn.Module]] = {
@@ -180,3 +191,53 @@ class TLAEncoder(nn.Module):
             mask: optional ``(..., T)`` bool, ``False`` on left padding.
         """
         return self.encode(obs_window, mask)[0]
+
+
+class WindowEncoder(nn.Module):
+    """``TLAEncoder`` on the flat window ``(..., U, n * D)`` of ``marl_uav.envs.window`` and
+    the step count ``(..., 1)`` (the mask of the episode's frames)."""
+
+    def __init__(self, encoder: TLAEncoder) -> None:
+        super().__init__()
+        self.encoder = encoder
+        self.out_dim = encoder.out_dim
+
+    def forward(self, obs_window: Tensor, step_count: Tensor) -> Tensor:
+        window = unflatten_window(obs_window, self.encoder.window)
+        mask = window_mask(step_count.unsqueeze(-2), self.encoder.window)
+        return self.encoder(window, mask.expand(window.shape[:-1]))
+
+
+class WithAgentId(nn.Module):
+    """An encoder's features ``(..., U, F)`` followed by the one-hot index of each agent.
+
+    Parameter sharing with agent indication (Terry et al. 2020; EPyMARL's
+    ``obs_agent_id``): one set of weights, yet each UAV can learn its own role.
+    """
+
+    def __init__(self, encoder: nn.Module, n_agents: int) -> None:
+        super().__init__()
+        self.encoder = encoder
+        self.n_agents = n_agents
+        self.out_dim = encoder.out_dim + n_agents
+
+    def forward(self, *inputs: Tensor) -> Tensor:
+        features = self.encoder(*inputs)
+        if features.shape[-2] != self.n_agents:
+            raise ValueError(
+                f"model.agent_id expects {self.n_agents} agents at dim -2, "
+                f"got features of shape {tuple(features.shape)}"
+            )
+        ids = torch.eye(self.n_agents, dtype=features.dtype, device=features.device)
+        return torch.cat([features, ids.expand(*features.shape[:-1], self.n_agents)], dim=-1)
+
+
+class Identity(nn.Module):
+    """The features themselves, for heads on a shared encoder's output."""
+
+    def __init__(self, dim: int) -> None:
+        super().__init__()
+        self.out_dim = dim
+
+    def forward(self, features: Tensor) -> Tensor:
+        return features

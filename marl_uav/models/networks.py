@@ -25,7 +25,14 @@ from torchrl.modules import NormalParamExtractor
 
 from marl_uav.models.encoders import Activation, make_activation, mlp
 
-__all__ = ["ActorNet", "CentralisedQNet", "QNet"]
+__all__ = [
+    "ActorNet",
+    "CentralisedQNet",
+    "CentralisedValueNet",
+    "DeterministicHead",
+    "QNet",
+    "ValueNet",
+]
 
 
 def _out_dim(encoder: nn.Module) -> int:
@@ -188,3 +195,76 @@ class CentralisedQNet(nn.Module):
         joint = self.joint_layer(torch.cat([state, actions.flatten(-2)], dim=-1))
         hidden = self.activation(self.joint_norm(joint.unsqueeze(-2) + self.agent_embedding))
         return self.head(hidden)
+
+
+class DeterministicHead(nn.Module):
+    """TD3's deterministic actor head on an encoder: the pre-tanh action ``(..., out_dim)``.
+
+    Args:
+        encoder: module with ``out_dim`` mapping the inputs to features.
+        hidden_sizes: hidden layers of the head after the encoder.
+        out_dim: output size (the action size).
+        activation: activation name or class of the head.
+        detach_encoder: stop the gradient at the encoder output (a shared encoder).
+    """
+
+    def __init__(
+        self,
+        encoder: nn.Module,
+        hidden_sizes: Sequence[int],
+        out_dim: int,
+        activation: Activation = "relu",
+        detach_encoder: bool = False,
+    ) -> None:
+        super().__init__()
+        self.encoder = encoder
+        self.detach = detach_encoder
+        self.head = mlp(_out_dim(encoder), hidden_sizes, out_dim, activation)
+
+    def forward(self, *inputs: Tensor) -> Tensor:
+        features = self.encoder(*inputs)
+        return self.head(features.detach() if self.detach else features)
+
+
+class ValueNet(nn.Module):
+    """Per-agent state value ``V(encoder(obs))``: PPO's critic, ``(..., 1)``.
+
+    Args:
+        encoder: module with ``out_dim`` mapping the inputs to features.
+        hidden_sizes: hidden layers of the head after the encoder.
+        activation: activation name or class of the head.
+    """
+
+    def __init__(
+        self, encoder: nn.Module, hidden_sizes: Sequence[int], activation: Activation = "relu"
+    ) -> None:
+        super().__init__()
+        self.encoder = encoder
+        self.head = mlp(_out_dim(encoder), hidden_sizes, 1, activation)
+
+    def forward(self, *inputs: Tensor) -> Tensor:
+        return self.head(self.encoder(*inputs))
+
+
+class CentralisedValueNet(nn.Module):
+    """Every agent's state value from the global state (MAPPO's critic): ``(..., n_agents, 1)``.
+
+    Args:
+        state_dim: size of the global state.
+        n_agents: number of agents.
+        hidden_sizes: hidden layers.
+        activation: activation name or class.
+    """
+
+    def __init__(
+        self,
+        state_dim: int,
+        n_agents: int,
+        hidden_sizes: Sequence[int],
+        activation: Activation = "relu",
+    ) -> None:
+        super().__init__()
+        self.head = mlp(state_dim, hidden_sizes, n_agents, activation)
+
+    def forward(self, state: Tensor) -> Tensor:
+        return self.head(state).unsqueeze(-1)

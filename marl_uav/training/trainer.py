@@ -19,7 +19,7 @@ import torch
 from omegaconf import DictConfig, OmegaConf
 from tensordict import TensorDictBase
 from torchrl.collectors import Collector
-from torchrl.envs import CatFrames, Compose, EnvBase, StepCounter, TransformedEnv
+from torchrl.envs import Compose, EnvBase, StepCounter, TransformedEnv
 from torchrl.envs.utils import ExplorationType
 from torchrl.record.loggers import get_logger
 
@@ -27,6 +27,8 @@ from marl_uav.algorithms import get_algorithm
 from marl_uav.algorithms.base import Algorithm
 from marl_uav.core.simulator import Simulator
 from marl_uav.envs import make_torchrl_env
+from marl_uav.envs.keys import REWARD, ROOT_DONE
+from marl_uav.envs.window import window_transform
 from marl_uav.evaluation import run_episodes, summarize
 from marl_uav.training.checkpoint import (
     CHECKPOINT_DIR,
@@ -39,7 +41,6 @@ from marl_uav.training.checkpoint import (
     set_rng_state,
 )
 from marl_uav.training.config import Settings, resolve_compile, validate_config
-from marl_uav.training.replay import OBS, WINDOW
 
 SAVED_CONFIG = "config.yaml"
 # Keys the command line may change when resuming (the saved config wins for the rest).
@@ -55,7 +56,7 @@ GIT = "git.json"
 
 def make_train_env(settings: Settings, num_envs: int | None = None) -> EnvBase:
     """The training env: the scenario's TorchRL env with a step counter and, for a temporal
-    model, ``CatFrames`` writing the observation window."""
+    model, the observation window (``marl_uav.envs.window``)."""
     base = make_torchrl_env(
         settings.scenario,
         num_envs=num_envs or settings.env.num_envs,
@@ -64,16 +65,7 @@ def make_train_env(settings: Settings, num_envs: int | None = None) -> EnvBase:
     )
     transforms = [StepCounter()]
     if settings.model.encoder == "tla":
-        transforms.append(
-            CatFrames(
-                N=settings.model.window,
-                dim=-1,
-                in_keys=[OBS],
-                out_keys=[WINDOW],
-                padding="constant",
-                reset_key="_reset",
-            )  # fmt: skip
-        )
+        transforms.append(window_transform(settings.model.window))
     return TransformedEnv(base, Compose(*transforms))
 
 
@@ -104,15 +96,13 @@ def _episode_returns(
     batch: TensorDictBase, running: torch.Tensor
 ) -> tuple[list[float], torch.Tensor]:
     """Finished training episodes' mean agent return; ``running`` carries partial sums."""
-    rewards = batch.get(("next", "uav", "reward")).squeeze(-1).sum(-1)  # (envs, T)
-    done = batch.get(("next", "done")).squeeze(-1)
+    rewards = batch.get(("next", *REWARD)).squeeze(-1).sum(-1)  # (envs, T)
+    done = batch.get(("next", ROOT_DONE)).squeeze(-1)
     finished = []
     for t in range(rewards.shape[1]):
         running = running + rewards[:, t]
         if done[:, t].any():
-            finished += (
-                running[done[:, t]] / batch.get(("next", "uav", "reward")).shape[-2]
-            ).tolist()
+            finished += (running[done[:, t]] / batch.get(("next", *REWARD)).shape[-2]).tolist()
             running = torch.where(done[:, t], 0.0, running)
     return finished, running
 

@@ -1,8 +1,9 @@
 """A learned TorchRL policy as an ``obs -> action`` callable for ``marl_uav.evaluation``.
 
-It keeps the observation window the way ``CatFrames`` does during training (zeros before
-the episode start, newest last) and a step counter, so evaluation sees exactly the inputs
-the policy was trained on. Deterministic by default (the TanhNormal's mode).
+It keeps the observation window as the collector's env does during training
+(``marl_uav.envs.window``: zeros before the episode start, newest last) and a step counter,
+so evaluation sees exactly the inputs the policy was trained on. Deterministic by default
+(the TanhNormal's mode).
 """
 
 from __future__ import annotations
@@ -13,12 +14,12 @@ from tensordict.nn import TensorDictModule
 from torch import Tensor
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
-from marl_uav.training.modules import ACTION
-from marl_uav.training.replay import OBS, STEP, WINDOW
+from marl_uav.envs.keys import ACTION, OBSERVATION, STEP_COUNT, WINDOW
+from marl_uav.envs.window import flatten_window, push_frame
 
 
 class LearnedPolicy:
-    """Wraps ``policy`` (reading ``obs`` or ``obs_window`` + ``step_count``).
+    """Wraps ``policy`` (reading ``OBSERVATION``, or ``WINDOW`` and ``STEP_COUNT``).
 
     Args:
         policy: the trained TensorDict policy.
@@ -53,9 +54,10 @@ class LearnedPolicy:
         if self._frames is None or self._frames.shape[0] != b:
             self._frames = obs.new_zeros(*obs.shape[:-1], self.window, obs.shape[-1])
             self._steps = torch.zeros(b, 1, dtype=torch.long, device=obs.device)
-        self._frames = torch.cat([self._frames[..., 1:, :], obs.unsqueeze(-2)], dim=-2)
+        self._frames = push_frame(self._frames, obs)
         td = TensorDict(
-            {OBS: obs, WINDOW: self._frames.flatten(-2), STEP: self._steps}, batch_size=[b]
+            {OBSERVATION: obs, WINDOW: flatten_window(self._frames), STEP_COUNT: self._steps},
+            batch_size=[b],
         )
         with set_exploration_type(self.exploration):
             action = self.policy(td).get(ACTION)

@@ -12,7 +12,8 @@ step counter to find episode starts.
 With ``n_steps > 1`` the sampler also returns the ``n - 1`` frames after each transition
 and ``assemble_windows`` turns it into an n-step transition (discounted reward sum up to
 the episode's end, the ``next`` entries of the last step, the next window ending there)
-with ``("uav", "steps_to_next_obs")``, which TorchRL's TD(0) estimator reads as ``gamma ** m``.
+with ``STEPS_TO_NEXT``, which TorchRL's TD(0) estimator reads as ``gamma ** m``. The
+window layout is ``marl_uav.envs.window``'s.
 """
 
 from __future__ import annotations
@@ -25,13 +26,10 @@ from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 from torchrl.data.replay_buffers.samplers import Sampler
 from torchrl.data.replay_buffers.storages import Storage
 
-OBS = ("uav", "observation")
-WINDOW = ("uav", "obs_window")
-TRAJ = ("collector", "traj_ids")
-STEP = "step_count"
-# In the group, like the reward it discounts (so per-agent views keep its shape).
-STEPS_TO_NEXT = ("uav", "steps_to_next_obs")
-REWARD = ("next", "uav", "reward")
+from marl_uav.envs.keys import OBSERVATION, REWARD, STEP_COUNT, STEPS_TO_NEXT, TRAJ_IDS, WINDOW
+from marl_uav.envs.window import flatten_window
+
+NEXT_REWARD = ("next", *REWARD)
 
 
 class WindowSampler(Sampler):
@@ -78,43 +76,30 @@ class WindowSampler(Sampler):
         pass
 
 
-def window_mask(step_count: torch.Tensor, window: int) -> torch.Tensor:
-    """``(..., window)`` bool: which window slots hold this episode's frames.
-
-    The newest frame is last; slot ``k`` is valid when ``window - 1 - k <= step_count``.
-
-    Args:
-        step_count: ``(..., 1)`` steps taken in the episode before this observation.
-    """
-    back = torch.arange(window - 1, -1, -1, device=step_count.device)
-    return back <= step_count.to(back.dtype)
-
-
 def assemble_windows(
     frames: TensorDictBase, window: int, n_steps: int = 1, gamma: float = 1.0
 ) -> TensorDictBase:
     """From ``(batch, window + n_steps - 1)`` frames to a ``(batch,)`` transition.
 
-    Writes ``("uav", "obs_window")`` and ``("next", "uav", "obs_window")``, each
-    ``(batch, n_agents, window * obs_dim)`` like ``CatFrames(dim=-1)``, padding with zeros.
-    With ``n_steps > 1``, the transition runs ``m = min(n_steps, steps to the episode's
-    end, frames stored)`` steps: ``("next", "uav", "reward")`` is
-    ``sum_k gamma^k r_{t+k}`` over them, every other ``next`` entry is the last step's,
-    and ``("uav", "steps_to_next_obs")`` (``(batch, n_agents, 1)``, like the reward)
+    Writes ``WINDOW`` and ``("next", *WINDOW)``, each ``(batch, n_agents, window * obs_dim)``
+    in the layout of ``marl_uav.envs.window``, padding with zeros. With ``n_steps > 1``, the
+    transition runs ``m = min(n_steps, steps to the episode's end, frames stored)`` steps:
+    ``("next", *REWARD)`` is ``sum_k gamma^k r_{t+k}`` over them, every other ``next`` entry
+    is the last step's, and ``STEPS_TO_NEXT`` (``(batch, n_agents, 1)``, like the reward)
     holds ``m``.
     """
     t = window - 1  # position of the sampled transition
     cur = frames[:, t]
     if window == 1 and n_steps == 1:
         out = cur.clone(False)
-        out.set(WINDOW, cur.get(OBS))
-        out.set(("next", *WINDOW), cur.get(("next", *OBS)))
+        out.set(WINDOW, cur.get(OBSERVATION))
+        out.set(("next", *WINDOW), cur.get(("next", *OBSERVATION)))
         return out
     batch = frames.batch_size[0]
     offset = torch.arange(-t, n_steps)
-    same_traj = frames.get(TRAJ) == cur.get(TRAJ).unsqueeze(-1)
-    steps = frames.get(STEP).squeeze(-1)
-    consistent = steps == cur.get(STEP).squeeze(-1).unsqueeze(-1) + offset
+    same_traj = frames.get(TRAJ_IDS) == cur.get(TRAJ_IDS).unsqueeze(-1)
+    steps = frames.get(STEP_COUNT).squeeze(-1)
+    consistent = steps == cur.get(STEP_COUNT).squeeze(-1).unsqueeze(-1) + offset
     valid = same_traj & consistent  # (batch, window + n_steps - 1)
     out = cur.clone(False)
     if n_steps > 1:
@@ -123,20 +108,20 @@ def assemble_windows(
         rows = torch.arange(batch)
         out.set("next", frames.get("next")[rows, t + m - 1])
         discount = gamma ** torch.arange(n_steps, dtype=torch.float32) * ahead
-        reward = frames.get(REWARD)[:, t:]
-        out.set(REWARD, (reward * discount.view(batch, n_steps, 1, 1)).sum(1))
-        out.set(STEPS_TO_NEXT, m.view(batch, 1, 1).expand_as(out.get(REWARD)).float())
+        reward = frames.get(NEXT_REWARD)[:, t:]
+        out.set(NEXT_REWARD, (reward * discount.view(batch, n_steps, 1, 1)).sum(1))
+        out.set(STEPS_TO_NEXT, m.view(batch, 1, 1).expand_as(out.get(NEXT_REWARD)).float())
     else:
         m = torch.ones(batch, dtype=torch.long)
-    obs = frames.get(OBS) * valid[..., None, None]  # (batch, L, agents, obs_dim)
+    obs = frames.get(OBSERVATION) * valid[..., None, None]  # (batch, L, agents, obs_dim)
     obs = obs.transpose(1, 2)  # (batch, agents, L, obs_dim)
     # The next window ends at t + m: the frames before it, then the last step's next obs.
     padded = torch.cat([obs, torch.zeros_like(obs[..., :1, :])], dim=-2)
     index = (m.view(batch, 1, 1) + torch.arange(window)).unsqueeze(-1)  # (batch, 1, window, 1)
     next_window = padded.gather(-2, index.expand(-1, obs.shape[1], -1, obs.shape[-1]))
-    next_window[..., -1, :] = out.get(("next", *OBS))
-    out.set(WINDOW, obs[..., :window, :].flatten(-2))
-    out.set(("next", *WINDOW), next_window.flatten(-2))
+    next_window[..., -1, :] = out.get(("next", *OBSERVATION))
+    out.set(WINDOW, flatten_window(obs[..., :window, :]))
+    out.set(("next", *WINDOW), flatten_window(next_window))
     return out
 
 
@@ -203,9 +188,9 @@ class WindowReplayBuffer:
         storage = self.buffer.storage
         if len(storage) == 0:
             raise RuntimeError("the buffer is empty; extend it first")
-        data = storage._storage  # TensorDict of the whole capacity
-        total = sum(t.numel() * t.element_size() for t in data.values(True, True))
-        return total / storage.max_size
+        # The storage is preallocated for its whole capacity, frame by frame alike.
+        frame = storage[0]
+        return float(sum(t.numel() * t.element_size() for t in frame.values(True, True)))
 
     def state_dict(self) -> dict[str, Any]:
         return self.buffer.state_dict()

@@ -1,0 +1,88 @@
+"""Typed configs every algorithm shares: ``AlgorithmConfig`` (extended by each algorithm's
+own dataclass) and ``ModelConfig`` (the ``model`` group: encoder and heads).
+
+The yaml files under ``conf/algorithm`` and ``conf/model`` hold the values; these
+dataclasses hold the types and the checks, so a bad value fails at start-up naming its key.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from omegaconf import MISSING
+
+from marl_uav.checks import check_choice, check_positive
+from marl_uav.models.encoders import ACTIVATIONS
+
+ENCODERS = ("tla", "mlp")
+
+
+@dataclass
+class ModelConfig:
+    """Networks: the encoder (SAC-TLA's temporal one or an MLP) and the heads."""
+
+    encoder: str = "tla"
+    window: int = 8
+    hidden_size: int = 64
+    layer_norm: bool = True
+    attention: bool = True
+    shared_encoder: bool = True
+    mlp_hidden: list[int] = field(default_factory=lambda: [256, 256])
+    actor_hidden: list[int] = field(default_factory=lambda: [256, 256])
+    critic_hidden: list[int] = field(default_factory=lambda: [256, 256])
+    # LayerNorm before each hidden activation of the Q heads (RLPD, BRO); not PPO's value.
+    # conf/model/tla.yaml turns it on (it took SAC-TLA past greedy, README); off here so a
+    # config saved before the key existed rebuilds the plain heads its checkpoint holds.
+    critic_layer_norm: bool = False
+    activation: str = "relu"
+    centralised_critic: bool = False
+    agent_id: bool = False
+    compile: bool = False
+
+    @property
+    def uses_shared_encoder(self) -> bool:
+        """One TLA encoder under actor and critic(s)? Not with a centralised critic: it reads
+        the state, not the embedding, so nothing would train a shared encoder."""
+        return self.shared_encoder and self.encoder == "tla" and not self.centralised_critic
+
+    def __post_init__(self) -> None:
+        check_choice("model", "encoder", self.encoder, ENCODERS)
+        if self.compile and not self.uses_shared_encoder:
+            raise ValueError(
+                "model.compile=true compiles the shared TLA encoder: it needs model.encoder=tla, "
+                f"model.shared_encoder=true and model.centralised_critic=false (got encoder="
+                f"{self.encoder}, shared_encoder={self.shared_encoder}, "
+                f"centralised_critic={self.centralised_critic})"
+            )
+        check_positive("model", "window", self.window)
+        check_positive("model", "hidden_size", self.hidden_size)
+        if self.encoder == "mlp" and self.window != 1:
+            raise ValueError(
+                f"model.window must be 1 with model.encoder=mlp (got {self.window}); "
+                "use model=tla for a temporal window"
+            )
+        for key in ("mlp_hidden", "actor_hidden", "critic_hidden"):
+            for size in getattr(self, key):
+                check_positive("model", key, size)
+        check_choice("model", "activation", self.activation, tuple(ACTIVATIONS))
+
+
+@dataclass
+class AlgorithmConfig:
+    """Fields every algorithm has; each algorithm extends it (see ``marl_uav.algorithms``)."""
+
+    name: str = MISSING
+    gamma: float = 0.99
+    lr: float = 3e-4
+    max_grad_norm: float | None = 10.0
+    # torch.compile the whole gradient step; null: auto, on when the run plans enough
+    # gradient steps (marl_uav.training.config.resolve_compile; the compilation, ~0.5-1 min,
+    # then pays back)
+    compile: bool | None = None
+
+    def __post_init__(self) -> None:
+        if not 0.0 < self.gamma <= 1.0:
+            raise ValueError(f"algorithm.gamma must be in (0, 1], got {self.gamma!r}")
+        check_positive("algorithm", "lr", self.lr)
+        if self.max_grad_norm is not None:
+            check_positive("algorithm", "max_grad_norm", self.max_grad_norm)

@@ -1,0 +1,161 @@
+"""No import cycle between marl_uav's parts, counting imports inside functions.
+
+A part is a subpackage (``core``, ``envs``, ``models``, ``algorithms``, ``policies``,
+``training``, ``bench``) or a top-level module (``evaluation``, ``plots``, ...). Every
+``import`` / ``from ... import`` in every module is read with ``ast`` (also those inside
+functions and ``TYPE_CHECKING`` blocks, which a run-time check would not see), and the graph
+of parts must have no cycle: the layers stay layers, and no function-level import hides one.
+"""
+
+from __future__ import annotations
+
+import ast
+import itertools
+from pathlib import Path
+
+import pytest
+
+PACKAGE = Path(__file__).resolve().parents[1] / "marl_uav"
+
+
+def module_name(path: Path, root: Path) -> str:
+    parts = list(path.relative_to(root.parent).with_suffix("").parts)
+    if parts[-1] == "__init__":
+        parts.pop()
+    return ".".join(parts)
+
+
+def part_of(module: str, root: Path) -> str:
+    """``marl_uav.algorithms.sac`` -> ``algorithms``; ``marl_uav.plots`` -> ``plots``; the
+    package's own ``__init__`` -> its name."""
+    parts = module.split(".")
+    return parts[1] if len(parts) > 1 else root.name
+
+
+def imported_modules(path: Path, module: str, root: Path) -> list[tuple[str, int]]:
+    """``(module, line)`` of every import of ``root``'s package anywhere in ``path``."""
+    package = module if path.name == "__init__.py" else module.rpartition(".")[0]
+    found = []
+    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+        if isinstance(node, ast.Import):
+            names = [alias.name for alias in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:  # relative: from the module's package upwards
+                base = package.split(".")[: len(package.split(".")) - node.level + 1]
+                names = [".".join([*base, node.module] if node.module else base)]
+            else:
+                names = [node.module or ""]
+            # ``from marl_uav import plots`` imports the part ``plots``
+            names += [f"{names[0]}.{alias.name}" for alias in node.names]
+        else:
+            continue
+        for name in names:
+            if name == root.name or name.startswith(root.name + "."):
+                found.append((name, node.lineno))
+    return found
+
+
+def part_graph(root: Path) -> dict[str, dict[str, str]]:
+    """``{part: {imported part: "file:line" of the first such import}}``."""
+    modules = {module_name(p, root): p for p in sorted(root.rglob("*.py"))}
+    parts = {part_of(m, root) for m in modules}
+    graph: dict[str, dict[str, str]] = {}
+    for module, path in modules.items():
+        src = part_of(module, root)
+        graph.setdefault(src, {})
+        for name, line in imported_modules(path, module, root):
+            dst = part_of(name, root)
+            if dst not in parts:
+                continue  # an attribute of the root package, not a part
+            if dst != src and dst != root.name:
+                where = f"{path.relative_to(root.parent)}:{line}"
+                graph[src].setdefault(dst, where)
+    return graph
+
+
+def find_cycle(graph: dict[str, dict[str, str]]) -> list[str] | None:
+    """One cycle of ``graph`` as its parts in order (first repeated at the end), or None."""
+    state: dict[str, int] = {}  # 1: on the current path, 2: done
+    path: list[str] = []
+
+    def visit(node: str) -> list[str] | None:
+        state[node] = 1
+        path.append(node)
+        for nxt in sorted(graph.get(node, {})):
+            if state.get(nxt) == 1:
+                return [*path[path.index(nxt) :], nxt]
+            if nxt not in state and (cycle := visit(nxt)):
+                return cycle
+        path.pop()
+        state[node] = 2
+        return None
+
+    for node in sorted(graph):
+        if node not in state and (cycle := visit(node)):
+            return cycle
+    return None
+
+
+def describe(graph: dict[str, dict[str, str]], cycle: list[str]) -> str:
+    return "; ".join(f"{a} -> {b} ({graph[a][b]})" for a, b in itertools.pairwise(cycle))
+
+
+def test_no_import_cycle_between_parts():
+    graph = part_graph(PACKAGE)
+    assert {"core", "envs", "models", "algorithms", "policies", "training", "bench"} <= set(graph)
+    cycle = find_cycle(graph)
+    assert cycle is None, f"import cycle: {describe(graph, cycle)}"
+
+
+def test_the_layers_point_one_way():
+    graph = part_graph(PACKAGE)
+    assert "training" not in graph["algorithms"]  # the trainer imports algorithms, not back
+    assert not set(graph["core"]) - {"checks"}  # the system model needs nothing of ours
+    assert "algorithms" not in graph["models"] and "training" not in graph["models"]
+
+
+def write_package(root: Path, files: dict[str, str]) -> Path:
+    for rel, text in files.items():
+        path = root / "fake" / rel
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(text)
+    return root / "fake"
+
+
+@pytest.mark.parametrize(
+    "import_in_b",
+    [
+        "from fake.a.mod import thing",
+        "def f():\n    from fake.a import mod\n",  # hidden in a function
+        "def f():\n    from ..a.mod import thing\n",  # relative
+        "from typing import TYPE_CHECKING\nif TYPE_CHECKING:\n    import fake.a.mod\n",
+        "from fake import a\n",
+    ],
+)
+def test_a_fake_cycle_is_found(tmp_path, import_in_b):
+    files = {
+        "__init__.py": "",
+        "a/__init__.py": "",
+        "a/mod.py": "from fake.b.mod import other\nthing = 1\n",
+        "b/__init__.py": "",
+        "b/mod.py": import_in_b,
+        "top.py": "import fake.a.mod\n",
+    }
+    graph = part_graph(write_package(tmp_path, files))
+    cycle = find_cycle(graph)
+    assert cycle is not None and set(cycle) == {"a", "b"}, graph
+    assert "fake/b/mod.py:" in describe(graph, cycle)
+
+
+def test_a_fake_package_without_a_cycle_passes(tmp_path):
+    files = {
+        "__init__.py": "__version__ = '0'\n",
+        "a/__init__.py": "from fake.a.mod import thing\n",
+        "a/mod.py": "from fake import __version__\nthing = 1\n",  # the root: not a part
+        "b/__init__.py": "",
+        "b/mod.py": "def f():\n    from fake.a import mod\n",
+        "top.py": "from fake.b import mod\nfrom fake import a\n",
+    }
+    graph = part_graph(write_package(tmp_path, files))
+    assert graph["b"] == {"a": "fake/b/mod.py:2"} and set(graph["top"]) == {"a", "b"}
+    assert find_cycle(graph) is None
