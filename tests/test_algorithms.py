@@ -28,8 +28,8 @@ from torchrl.modules import ProbabilisticActor
 from torchrl.objectives import DDPGLoss, LossModule
 
 from marl_uav.algorithms import register_algorithm
-from marl_uav.algorithms.base import OffPolicyAlgorithm, OffPolicyConfig
 from marl_uav.algorithms.networks import Networks
+from marl_uav.algorithms.off_policy import OffPolicyAlgorithm, OffPolicyConfig
 from marl_uav.algorithms.ppo import PPO
 from marl_uav.envs.keys import ACTION, ADVANTAGE, LOG_PROB, VALUE_TARGET
 from marl_uav.training.config import validate_config
@@ -208,7 +208,7 @@ def test_ppo_updates_on_whole_on_policy_batches_with_gae(tmp_path, monkeypatch):
     """Each update gets exactly one fresh batch, whose log-probs are the current policy's;
     the loss sees GAE's advantages; the trainer's random warm-up frames are skipped."""
     updates, first_minibatches = [], []
-    original_update, original_step = PPO.update, PPO.gradient_step
+    original_update, original_losses = PPO.update, PPO.losses
 
     def spy_update(self, batch):
         record = {"frames": batch.numel(), "on_policy": self.collected_by_policy(batch)}
@@ -225,14 +225,14 @@ def test_ppo_updates_on_whole_on_policy_batches_with_gae(tmp_path, monkeypatch):
         updates.append(record)
         return metrics
 
-    def spy_step(self, minibatch):
+    def spy_losses(self, minibatch, step_actor):
         if self.spy_first_minibatch:
             first_minibatches.append(minibatch.clone())
             self.spy_first_minibatch = False
-        return original_step(self, minibatch)
+        return original_losses(self, minibatch, step_actor)
 
     monkeypatch.setattr(PPO, "update", spy_update)
-    monkeypatch.setattr(PPO, "gradient_step", spy_step)
+    monkeypatch.setattr(PPO, "losses", spy_losses)
     overrides = [*TINY, "algorithm=ppo", "algorithm.ppo_epochs=2"]
     overrides += ["algorithm.minibatch_size=64", "trainer.eval_every_frames=800"]
     train(compose(overrides), tmp_path)  # on-policy: the trainer skips the random warm-up

@@ -391,7 +391,7 @@ def test_resume_takes_only_the_budget_keys_given_on_the_command_line(tmp_path):
 
 
 def test_a_resumed_off_policy_run_refills_its_buffer_before_updating(tmp_path, monkeypatch):
-    from marl_uav.algorithms.base import OffPolicyAlgorithm
+    from marl_uav.algorithms.off_policy import OffPolicyAlgorithm
 
     train(compose([*TINY, "trainer.total_frames=400"]), tmp_path)
     seen: list[int] = []

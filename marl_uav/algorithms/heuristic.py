@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, ClassVar
+from typing import ClassVar
 
 import torch
 from tensordict import TensorDictBase
@@ -43,12 +43,6 @@ class HeuristicAlgorithm(Algorithm):
 
     def update(self, batch: TensorDictBase) -> dict[str, float]:
         raise TypeError(f"{self.name} is a heuristic: it cannot be trained")
-
-    def state_dict(self) -> dict[str, Any]:
-        return {}
-
-    def load_state_dict(self, state: dict[str, Any]) -> None:
-        pass
 
 
 for _name in ("random", "static", "greedy"):

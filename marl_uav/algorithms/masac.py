@@ -9,15 +9,27 @@ buffer stores ``state`` whenever the critic is centralised (``OffPolicyAlgorithm
 
 from __future__ import annotations
 
+import torch
+from torchrl.envs import EnvBase
+
+from marl_uav.algorithms.config import ModelConfig
 from marl_uav.algorithms.registry import register_algorithm
 from marl_uav.algorithms.sac import SACAlgorithm, SACConfig
+from marl_uav.core.config import ScenarioConfig
 
 
 @register_algorithm("masac", SACConfig)
 class MASAC(SACAlgorithm):
     """SAC whose twin critics see the global state and the joint action."""
 
-    def __init__(self, cfg: SACConfig, model, scenario, env, device) -> None:
+    def __init__(
+        self,
+        cfg: SACConfig,
+        model: ModelConfig,
+        scenario: ScenarioConfig,
+        env: EnvBase,
+        device: str | torch.device,
+    ) -> None:
         if not model.centralised_critic:
             raise ValueError(
                 "algorithm=masac needs model.centralised_critic=true (its yaml sets it)"

@@ -4,8 +4,9 @@ Per collected ``(num_envs, T)`` batch: GAE writes ``ADVANTAGE``, ``VALUE_TARGET`
 ``STATE_VALUE`` (``marl_uav.envs.keys``) per agent (each agent's reward,
 ``done`` and ``terminated``: truncation still bootstraps); the batch is flattened to
 ``num_envs * T`` frames; then ``ppo_epochs`` passes over shuffled minibatches of
-``minibatch_size`` frames, one Adam step each (clipped gradient norm). Nothing is kept
-between batches, so every update uses data of the policy it updates.
+``minibatch_size`` frames (``PPO.samples``), one step of ``Algorithm``'s each (Adam, clipped
+gradient norm). Nothing is kept between batches, so every update uses data of the policy it
+updates.
 
 The policy is a ``ProbabilisticActor`` (``TanhNormal``) that writes its log-prob to
 ``LOG_PROB``, ClipPPOLoss's ``sample_log_prob``. With ``model=tla`` both the
@@ -20,23 +21,24 @@ skips those batches (set ``trainer.init_random_frames=0`` not to collect them at
 
 from __future__ import annotations
 
-import math
 import warnings
-from collections import defaultdict
+from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
 import torch
 from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModule
+from torchrl.envs import EnvBase
 from torchrl.objectives import ClipPPOLoss
 from torchrl.objectives.value import GAE
 
-from marl_uav.algorithms.base import GROUP_KEYS, Algorithm
-from marl_uav.algorithms.config import AlgorithmConfig
+from marl_uav.algorithms.base import GROUP_KEYS, Algorithm, Losses
+from marl_uav.algorithms.config import AlgorithmConfig, ModelConfig
 from marl_uav.algorithms.networks import ActorCritic, build_actor_critic
 from marl_uav.algorithms.registry import register_algorithm
 from marl_uav.checks import check_choice, check_positive
+from marl_uav.core.config import ScenarioConfig
 from marl_uav.envs.keys import ACTION, ADVANTAGE, LOG_PROB, SCALE, STATE_VALUE, VALUE_TARGET
 
 
@@ -84,9 +86,18 @@ class PPO(Algorithm):
     centralised critic)."""
 
     on_policy: ClassVar[bool] = True
+    # Its logged means were sums of Python floats (float64): kept, so the numbers repeat.
+    metric_dtype: ClassVar[torch.dtype] = torch.float64
     loss_keys: ClassVar[tuple[str, ...]] = ("loss_objective", "loss_critic", "loss_entropy")
 
-    def __init__(self, cfg: PPOConfig, model, scenario, env, device) -> None:
+    def __init__(
+        self,
+        cfg: PPOConfig,
+        model: ModelConfig,
+        scenario: ScenarioConfig,
+        env: EnvBase,
+        device: str | torch.device,
+    ) -> None:
         super().__init__(cfg, model, scenario, env, device)
         action_spec = env.full_action_spec[ACTION]
         self.nets: ActorCritic = build_actor_critic(model, scenario, action_spec, device)
@@ -124,15 +135,14 @@ class PPO(Algorithm):
         self.gae.set_keys(
             value=STATE_VALUE, advantage=ADVANTAGE, value_target=VALUE_TARGET, **group
         )
-        self.optimizer = torch.optim.Adam(self.loss.parameters(), lr=cfg.lr)
-        self.updates = 0
+        self.setup_optimizer()
         self.skipped_frames = 0
 
     @property
     def policy(self) -> TensorDictModule:
         return self.nets.policy
 
-    # ----------------------------------------------------------------- update
+    # ----------------------------------------------------------------- hooks
     @staticmethod
     def collected_by_policy(batch: TensorDictBase) -> bool:
         """Whether the policy acted in ``batch``: during the collector's random frames it
@@ -141,66 +151,51 @@ class PPO(Algorithm):
             return False
         return bool((batch.get(SCALE) > 0).all())
 
-    def update(self, batch: TensorDictBase) -> dict[str, float]:
+    def parameter_groups(self) -> list[dict[str, Any]]:
+        return [{"params": list(self.loss.parameters())}]
+
+    def samples(self, batch: TensorDictBase) -> Iterator[TensorDictBase]:
+        """GAE on the whole batch, then ``ppo_epochs`` passes over shuffled minibatches of
+        ``minibatch_size`` frames (nothing of a random-action batch)."""
         cfg: PPOConfig = self.cfg
         if not self.collected_by_policy(batch):
             if self.skipped_frames == 0:
                 warnings.warn(
                     "PPO skips the trainer's random-action frames (not on-policy); set "
                     "trainer.init_random_frames=0 to not collect them",
-                    stacklevel=2,
+                    stacklevel=3,
                 )
             self.skipped_frames += batch.numel()
-            return {}
+            return
         batch = batch.to(self.device)
         with torch.no_grad():
             self.gae(batch)  # in place: advantage, value_target, state_value
         frames = batch.reshape(-1).select(*self.loss.in_keys, ADVANTAGE, VALUE_TARGET, strict=False)
         n = frames.shape[0]
-        sums: dict[str, float] = defaultdict(float)
-        steps = 0
         for _ in range(cfg.ppo_epochs):
             for index in torch.randperm(n, device=self.device).split(cfg.minibatch_size):
-                for k, v in self.gradient_step(frames[index]).items():
-                    sums[k] += v
-                steps += 1
-        return {k: v / steps for k, v in sums.items()}
+                yield frames[index]
 
-    def gradient_step(self, minibatch: TensorDictBase) -> dict[str, float]:
-        """One Adam step on the clipped PPO loss of ``minibatch``; returns logged floats."""
-        out = self.loss(minibatch)
-        total = sum(out[k] for k in self.loss_keys)
-        self.optimizer.zero_grad(set_to_none=True)
-        total.backward()
-        grad_norm = math.nan
-        if self.cfg.max_grad_norm is not None:
-            params = self.optimizer.param_groups[0]["params"]
-            grad_norm = float(torch.nn.utils.clip_grad_norm_(params, self.cfg.max_grad_norm))
-        self.optimizer.step()
-        self.updates += 1
-        metrics = {k: float(out[k].detach()) for k in self.loss_keys}
+    def losses(self, sample: TensorDictBase, step_actor: bool) -> Losses:
+        """The clipped PPO loss of a minibatch (objective, value and entropy terms)."""
+        out = self.loss(sample)
+        losses = {k: out[k] for k in self.loss_keys}
+        extras = {}
         for key in ("entropy", "clip_fraction", "kl_approx", "explained_variance"):
             value = out.get(key, None)
             if value is not None:
-                metrics[key] = float(value.detach().mean())
-        metrics["grad_norm"] = grad_norm
-        return metrics
+                extras[key] = value.mean()
+        return losses, extras
 
     # ----------------------------------------------------------------- state
     def state_dict(self) -> dict[str, Any]:
         return {
             "loss": self.loss.state_dict(),
-            "optimizer": self.optimizer.state_dict(),
-            "updates": self.updates,
+            **super().state_dict(),
             "skipped_frames": self.skipped_frames,
         }
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
         self.loss.load_state_dict(state["loss"])
-        self.optimizer.load_state_dict(state["optimizer"])
-        self.updates = state["updates"]
+        super().load_state_dict(state)
         self.skipped_frames = state["skipped_frames"]
-
-    def policy_state_dict(self) -> dict[str, Any]:
-        """The weights the policy needs (for ``evaluate``)."""
-        return self.nets.policy.state_dict()

@@ -10,10 +10,12 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
+from tensordict import TensorDictBase
 from torchrl.objectives import LossModule, SACLoss
 
-from marl_uav.algorithms.base import OffPolicyAlgorithm, OffPolicyConfig
+from marl_uav.algorithms.base import Losses
 from marl_uav.algorithms.networks import ACTION_DIM, Networks
+from marl_uav.algorithms.off_policy import OffPolicyAlgorithm, OffPolicyConfig
 from marl_uav.algorithms.registry import register_algorithm
 
 
@@ -45,13 +47,16 @@ class SACAlgorithm(OffPolicyAlgorithm):
             loss_function="l2",
         )
 
-    def _shared_encoder_losses(self, sample):
+    def _shared_encoder_losses(self, sample: TensorDictBase) -> Losses:
         return soft_actor_critic_losses(self.loss, *self._shared_encoder_views(sample))
 
 
-def soft_actor_critic_losses(loss, critic_view, actor_view):
-    """SAC-family losses from their parts, each computed once: the Q loss on the critic's
-    view, the actor and entropy losses on the actor's detached view."""
+def soft_actor_critic_losses(
+    loss: SACLoss, critic_view: TensorDictBase, actor_view: TensorDictBase
+) -> Losses:
+    """SAC-family losses (``SACLoss`` or its subclass ``TQCLoss``) from their parts, each
+    computed once: the Q loss on the critic's view, the actor and entropy losses on the
+    actor's detached view."""
     loss_q, _ = loss.qvalue_v2_loss(critic_view)
     loss_actor, meta = loss.actor_loss(actor_view)
     loss_alpha = loss.alpha_loss(meta["log_prob"])
@@ -60,7 +65,8 @@ def soft_actor_critic_losses(loss, critic_view, actor_view):
         "loss_actor": loss_actor.mean(),
         "loss_alpha": loss_alpha.mean(),
     }
-    return losses, {"alpha": loss._alpha, "entropy": -meta["log_prob"].mean()}
+    alpha = loss.log_alpha.detach().exp()  # what the loss weighs the entropy with
+    return losses, {"alpha": alpha, "entropy": -meta["log_prob"].mean()}
 
 
 @register_algorithm("sac", SACConfig)

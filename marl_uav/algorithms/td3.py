@@ -6,7 +6,7 @@ The three ingredients of Fujimoto et al. (2018):
 * target policy smoothing: clipped Gaussian noise on the target action (``policy_noise``,
   ``noise_clip``, done inside ``TD3Loss``);
 * delayed actor and target updates: one every ``policy_delay`` critic steps
-  (``TD3.gradient_step``).
+  (the ``actor_step_due`` hook of ``Algorithm``'s step).
 
 Exploration adds Gaussian noise to the actor's action while collecting (TorchRL's
 ``AdditiveGaussianModule`` appended to the policy); it is inactive under
@@ -22,13 +22,17 @@ import torch
 from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModule, TensorDictSequential
 from torch import nn
+from torchrl.envs import EnvBase
 from torchrl.modules import AdditiveGaussianModule
 from torchrl.objectives import LossModule, TD3Loss
 
-from marl_uav.algorithms.base import OffPolicyAlgorithm, OffPolicyConfig
+from marl_uav.algorithms.base import Losses
+from marl_uav.algorithms.config import ModelConfig
 from marl_uav.algorithms.networks import Networks
+from marl_uav.algorithms.off_policy import OffPolicyAlgorithm, OffPolicyConfig
 from marl_uav.algorithms.registry import register_algorithm
 from marl_uav.checks import check_positive
+from marl_uav.core.config import ScenarioConfig
 from marl_uav.envs.keys import ACTION, EMBEDDING
 
 
@@ -78,7 +82,14 @@ class TD3(OffPolicyAlgorithm):
     critic_loss_keys = ("loss_qvalue",)
     actor_loss_keys = ("loss_actor",)
 
-    def __init__(self, cfg: TD3Config, model, scenario, env, device) -> None:
+    def __init__(
+        self,
+        cfg: TD3Config,
+        model: ModelConfig,
+        scenario: ScenarioConfig,
+        env: EnvBase,
+        device: str | torch.device,
+    ) -> None:
         super().__init__(cfg, model, scenario, env, device)
         spec = per_agent_action_spec(env.full_action_spec[ACTION])
         self.exploration = AdditiveGaussianModule(
@@ -121,7 +132,7 @@ class TD3(OffPolicyAlgorithm):
         """One actor (and target) step every ``policy_delay`` critic steps."""
         return self.updates % self.cfg.policy_delay == 0
 
-    def losses(self, sample: TensorDictBase, step_actor: bool):
+    def losses(self, sample: TensorDictBase, step_actor: bool) -> Losses:
         actor_view = sample
         if self.nets.encoder is not None:
             with torch.no_grad():

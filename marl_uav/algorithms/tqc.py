@@ -23,8 +23,9 @@ from tensordict import NestedKey, TensorDict, TensorDictBase
 from tensordict.nn import ProbabilisticTensorDictSequential, TensorDictModuleBase
 from torchrl.objectives import LossModule, TQCLoss
 
-from marl_uav.algorithms.base import OffPolicyAlgorithm, OffPolicyConfig
+from marl_uav.algorithms.base import Losses
 from marl_uav.algorithms.networks import ACTION_DIM, Networks
+from marl_uav.algorithms.off_policy import OffPolicyAlgorithm, OffPolicyConfig
 from marl_uav.algorithms.registry import register_algorithm
 from marl_uav.algorithms.sac import soft_actor_critic_losses
 from marl_uav.checks import check_positive
@@ -131,7 +132,7 @@ class TQC(OffPolicyAlgorithm):
             target_entropy=target,
         )
 
-    def losses(self, sample: TensorDictBase, step_actor: bool):
+    def losses(self, sample: TensorDictBase, step_actor: bool) -> Losses:
         if self.nets.encoder is None:
             sample = self._loss_view(sample)
         # With a shared encoder the view is taken after encoding (_shared_encoder_losses).
@@ -140,5 +141,5 @@ class TQC(OffPolicyAlgorithm):
     def _loss_view(self, td: TensorDictBase) -> TensorDictBase:
         return agent_batched(td, self.scenario.n_uav)
 
-    def _shared_encoder_losses(self, sample: TensorDictBase):
+    def _shared_encoder_losses(self, sample: TensorDictBase) -> Losses:
         return soft_actor_critic_losses(self.loss, *self._shared_encoder_views(sample))
