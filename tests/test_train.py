@@ -19,9 +19,14 @@ from torchrl.collectors import Collector
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from marl_uav.algorithms.replay import WindowReplayBuffer, assemble_windows
-from marl_uav.envs.keys import OBSERVATION, STEPS_TO_NEXT, WINDOW
+from marl_uav.envs.keys import OBSERVATION, REWARD, ROOT_DONE, STEPS_TO_NEXT, WINDOW
 from marl_uav.training.config import validate_config
-from marl_uav.training.trainer import build_algorithm, make_train_env, train
+from marl_uav.training.trainer import (
+    build_algorithm,
+    finished_episode_returns,
+    make_train_env,
+    train,
+)
 
 TINY = ["scenario=small", "trainer=tiny", "device=cpu", "env.num_envs=4"]
 COLUMNS = [
@@ -287,6 +292,28 @@ def test_learned_policy_adapter_matches_the_collection_policy():
     for t in range(10):
         action = adapter(rollout[:, t].get(OBSERVATION))
         torch.testing.assert_close(action, rollout[:, t].get(("uav", "action")))
+
+
+def test_training_returns_are_rewardsums_of_the_episodes_that_end():
+    settings = validate_config(compose([*TINY, "scenario.episode_length=7"]))
+    env = make_train_env(settings, num_envs=3)
+    env.set_seed(2)
+    collector = Collector(
+        env, None, frames_per_batch=3 * 10, total_frames=3 * 30,
+        auto_register_policy_transforms=False,
+    )  # fmt: skip
+    running, returns, expected = torch.zeros(3, dtype=torch.float64), [], []
+    for batch in collector:  # episodes of 7 steps across batches of 10
+        returns += finished_episode_returns(batch)
+        rewards = batch.get(("next", *REWARD)).double().mean((-2, -1))  # (envs, T)
+        done = batch.get(("next", ROOT_DONE)).squeeze(-1)
+        for t in range(rewards.shape[1]):  # time-major: the order episodes end in
+            running += rewards[:, t]
+            expected += running[done[:, t]].tolist()
+            running[done[:, t]] = 0.0
+    collector.shutdown()
+    assert len(returns) == 3 * (30 // 7)
+    torch.testing.assert_close(torch.tensor(returns), torch.tensor(expected), rtol=1e-6, atol=0)
 
 
 def test_heuristic_run_writes_the_same_outputs_and_a_gif(tmp_path):

@@ -48,14 +48,15 @@ def bench_pettingzoo(scenario: str, seconds: float) -> dict[str, float]:
 def bench_native(scenario: str, num_envs: int, seconds: float, device: str) -> dict[str, float]:
     """Env-steps/s of the native TorchRL env (``step_and_maybe_reset``, random actions)."""
     from marl_uav.envs import make_torchrl_env
+    from marl_uav.envs.keys import ACTION
 
     env = make_torchrl_env(scenario, num_envs=num_envs, device=device, seed=0)
     td = env.reset()
-    shape = env.full_action_spec["uav", "action"].shape
+    shape = env.full_action_spec[ACTION].shape
     gen = torch.Generator(device=device).manual_seed(0)
 
     def one_step(td):
-        td.set(("uav", "action"), torch.rand(shape, generator=gen, device=device) * 2 - 1)
+        td.set(ACTION, torch.rand(shape, generator=gen, device=device) * 2 - 1)
         _, td = env.step_and_maybe_reset(td)
         return td
 

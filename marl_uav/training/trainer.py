@@ -1,7 +1,9 @@
 """The training loop: env, algorithm, collector, loop, evaluation, logging, checkpoints.
 
-``train(cfg, run_dir)`` reads top to bottom. Frames count env steps of all environments
-together (each holds every UAV); agent-transitions are frames times ``n_uav``.
+``train(cfg, run_dir)`` reads top to bottom: config, env and algorithm, restored state,
+collector, the loop (update, evaluation and checkpoint on their ``Cadence``), and
+``_finish``, the final evaluation a heuristic's run shares. Frames count env steps of all
+environments together (each holds every UAV); agent-transitions are frames times ``n_uav``.
 """
 
 from __future__ import annotations
@@ -11,6 +13,7 @@ import math
 import random
 import time
 import warnings
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -19,15 +22,15 @@ import torch
 from omegaconf import DictConfig, OmegaConf
 from tensordict import TensorDictBase
 from torchrl.collectors import Collector
-from torchrl.envs import Compose, EnvBase, StepCounter, TransformedEnv
+from torchrl.envs import Compose, EnvBase, RewardSum, StepCounter, TransformedEnv
 from torchrl.envs.utils import ExplorationType
-from torchrl.record.loggers import get_logger
+from torchrl.record.loggers import Logger, get_logger
 
 from marl_uav.algorithms import get_algorithm
 from marl_uav.algorithms.base import Algorithm
 from marl_uav.core.simulator import Simulator
 from marl_uav.envs import make_torchrl_env
-from marl_uav.envs.keys import REWARD, ROOT_DONE
+from marl_uav.envs.keys import EPISODE_REWARD, REWARD, ROOT_DONE
 from marl_uav.envs.window import window_transform
 from marl_uav.evaluation import run_episodes, summarize
 from marl_uav.training.checkpoint import (
@@ -40,7 +43,7 @@ from marl_uav.training.checkpoint import (
     rng_state,
     set_rng_state,
 )
-from marl_uav.training.config import Settings, resolve_compile, validate_config
+from marl_uav.training.config import Settings, TrainerConfig, resolve_compile, validate_config
 
 SAVED_CONFIG = "config.yaml"
 # Keys the command line may change when resuming (the saved config wins for the rest).
@@ -51,19 +54,21 @@ RESUME_OVERRIDES = (
     "device",
 )
 EVALUATION = "evaluation.json"
+METRICS = "metrics.csv"
 GIT = "git.json"
 
 
 def make_train_env(settings: Settings, num_envs: int | None = None) -> EnvBase:
-    """The training env: the scenario's TorchRL env with a step counter and, for a temporal
-    model, the observation window (``marl_uav.envs.window``)."""
+    """The training env: the scenario's TorchRL env with a step counter, each agent's
+    episode return (``RewardSum``) and, for a temporal model, the observation window
+    (``marl_uav.envs.window``)."""
     base = make_torchrl_env(
         settings.scenario,
         num_envs=num_envs or settings.env.num_envs,
         backend=settings.env.backend,
         device=settings.device,
     )
-    transforms = [StepCounter()]
+    transforms = [StepCounter(), RewardSum(in_keys=[REWARD], out_keys=[EPISODE_REWARD])]
     if settings.model.encoder == "tla":
         transforms.append(window_transform(settings.model.window))
     return TransformedEnv(base, Compose(*transforms))
@@ -92,19 +97,13 @@ def _seed_everything(seed: int) -> None:
     torch.manual_seed(seed)
 
 
-def _episode_returns(
-    batch: TensorDictBase, running: torch.Tensor
-) -> tuple[list[float], torch.Tensor]:
-    """Finished training episodes' mean agent return; ``running`` carries partial sums."""
-    rewards = batch.get(("next", *REWARD)).squeeze(-1).sum(-1)  # (envs, T)
-    done = batch.get(("next", ROOT_DONE)).squeeze(-1)
-    finished = []
-    for t in range(rewards.shape[1]):
-        running = running + rewards[:, t]
-        if done[:, t].any():
-            finished += (running[done[:, t]] / batch.get(("next", *REWARD)).shape[-2]).tolist()
-            running = torch.where(done[:, t], 0.0, running)
-    return finished, running
+def finished_episode_returns(batch: TensorDictBase) -> list[float]:
+    """The mean agent return of each training episode that ends in ``batch`` (``RewardSum``'s
+    sums at the done steps), in the order they end."""
+    done = batch.get(("next", ROOT_DONE)).squeeze(-1)  # (envs, T)
+    returns = batch.get(("next", *EPISODE_REWARD))  # (envs, T, n_uav, 1)
+    # Time-major: the order of the episodes' ends.
+    return returns.transpose(0, 1)[done.transpose(0, 1)].mean((-2, -1)).tolist()
 
 
 def override_keys(overrides: list[str] | None) -> set[str]:
@@ -200,139 +199,71 @@ def train(
     Returns:
         The final evaluation's metrics (held-out episodes).
     """
+    # Config: the saved one on resume, validated before anything is written.
     run_dir = Path(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
     cfg = OmegaConf.create(cfg) if isinstance(cfg, dict) else cfg
     resuming = bool(cfg.get("resume"))  # the command line's, not the saved config's
     cfg, checkpoint = _load_settings(cfg, run_dir, overrides, start_if_missing)
     settings = validate_config(cfg)
-    t_cfg, scenario = settings.trainer, settings.scenario
+    t_cfg = settings.trainer
     if resuming and _finished(run_dir, checkpoint, t_cfg.total_frames):
         # A finished sweep job: its files stay as they are.
         return json.loads((run_dir / EVALUATION).read_text())
-    if checkpoint is None and (run_dir / "metrics.csv").exists():
-        raise FileExistsError(
-            f"{run_dir} already holds a run (metrics.csv); pass resume=true to continue it, "
-            "or choose a new hydra.run.dir"
-        )
-    (run_dir / SAVED_CONFIG).write_text(OmegaConf.to_yaml(cfg))
-    _record_provenance(run_dir, checkpoint["frames"] if checkpoint else 0)
-    if t_cfg.num_threads is not None:  # e.g. 1 per job when sweeps run jobs side by side
-        torch.set_num_threads(t_cfg.num_threads)
-    _seed_everything(settings.seed)
-    warnings.filterwarnings("ignore", message=".*PettingZoo in TorchRL is tested.*")
+    _start_run(cfg, settings, run_dir, checkpoint)
 
     # Env and algorithm.
     env = make_train_env(settings)
     env.set_seed(settings.seed)
     algo = build_algorithm(settings, env)
-
+    metrics_csv = MetricsCSV(run_dir / METRICS)
     if not algo.trainable:  # a heuristic: evaluation only, same outputs as a trained run
         result = evaluate_policy(algo, settings, t_cfg.eval_episodes, t_cfg.eval_seed)
-        MetricsCSV(run_dir / "metrics.csv").append(_row(0, scenario.n_uav, result, [], [], 0.0))
+        metrics_csv.append(_row(0, settings.scenario.n_uav, result, [], [], 0.0))
         return _finish(algo, settings, run_dir)
 
-    # Counters, restored on resume.
-    frames, next_eval, next_ckpt = 0, t_cfg.eval_every_frames, t_cfg.checkpoint_every_frames
-    metrics_csv = MetricsCSV(run_dir / "metrics.csv")
+    # Counters and state, restored on resume.
+    run = RunState.fresh(t_cfg)
     if checkpoint is not None:
-        algo.load_state_dict(checkpoint["algorithm"])
-        frames, next_eval, next_ckpt = (checkpoint[k] for k in ("frames", "next_eval", "next_ckpt"))
-        set_rng_state(checkpoint["rng"])
-        env.set_seed(settings.seed + frames)
-        source = Path(checkpoint["run_dir"]) / "metrics.csv"
-        metrics_csv.truncate_after(frames, source=source)
-    if frames >= t_cfg.total_frames:  # e.g. checkpoint= a finished run: evaluate it again
+        run = _restore(checkpoint, algo, env, settings, metrics_csv)
+    if run.frames >= t_cfg.total_frames:  # e.g. checkpoint= a finished run: evaluate it again
         return _finish(algo, settings, run_dir)
     # A resumed off-policy run starts with an empty replay buffer: refill it with the
     # current policy before any update (these frames are not counted in the budget).
     refill = algo.refill_frames(t_cfg.init_random_frames) if checkpoint is not None else 0
 
-    collector = Collector(
-        env,
-        algo.policy,
-        frames_per_batch=t_cfg.frames_per_batch,
-        total_frames=t_cfg.total_frames - frames + refill,
-        # Random warm-up frames carry no log-probs: on-policy learners start from their policy.
-        init_random_frames=0 if algo.on_policy else max(0, t_cfg.init_random_frames - frames),
-        exploration_type=ExplorationType.RANDOM,
-        device=settings.device,
-        auto_register_policy_transforms=False,  # the env already has every transform it needs
-    )
-    logger = get_logger(
-        settings.logger.backend, logger_name=str(run_dir), experiment_name="logs",
-        **({"project": settings.logger.project, "mode": settings.logger.wandb_mode}
-           if settings.logger.backend == "wandb" else {}),
-    )  # fmt: skip
+    # Collector, logger, progress bar.
+    collector = _make_collector(env, algo, settings, run.frames, refill)
+    logger = _make_logger(settings, run_dir)
+    progress = _progress_bar(t_cfg.total_frames, run.frames) if t_cfg.progress else None
 
-    def save(last_eval: dict[str, float]) -> None:
-        atomic_torch_save(
-            {
-                "algorithm": algo.state_dict(),
-                "frames": frames,
-                "next_eval": next_eval,
-                "next_ckpt": next_ckpt,
-                "rng": rng_state(),
-                "config": OmegaConf.to_container(cfg, resolve=True),
-                "run_dir": str(run_dir),
-                "last_eval": last_eval,
-                "wall_seconds": wall_before + time.perf_counter() - start,
-            },
-            run_dir / CHECKPOINT_DIR / LAST,
-        )
-
-    progress = None
-    if t_cfg.progress:
-        from tqdm.auto import tqdm
-
-        progress = tqdm(total=t_cfg.total_frames, initial=frames, unit="frame", dynamic_ncols=True)
-    # Wall time counts across resumes (max_wall_seconds is per process, though).
-    wall_before = checkpoint.get("wall_seconds", 0.0) if checkpoint else 0.0
-    start, pending, train_returns = time.perf_counter(), [], []
-    running = torch.zeros(settings.env.num_envs)
-    last_eval: dict[str, float] = checkpoint.get("last_eval", {}) if checkpoint else {}
-    out_of_time = False
+    # The loop: learn from each batch; evaluate and checkpoint on their cadence.
+    pending, train_returns = [], []
     for batch in collector:
         if refill > 0:
             algo.store(batch)
             refill -= batch.numel()
             continue
-        frames += batch.numel()
+        run.frames += batch.numel()
         pending.append(algo.update(batch))
-        finished, running = _episode_returns(batch, running)
-        train_returns += finished
-
-        done = frames >= t_cfg.total_frames
+        train_returns += finished_episode_returns(batch)
         out_of_time = t_cfg.max_wall_seconds is not None and (
-            time.perf_counter() - start > t_cfg.max_wall_seconds
+            run.clock.session() > t_cfg.max_wall_seconds
         )
-        if frames >= next_eval or done or out_of_time:
-            next_eval += t_cfg.eval_every_frames * max(
-                1, math.ceil((frames - next_eval + 1) / t_cfg.eval_every_frames)
-            )
-            last_eval = evaluate_policy(algo, settings, t_cfg.eval_episodes, t_cfg.eval_seed)
+        last = run.frames >= t_cfg.total_frames or out_of_time
+        if run.evaluation.due(run.frames, last):
+            run.last_eval = evaluate_policy(algo, settings, t_cfg.eval_episodes, t_cfg.eval_seed)
             row = _row(
-                frames,
-                scenario.n_uav,
-                last_eval,
-                pending,
-                train_returns,
-                wall_before + time.perf_counter() - start,
-            )
-            metrics_csv.append(row)
-            for key, value in row.items():
-                if isinstance(value, float) and math.isfinite(value):
-                    logger.log_scalar(key, value, step=frames)
+                run.frames, settings.scenario.n_uav, run.last_eval, pending, train_returns,
+                run.clock.total(),
+            )  # fmt: skip
+            _log_row(row, metrics_csv, logger, run.frames)
             pending, train_returns = [], []
             if progress is not None:
-                progress.set_postfix(
-                    aoi=f"{last_eval['time_avg_aoi']:.2f}", ret=f"{last_eval['return_mean']:.1f}"
-                )
-        if frames >= next_ckpt or done or out_of_time:
-            next_ckpt += t_cfg.checkpoint_every_frames * max(
-                1, math.ceil((frames - next_ckpt + 1) / t_cfg.checkpoint_every_frames)
-            )
-            save(last_eval)
+                aoi, ret = run.last_eval["time_avg_aoi"], run.last_eval["return_mean"]
+                progress.set_postfix(aoi=f"{aoi:.2f}", ret=f"{ret:.1f}")
+        if run.checkpointing.due(run.frames, last):
+            _save_checkpoint(run, algo, cfg, run_dir)
         if progress is not None:
             progress.update(batch.numel())
         if out_of_time:
@@ -343,6 +274,159 @@ def train(
     # Also after the wall cap: resume=true continues such a run (its checkpoint's frames
     # are short of the budget) and rewrites evaluation.json at the end.
     return _finish(algo, settings, run_dir)
+
+
+class WallClock:
+    """Training wall time: this process's, and the run's across resumes."""
+
+    def __init__(self, before: float = 0.0) -> None:
+        self.before = before
+        self.start = time.perf_counter()
+
+    def session(self) -> float:
+        """Seconds since this process started training (what ``max_wall_seconds`` caps)."""
+        return time.perf_counter() - self.start
+
+    def total(self) -> float:
+        """Seconds of the whole run, earlier processes included."""
+        return self.before + self.session()
+
+
+@dataclass
+class Cadence:
+    """Something done every ``every`` frames, next when the frames reach ``next_at``."""
+
+    every: int
+    next_at: int
+
+    def due(self, frames: int, last: bool = False) -> bool:
+        """Whether it is due at ``frames`` (always on the ``last`` batch); if so, the next
+        point is the first multiple of ``every`` past ``frames`` (missed ones are skipped)."""
+        if frames < self.next_at and not last:
+            return False
+        self.next_at += self.every * max(1, math.ceil((frames - self.next_at + 1) / self.every))
+        return True
+
+
+@dataclass
+class RunState:
+    """What the loop carries from batch to batch, and a checkpoint saves."""
+
+    frames: int
+    evaluation: Cadence
+    checkpointing: Cadence
+    last_eval: dict[str, float]
+    clock: WallClock
+
+    @classmethod
+    def fresh(cls, t_cfg: TrainerConfig) -> RunState:
+        return cls(
+            frames=0,
+            evaluation=Cadence(t_cfg.eval_every_frames, t_cfg.eval_every_frames),
+            checkpointing=Cadence(t_cfg.checkpoint_every_frames, t_cfg.checkpoint_every_frames),
+            last_eval={},
+            clock=WallClock(),
+        )
+
+
+def _start_run(
+    cfg: DictConfig, settings: Settings, run_dir: Path, checkpoint: dict[str, Any] | None
+) -> None:
+    """Refuse a fresh run in an occupied directory; write the config and ``git.json``; set
+    the threads, seeds and warnings of the process."""
+    if checkpoint is None and (run_dir / METRICS).exists():
+        raise FileExistsError(
+            f"{run_dir} already holds a run ({METRICS}); pass resume=true to continue it, "
+            "or choose a new hydra.run.dir"
+        )
+    (run_dir / SAVED_CONFIG).write_text(OmegaConf.to_yaml(cfg))
+    _record_provenance(run_dir, checkpoint["frames"] if checkpoint else 0)
+    if settings.trainer.num_threads is not None:  # e.g. 1 per job when sweeps run side by side
+        torch.set_num_threads(settings.trainer.num_threads)
+    _seed_everything(settings.seed)
+    warnings.filterwarnings("ignore", message=".*PettingZoo in TorchRL is tested.*")
+
+
+def _restore(
+    checkpoint: dict[str, Any],
+    algo: Algorithm,
+    env: EnvBase,
+    settings: Settings,
+    metrics_csv: MetricsCSV,
+) -> RunState:
+    """The algorithm, RNGs and counters of a checkpoint; ``metrics.csv`` cut back to it."""
+    t_cfg = settings.trainer
+    algo.load_state_dict(checkpoint["algorithm"])
+    frames = checkpoint["frames"]
+    set_rng_state(checkpoint["rng"])
+    env.set_seed(settings.seed + frames)
+    metrics_csv.truncate_after(frames, source=Path(checkpoint["run_dir"]) / METRICS)
+    return RunState(
+        frames=frames,
+        evaluation=Cadence(t_cfg.eval_every_frames, checkpoint["next_eval"]),
+        checkpointing=Cadence(t_cfg.checkpoint_every_frames, checkpoint["next_ckpt"]),
+        last_eval=checkpoint.get("last_eval", {}),
+        # Wall time counts across resumes (max_wall_seconds is per process, though).
+        clock=WallClock(checkpoint.get("wall_seconds", 0.0)),
+    )
+
+
+def _save_checkpoint(run: RunState, algo: Algorithm, cfg: DictConfig, run_dir: Path) -> None:
+    atomic_torch_save(
+        {
+            "algorithm": algo.state_dict(),
+            "frames": run.frames,
+            "next_eval": run.evaluation.next_at,
+            "next_ckpt": run.checkpointing.next_at,
+            "rng": rng_state(),
+            "config": OmegaConf.to_container(cfg, resolve=True),
+            "run_dir": str(run_dir),
+            "last_eval": run.last_eval,
+            "wall_seconds": run.clock.total(),
+        },
+        run_dir / CHECKPOINT_DIR / LAST,
+    )
+
+
+def _make_collector(
+    env: EnvBase, algo: Algorithm, settings: Settings, frames: int, refill: int
+) -> Collector:
+    """The rest of the budget (plus the refill), with the random warm-up of off-policy runs."""
+    t_cfg = settings.trainer
+    return Collector(
+        env,
+        algo.policy,
+        frames_per_batch=t_cfg.frames_per_batch,
+        total_frames=t_cfg.total_frames - frames + refill,
+        # Random warm-up frames carry no log-probs: on-policy learners start from their policy.
+        init_random_frames=0 if algo.on_policy else max(0, t_cfg.init_random_frames - frames),
+        exploration_type=ExplorationType.RANDOM,
+        device=settings.device,
+        auto_register_policy_transforms=False,  # the env already has every transform it needs
+    )
+
+
+def _make_logger(settings: Settings, run_dir: Path) -> Logger:
+    """TorchRL's logger beside ``metrics.csv`` (``logger.backend``)."""
+    extra = {}
+    if settings.logger.backend == "wandb":
+        extra = {"project": settings.logger.project, "mode": settings.logger.wandb_mode}
+    return get_logger(
+        settings.logger.backend, logger_name=str(run_dir), experiment_name="logs", **extra
+    )
+
+
+def _progress_bar(total_frames: int, frames: int) -> Any:
+    from tqdm.auto import tqdm
+
+    return tqdm(total=total_frames, initial=frames, unit="frame", dynamic_ncols=True)
+
+
+def _log_row(row: dict[str, float], metrics_csv: MetricsCSV, logger: Logger, frames: int) -> None:
+    metrics_csv.append(row)
+    for key, value in row.items():
+        if isinstance(value, float) and math.isfinite(value):
+            logger.log_scalar(key, value, step=frames)
 
 
 def _finish(algo: Algorithm, settings: Settings, run_dir: Path) -> dict[str, float]:
