@@ -7,7 +7,7 @@ energy, forwarded fraction Q, coverage and the agents' returns.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from typing import Any
 
@@ -15,7 +15,7 @@ import torch
 from torch import Tensor
 
 from marl_uav.core.config import ScenarioConfig, make_scenario
-from marl_uav.core.simulator import Simulator
+from marl_uav.core.simulator import Simulator, SlotResult
 from marl_uav.policies.heuristics import make_heuristic
 
 PolicyLike = Callable[[Tensor], Tensor]
@@ -95,6 +95,21 @@ class EpisodeStats:
         return self.coverage.sum(1)
 
 
+def play(policy: PolicyLike, simulator: Simulator, steps: int) -> Iterator[SlotResult | None]:
+    """Reset every environment of ``simulator`` (and the policy's memory: ``policy.reset``
+    if it has one), then act for ``steps`` slots.
+
+    Yields ``None`` once reset (the start), then each slot's result.
+    """
+    simulator.reset()
+    reset = getattr(policy, "reset", None)
+    if callable(reset):
+        reset(torch.ones(simulator.num_envs, dtype=torch.bool, device=simulator.device))
+    yield None
+    for _ in range(steps):
+        yield simulator.step(policy(simulator.observations()))
+
+
 @torch.no_grad()
 def run_episodes(
     policy: PolicyLike,
@@ -116,20 +131,15 @@ def run_episodes(
     steps = c.episode_length if max_steps is None else int(max_steps)
     if steps < 1:
         raise ValueError(f"max_steps must be >= 1, got {steps}")
-    simulator.reset()
-    reset = getattr(policy, "reset", None)
-    if callable(reset):
-        reset(torch.ones(simulator.num_envs, dtype=torch.bool, device=simulator.device))
-
-    slots = range(steps)
+    slots = play(policy, simulator, steps)
+    next(slots)  # the start
+    trajectory = [simulator.uav_pos.clone()]
     if progress:
         from tqdm.auto import tqdm
 
-        slots = tqdm(slots, desc="evaluate", unit="slot")
-    trajectory = [simulator.uav_pos.clone()]
+        slots = tqdm(slots, total=steps, desc="evaluate", unit="slot")
     rewards, energy, aoi, q, served, rate_bs, speed, collision, oob = ([] for _ in range(9))
-    for _ in slots:
-        result = simulator.step(policy(simulator.observations()))
+    for result in slots:
         trajectory.append(simulator.uav_pos.clone())
         rewards.append(result.reward)
         energy.append(result.energy)

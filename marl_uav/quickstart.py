@@ -30,8 +30,6 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from marl_uav.core.config import conf_dir
-
 ALGORITHM = "sac_tla"
 BASELINE = "greedy"
 COLUMNS = ("time_avg_aoi", "energy_kj", "q_fraction", "coverage", "return_mean")
@@ -60,16 +58,6 @@ def budget_overrides(frames: int, num_envs: int, max_train_seconds: float | None
     if max_train_seconds is not None:
         out.append(f"trainer.max_wall_seconds={max_train_seconds}")
     return out
-
-
-def _compose(config_name: str, overrides: list[str]) -> Any:
-    from hydra import compose, initialize_config_dir
-
-    from marl_uav.training.config import register_configs
-
-    register_configs()
-    with initialize_config_dir(config_dir=str(conf_dir()), version_base="1.3"):
-        return compose(config_name, overrides=overrides)
 
 
 def format_table(results: dict[str, dict[str, Any]]) -> str:
@@ -114,6 +102,7 @@ def main(argv: Sequence[str] | None = None) -> dict[str, dict[str, Any]]:
     """Run the quickstart; returns the evaluation of the trained policy and the baseline."""
     from marl_uav.evaluate import run_evaluation
     from marl_uav.training.checkpoint import CHECKPOINT_DIR, LAST
+    from marl_uav.training.config import compose_config
     from marl_uav.training.trainer import train
 
     args = parse_args(argv)
@@ -135,7 +124,7 @@ def main(argv: Sequence[str] | None = None) -> dict[str, dict[str, Any]]:
     print(f"[quickstart] training {ALGORITHM} on '{args.scenario}' for {args.frames} frames")
     print(f"[quickstart] overrides: {' '.join(train_overrides)}")
     start = time.perf_counter()
-    train(_compose("config", train_overrides), train_dir)
+    train(compose_config(train_overrides), train_dir)
     train_seconds = time.perf_counter() - start
 
     common = [f"episodes={args.episodes}", f"seed={args.seed}", f"device={args.device}"]
@@ -150,7 +139,7 @@ def main(argv: Sequence[str] | None = None) -> dict[str, dict[str, Any]]:
         print(f"[quickstart] evaluating {name} on {args.episodes} episodes")
         overrides = [*overrides, *common]
         results[name] = run_evaluation(
-            _compose("evaluate", overrides), out / f"eval_{name}", overrides
+            compose_config(overrides, "evaluate"), out / f"eval_{name}", overrides
         )
     (out / "quickstart.json").write_text(json.dumps(results, indent=2))
 

@@ -24,15 +24,3 @@ CONF = REPO / "conf"
 @pytest.fixture(scope="session")
 def conf_dir() -> Path:
     return CONF
-
-
-def compose(overrides: list[str], config_name: str = "config"):
-    """The Hydra config of ``marl_uav.train`` with ``overrides``, composed in-process."""
-    from hydra import compose as hydra_compose
-    from hydra import initialize_config_dir
-
-    from marl_uav.training.config import register_configs
-
-    register_configs()
-    with initialize_config_dir(str(CONF), version_base="1.3"):
-        return hydra_compose(config_name, overrides=overrides)

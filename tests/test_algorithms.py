@@ -19,7 +19,7 @@ from pathlib import Path
 
 import pytest
 import torch
-from conftest import CONF, REPO, compose
+from conftest import CONF, REPO
 from hydra.core.config_store import ConfigStore
 from tensordict import TensorDictBase
 from torchrl.collectors import Collector
@@ -32,7 +32,7 @@ from marl_uav.algorithms.networks import Networks
 from marl_uav.algorithms.off_policy import OffPolicyAlgorithm, OffPolicyConfig
 from marl_uav.algorithms.ppo import PPO
 from marl_uav.envs.keys import ACTION, ADVANTAGE, LOG_PROB, VALUE_TARGET
-from marl_uav.training.config import validate_config
+from marl_uav.training.config import compose_config, validate_config
 from marl_uav.training.trainer import build_algorithm, make_train_env, train
 
 TINY = ["scenario=small", "trainer=tiny", "device=cpu", "env.num_envs=4"]
@@ -118,7 +118,7 @@ def collect_batch(settings, algo, frames: int = 200) -> TensorDictBase:
     ],
 )
 def test_trains_end_to_end_with_the_documented_outputs(overrides, losses, tmp_path):
-    cfg = compose([*TINY, "trainer.eval_every_frames=800", *overrides])
+    cfg = compose_config([*TINY, "trainer.eval_every_frames=800", *overrides])
     result = train(cfg, tmp_path)
     rows = read_rows(tmp_path / "metrics.csv")
     assert [int(float(r["frames"])) for r in rows] == [800]
@@ -137,7 +137,7 @@ def test_trains_end_to_end_with_the_documented_outputs(overrides, losses, tmp_pa
 
 # --------------------------------------------------------------------------- TD3
 def td3_algo(*overrides: str):
-    settings = validate_config(compose([*TINY, "algorithm=td3", *OFF_POLICY, *overrides]))
+    settings = validate_config(compose_config([*TINY, "algorithm=td3", *OFF_POLICY, *overrides]))
     return settings, build_algorithm(settings, make_train_env(settings))
 
 
@@ -180,7 +180,7 @@ def test_tqc_critic_outputs_quantiles_per_agent(centralised):
     overrides = [*TINY, "algorithm=tqc", *OFF_POLICY, "algorithm.n_quantiles=7"]
     overrides += ["algorithm.num_qvalue_nets=3", "algorithm.top_quantiles_to_drop_per_net=1"]
     overrides += [f"model.centralised_critic={str(centralised).lower()}"]
-    settings = validate_config(compose(overrides))
+    settings = validate_config(compose_config(overrides))
     algo = build_algorithm(settings, make_train_env(settings))
     batch = collect_batch(settings, algo)
     out = algo.nets.critic(batch.reshape(-1)[:10])
@@ -200,7 +200,7 @@ def test_tqc_critic_outputs_quantiles_per_agent(centralised):
 
 def test_tqc_rejects_dropping_every_quantile():
     with pytest.raises(ValueError, match="top_quantiles_to_drop_per_net"):
-        validate_config(compose([*TINY, "algorithm=tqc", "algorithm.n_quantiles=2"]))
+        validate_config(compose_config([*TINY, "algorithm=tqc", "algorithm.n_quantiles=2"]))
 
 
 # --------------------------------------------------------------------------- PPO
@@ -235,7 +235,7 @@ def test_ppo_updates_on_whole_on_policy_batches_with_gae(tmp_path, monkeypatch):
     monkeypatch.setattr(PPO, "losses", spy_losses)
     overrides = [*TINY, "algorithm=ppo", "algorithm.ppo_epochs=2"]
     overrides += ["algorithm.minibatch_size=64", "trainer.eval_every_frames=800"]
-    train(compose(overrides), tmp_path)  # on-policy: the trainer skips the random warm-up
+    train(compose_config(overrides), tmp_path)  # on-policy: the trainer skips the random warm-up
 
     assert len(first_minibatches) == 4
     assert [u["frames"] for u in updates] == [200, 200, 200, 200]  # frames_per_batch
@@ -254,7 +254,7 @@ def test_ppo_updates_on_whole_on_policy_batches_with_gae(tmp_path, monkeypatch):
 
 
 def test_ppo_advantage_is_gae_of_the_per_agent_rewards():
-    settings = validate_config(compose([*TINY, "algorithm=ppo", "algorithm.gae_lambda=1.0"]))
+    settings = validate_config(compose_config([*TINY, "algorithm=ppo", "algorithm.gae_lambda=1.0"]))
     algo = build_algorithm(settings, make_train_env(settings))
     assert isinstance(algo.policy, ProbabilisticActor)
     assert algo.loss.tensor_keys.sample_log_prob == LOG_PROB == ("uav", "action_log_prob")
@@ -281,7 +281,7 @@ def test_ppo_advantage_is_gae_of_the_per_agent_rewards():
 
 # --------------------------------------------------------------------------- MASAC
 def test_masac_critic_reads_the_state_and_the_buffer_stores_it():
-    settings = validate_config(compose([*TINY, "algorithm=masac", *OFF_POLICY]))
+    settings = validate_config(compose_config([*TINY, "algorithm=masac", *OFF_POLICY]))
     assert settings.model.centralised_critic  # set by conf/algorithm/masac.yaml
     algo = build_algorithm(settings, make_train_env(settings))
     assert "state" in algo.nets.critic.in_keys
@@ -301,7 +301,7 @@ def test_masac_critic_reads_the_state_and_the_buffer_stores_it():
     ],
 )
 def test_masac_refuses_models_it_cannot_train(overrides, match):
-    settings = validate_config(compose([*TINY, "algorithm=masac", *overrides]))
+    settings = validate_config(compose_config([*TINY, "algorithm=masac", *overrides]))
     with pytest.raises(ValueError, match=match):
         build_algorithm(settings)
 
@@ -335,7 +335,7 @@ def test_register_algorithm_stores_a_selectable_config_node():
 
 def test_an_algorithm_registered_outside_the_package_trains_without_a_yaml(tmp_path):
     assert not (CONF / "algorithm" / f"{EXTERNAL}.yaml").exists()
-    cfg = compose([*TINY, f"algorithm={EXTERNAL}", "+model=mlp", *OFF_POLICY])
+    cfg = compose_config([*TINY, f"algorithm={EXTERNAL}", "+model=mlp", *OFF_POLICY])
     train(cfg, tmp_path)
     row = read_rows(tmp_path / "metrics.csv")[-1]
     for column in [*METRICS, "loss_value", "loss_actor"]:
@@ -374,7 +374,9 @@ def test_an_external_algorithm_runs_from_the_command_line(tmp_path):
 def test_agent_id_lets_shared_weights_act_differently_on_equal_observations(overrides):
     actions = {}
     for agent_id in (False, True):
-        settings = validate_config(compose([*TINY, *overrides, f"model.agent_id={agent_id}"]))
+        settings = validate_config(
+            compose_config([*TINY, *overrides, f"model.agent_id={agent_id}"])
+        )
         env = make_train_env(settings, num_envs=2)
         env.set_seed(0)
         torch.manual_seed(0)
@@ -403,7 +405,7 @@ def test_agent_id_lets_shared_weights_act_differently_on_equal_observations(over
     ids=["sac_tla", "td3", "tqc", "masac"],
 )
 def test_critic_layer_norm_is_trained_in_every_q_head(overrides):
-    settings = validate_config(compose([*TINY, *OFF_POLICY, *overrides,
+    settings = validate_config(compose_config([*TINY, *OFF_POLICY, *overrides,
                                         "model.critic_layer_norm=true"]))  # fmt: skip
     algo = build_algorithm(settings, make_train_env(settings))
     norms = [m for m in algo.nets.critic.modules() if isinstance(m, torch.nn.LayerNorm)]
@@ -419,9 +421,9 @@ def test_critic_layer_norm_is_trained_in_every_q_head(overrides):
 def test_critic_layer_norm_is_on_for_tla_and_off_for_configs_saved_without_it():
     from omegaconf import OmegaConf
 
-    cfg = compose([*TINY, "algorithm=sac_tla"])
+    cfg = compose_config([*TINY, "algorithm=sac_tla"])
     assert validate_config(cfg).model.critic_layer_norm  # conf/model/tla.yaml
-    assert not validate_config(compose([*TINY, "algorithm=sac"])).model.critic_layer_norm
+    assert not validate_config(compose_config([*TINY, "algorithm=sac"])).model.critic_layer_norm
     # A run saved before the key existed had plain Q heads; its checkpoint must still load.
     saved = OmegaConf.to_container(cfg, resolve=True)
     del saved["model"]["critic_layer_norm"]
@@ -437,7 +439,7 @@ def test_critic_layer_norm_is_on_for_tla_and_off_for_configs_saved_without_it():
 def test_compiled_encoder_gives_the_same_updates_and_checkpoints(overrides):
     results = {}
     for compiled in (False, True):
-        settings = validate_config(compose([*TINY, *overrides, f"model.compile={compiled}"]))
+        settings = validate_config(compose_config([*TINY, *overrides, f"model.compile={compiled}"]))
         env = make_train_env(settings)
         env.set_seed(0)
         torch.manual_seed(0)
@@ -465,7 +467,9 @@ def test_compiled_encoder_gives_the_same_updates_and_checkpoints(overrides):
 )
 def test_compile_needs_the_shared_tla_encoder(overrides):
     with pytest.raises(ValueError, match="model.compile=true"):
-        validate_config(compose([*TINY, "algorithm=sac_tla", *overrides, "model.compile=true"]))
+        validate_config(
+            compose_config([*TINY, "algorithm=sac_tla", *overrides, "model.compile=true"])
+        )
 
 
 @pytest.mark.slow
@@ -486,7 +490,7 @@ def test_compiled_gradient_step_matches_the_eager_one(overrides):
     results = {}
     for compiled in (False, True):
         cfg = [*TINY, *overrides, "algorithm.batch_size=32", f"algorithm.compile={compiled}"]
-        settings = validate_config(compose(cfg))
+        settings = validate_config(compose_config(cfg))
         env = make_train_env(settings)
         torch.manual_seed(0)
         algo = build_algorithm(settings, env)
@@ -512,7 +516,7 @@ def test_sac_critic_ln_is_sac_with_layer_norm_in_the_q_heads_only():
         return sum(isinstance(m, torch.nn.LayerNorm) for m in getattr(algo.nets, part).modules())
 
     for name, expected in (("sac", 0), ("sac_critic_ln", 1)):
-        settings = validate_config(compose([*TINY, f"algorithm={name}"]))
+        settings = validate_config(compose_config([*TINY, f"algorithm={name}"]))
         algo = build_algorithm(settings)
         assert settings.model.encoder == "mlp"
         assert layer_norms(algo, "critic") == expected  # the Q head's hidden layer (mlp.yaml)

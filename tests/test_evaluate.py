@@ -10,7 +10,6 @@ import sys
 from pathlib import Path
 
 import pytest
-from hydra import compose, initialize_config_dir
 from hydra.errors import ConfigCompositionException
 from PIL import Image
 
@@ -18,11 +17,9 @@ from marl_uav.core import make_scenario
 from marl_uav.evaluate import EVALUATION, GIF, checkpoint_scenario, run_evaluation
 from marl_uav.evaluation import evaluate
 from marl_uav.training.checkpoint import load_checkpoint
-from marl_uav.training.config import register_configs
+from marl_uav.training.config import compose_config
 from marl_uav.training.trainer import train
 
-REPO = Path(__file__).resolve().parents[1]
-CONF = REPO / "conf"
 # A few seconds of SAC-TLA: 20-slot episodes, a 2-frame window, one update batch.
 TINY_TRAIN = [
     "scenario=small", "trainer=tiny", "scenario.episode_length=20", "env.num_envs=4",
@@ -33,15 +30,9 @@ TINY_TRAIN = [
 METRICS = ("time_avg_aoi", "energy_kj", "q_fraction", "coverage", "return_mean")
 
 
-def _compose(config_name: str, overrides: list[str]):
-    register_configs()
-    with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
-        return compose(config_name, overrides=overrides)
-
-
 def _evaluate_app(overrides: list[str], run_dir: Path) -> dict:
     """What ``python -m marl_uav.evaluate <overrides> hydra.run.dir=<run_dir>`` runs."""
-    return run_evaluation(_compose("evaluate", overrides), run_dir, overrides)
+    return run_evaluation(compose_config(overrides, "evaluate"), run_dir, overrides)
 
 
 def _gif_frames(path: Path) -> int:
@@ -53,7 +44,7 @@ def _gif_frames(path: Path) -> int:
 @pytest.fixture(scope="module")
 def tiny_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
     run_dir = tmp_path_factory.mktemp("tiny_run")
-    train(_compose("config", TINY_TRAIN), run_dir)
+    train(compose_config(TINY_TRAIN), run_dir)
     return run_dir
 
 
@@ -137,9 +128,9 @@ def test_clear_errors(tmp_path: Path) -> None:
     with pytest.raises(ValueError, match="checkpoint=PATH.*greedy"):
         _evaluate_app([], tmp_path)
     with pytest.raises(ConfigCompositionException, match="episodez"):
-        _compose("evaluate", ["algorithm=static", "episodez=3"])
+        compose_config(["algorithm=static", "episodez=3"], "evaluate")
     with pytest.raises(ConfigCompositionException, match="n_snn"):
-        _compose("evaluate", ["algorithm=static", "scenario.n_snn=3"])
+        compose_config(["algorithm=static", "scenario.n_snn=3"], "evaluate")
     with pytest.raises(ValueError, match="episodes must be"):
         _evaluate_app(["algorithm=static", "episodes=0"], tmp_path)
     with pytest.raises(FileNotFoundError, match="no checkpoint"):
@@ -199,5 +190,5 @@ def test_quickstart_budget_overrides() -> None:
     # The defaults compose and validate.
     from marl_uav.training.config import validate_config
 
-    settings = validate_config(_compose("config", [*budget_overrides(3000, 8, None), "device=cpu"]))
+    settings = validate_config(compose_config([*budget_overrides(3000, 8, None), "device=cpu"]))
     assert settings.trainer.total_frames == 3000 and settings.env.num_envs == 8

@@ -87,16 +87,10 @@ def test_bad_settings_name_the_key() -> None:
 
 
 def _evaluate_app(overrides: list[str], run_dir: Path) -> dict:
-    from hydra import compose, initialize_config_dir
-
     from marl_uav.evaluate import run_evaluation
-    from marl_uav.training.config import register_configs
+    from marl_uav.training.config import compose_config
 
-    register_configs()
-    conf = Path(__file__).resolve().parents[1] / "conf"
-    with initialize_config_dir(config_dir=str(conf), version_base="1.3"):
-        cfg = compose("evaluate", overrides=overrides)
-    return run_evaluation(cfg, run_dir, overrides)
+    return run_evaluation(compose_config(overrides, "evaluate"), run_dir, overrides)
 
 
 def test_algorithm_mppi_runs_through_the_evaluate_app(tmp_path: Path) -> None:

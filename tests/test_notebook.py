@@ -10,8 +10,9 @@ from pathlib import Path
 
 import nbformat
 import pytest
-from conftest import REPO, compose
+from conftest import REPO
 
+from marl_uav.training.config import compose_config
 from marl_uav.training.trainer import train
 
 NOTEBOOK = REPO / "notebooks" / "per_agent_rewards.ipynb"
@@ -52,7 +53,7 @@ def test_notebook_runs_on_a_tiny_run(tmp_path, kernel_name, monkeypatch):
     from nbclient import NotebookClient
 
     run_dir = tmp_path / "run"
-    train(compose(TINY), run_dir)
+    train(compose_config(TINY), run_dir)
     assert (run_dir / "checkpoints" / "last.pt").exists()
     monkeypatch.setenv("MARL_UAV_RUN_DIR", str(run_dir))
     monkeypatch.delenv("MARL_UAV_METHOD", raising=False)

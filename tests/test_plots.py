@@ -15,7 +15,7 @@ from conftest import CONF
 from omegaconf import OmegaConf
 
 from marl_uav import plots
-from marl_uav.training.config import validate_config
+from marl_uav.training.config import compose_config, validate_config
 
 N_UAV = 2
 ABLATION_OF = {
@@ -271,15 +271,9 @@ def _declared(group: str) -> bool:
 
 
 def compose_sweep(experiment: str, budget: str, *overrides: str):
-    from hydra import compose, initialize_config_dir
-
-    from marl_uav.training.config import register_configs
-
-    register_configs()
     plus = {g: "" if _declared(g) else "+" for g in ("experiment", "budget")}
     args = [f"{plus['experiment']}experiment={experiment}", f"{plus['budget']}budget={budget}"]
-    with initialize_config_dir(str(CONF), version_base="1.3"):
-        return compose("config", overrides=[*args, *overrides], return_hydra_config=True)
+    return compose_config([*args, *overrides], return_hydra_config=True)
 
 
 def sweep_grid(cfg) -> dict[str, list[str]]:

@@ -14,13 +14,13 @@ from pathlib import Path
 
 import pytest
 import torch
-from conftest import CONF, REPO, compose
+from conftest import CONF, REPO
 from torchrl.collectors import Collector
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from marl_uav.algorithms.replay import WindowReplayBuffer, assemble_windows
 from marl_uav.envs.keys import OBSERVATION, REWARD, ROOT_DONE, STEPS_TO_NEXT, WINDOW
-from marl_uav.training.config import validate_config
+from marl_uav.training.config import compose_config, validate_config
 from marl_uav.training.trainer import (
     build_algorithm,
     finished_episode_returns,
@@ -107,7 +107,7 @@ def test_sigkill_then_resume_continues_frames_without_duplicate_rows(tmp_path):
 
 def test_resume_without_checkpoint_is_a_clear_error(tmp_path):
     with pytest.raises(FileNotFoundError, match="hydra.run.dir"):
-        train(compose([*TINY, "resume=true"]), tmp_path)
+        train(compose_config([*TINY, "resume=true"]), tmp_path)
 
 
 def test_every_yaml_composes_into_its_schema():
@@ -120,7 +120,7 @@ def test_every_yaml_composes_into_its_schema():
         if group in ("experiment", "budget", "launcher", "hydra"):
             continue
         for option in options:
-            cfg = compose([f"{group}={option}"])
+            cfg = compose_config([f"{group}={option}"])
             settings = validate_config(cfg)
             if group == "algorithm":
                 assert settings.algorithm.name == option
@@ -143,7 +143,7 @@ def test_every_yaml_composes_into_its_schema():
 )
 def test_bad_values_fail_before_training_naming_the_key(override, match, tmp_path):
     with pytest.raises(ValueError, match=match):
-        train(compose([*TINY, override]), tmp_path)
+        train(compose_config([*TINY, override]), tmp_path)
     assert not (tmp_path / "metrics.csv").exists()
 
 
@@ -151,17 +151,19 @@ def test_typos_and_unknown_algorithm_fail_at_composition():
     from hydra.errors import ConfigCompositionException, HydraException
 
     with pytest.raises((ConfigCompositionException, HydraException), match="trainer.total_frame"):
-        compose(["trainer.total_frame=10"])
+        compose_config(["trainer.total_frame=10"])
     with pytest.raises((ConfigCompositionException, HydraException), match="nope"):
-        compose(["algorithm=nope"])
+        compose_config(["algorithm=nope"])
     with pytest.raises(Exception, match="total_frames"):
-        compose(["trainer.total_frames=many"])
+        compose_config(["trainer.total_frames=many"])
     with pytest.raises(ValueError, match="allowed"):
         validate_config({"algorithm": {"name": "nope"}})
 
 
 def test_replay_windows_equal_the_collectors_catframes_windows():
-    settings = validate_config(compose([*TINY, "scenario.episode_length=12", "model.window=4"]))
+    settings = validate_config(
+        compose_config([*TINY, "scenario.episode_length=12", "model.window=4"])
+    )
     env = make_train_env(settings)
     env.set_seed(0)
     algo = build_algorithm(settings, env)
@@ -193,7 +195,7 @@ def test_replay_windows_equal_the_collectors_catframes_windows():
 def test_n_step_transitions_match_the_collected_trajectories(window):
     n, gamma, envs, steps = 4, 0.9, 3, 30
     settings = validate_config(
-        compose([*TINY, "scenario.episode_length=7", f"model.window={window}"])
+        compose_config([*TINY, "scenario.episode_length=7", f"model.window={window}"])
     )
     env = make_train_env(settings, num_envs=envs)
     env.set_seed(1)
@@ -234,19 +236,19 @@ def test_n_step_transitions_match_the_collected_trajectories(window):
 
 
 def test_n_step_sac_trains_through_the_loss(tmp_path):
-    result = train(compose([*TINY, "algorithm=sac", "algorithm.n_steps=3"]), tmp_path)
+    result = train(compose_config([*TINY, "algorithm=sac", "algorithm.n_steps=3"]), tmp_path)
     rows = read_rows(tmp_path / "metrics.csv")
     assert all(math.isfinite(float(r["loss_qvalue"])) for r in rows[1:])
     assert math.isfinite(result["time_avg_aoi"])
     with pytest.raises(ValueError, match="n_steps"):
-        validate_config(compose([*TINY, "algorithm.n_steps=0"]))
+        validate_config(compose_config([*TINY, "algorithm.n_steps=0"]))
 
 
 @pytest.mark.parametrize("algorithm", ["sac", "tqc"])
 def test_n_step_targets_bootstrap_with_gamma_to_the_m(algorithm):
     gamma = 0.5
     overrides = [f"algorithm={algorithm}", "algorithm.n_steps=3", f"algorithm.gamma={gamma}"]
-    settings = validate_config(compose([*TINY, *overrides]))
+    settings = validate_config(compose_config([*TINY, *overrides]))
     env = make_train_env(settings)
     algo = build_algorithm(settings, env)
     collect_into_buffer(env, algo, frames=80)
@@ -269,7 +271,7 @@ def test_n_step_targets_bootstrap_with_gamma_to_the_m(algorithm):
 
 
 def test_buffer_stores_single_frames_and_fits_the_memory_target():
-    settings = validate_config(compose(["scenario=paper", "device=cpu", "env.num_envs=4"]))
+    settings = validate_config(compose_config(["scenario=paper", "device=cpu", "env.num_envs=4"]))
     env = make_train_env(settings)
     algo = build_algorithm(settings, env)
     assert WINDOW not in algo.stored_keys() and OBSERVATION in algo.stored_keys()
@@ -281,7 +283,7 @@ def test_buffer_stores_single_frames_and_fits_the_memory_target():
 
 
 def test_learned_policy_adapter_matches_the_collection_policy():
-    settings = validate_config(compose([*TINY, "model.window=3"]))
+    settings = validate_config(compose_config([*TINY, "model.window=3"]))
     env = make_train_env(settings, num_envs=2)
     env.set_seed(3)
     algo = build_algorithm(settings, env)
@@ -295,7 +297,7 @@ def test_learned_policy_adapter_matches_the_collection_policy():
 
 
 def test_training_returns_are_rewardsums_of_the_episodes_that_end():
-    settings = validate_config(compose([*TINY, "scenario.episode_length=7"]))
+    settings = validate_config(compose_config([*TINY, "scenario.episode_length=7"]))
     env = make_train_env(settings, num_envs=3)
     env.set_seed(2)
     collector = Collector(
@@ -318,7 +320,9 @@ def test_training_returns_are_rewardsums_of_the_episodes_that_end():
 
 def test_heuristic_run_writes_the_same_outputs_and_a_gif(tmp_path):
     result = train(
-        compose([*TINY, "algorithm=greedy", "trainer.gif=true", "scenario.episode_length=5"]),
+        compose_config(
+            [*TINY, "algorithm=greedy", "trainer.gif=true", "scenario.episode_length=5"]
+        ),
         tmp_path,
     )
     assert math.isfinite(result["time_avg_aoi"])
@@ -328,14 +332,14 @@ def test_heuristic_run_writes_the_same_outputs_and_a_gif(tmp_path):
 
 
 def test_a_fresh_run_refuses_an_occupied_run_directory(tmp_path):
-    train(compose([*TINY, "algorithm=static"]), tmp_path)
+    train(compose_config([*TINY, "algorithm=static"]), tmp_path)
     with pytest.raises(FileExistsError, match="resume=true"):
-        train(compose([*TINY, "algorithm=static"]), tmp_path)
+        train(compose_config([*TINY, "algorithm=static"]), tmp_path)
 
 
 def sampled(*overrides: str):
     """Settings, algorithm and one replay sample after 40 collected frames."""
-    settings = validate_config(compose([*TINY, *overrides]))
+    settings = validate_config(compose_config([*TINY, *overrides]))
     env = make_train_env(settings)
     algo = build_algorithm(settings, env)
     collect_into_buffer(env, algo, frames=40)
@@ -348,7 +352,7 @@ def test_reward_scale_scales_the_loss_rewards_only():
     scaled = algo._scaled(sample).get(("next", "uav", "reward"))
     torch.testing.assert_close(scaled, 0.5 * raw)
     with pytest.raises(ValueError, match="reward_scale"):
-        validate_config(compose([*TINY, "algorithm.reward_scale=-1"]))
+        validate_config(compose_config([*TINY, "algorithm.reward_scale=-1"]))
 
 
 def test_team_reward_gives_every_uav_the_mean_of_the_scaled_rewards():
@@ -362,7 +366,8 @@ def test_team_reward_gives_every_uav_the_mean_of_the_scaled_rewards():
 
 
 def test_learning_check_script_trains_then_compares_with_the_heuristics(tmp_path):
-    from marl_uav.bench.learning_check import HEURISTICS, aoi_gap, check, verdict
+    from marl_uav.bench.learning_check import aoi_gap, check, verdict
+    from marl_uav.policies import HEURISTICS
 
     overrides = ["trainer=tiny", "device=cpu", "env.num_envs=4", "trainer.num_threads=1"]
     results = check(overrides, 0.1, tmp_path, episodes=3, eval_seed=7, scenario="small")
@@ -402,13 +407,13 @@ def test_resume_takes_only_the_budget_keys_given_on_the_command_line(tmp_path):
     # A 400-frame run resumed with a config composed at tiny's 800 frames: without the key on
     # the command line the saved 400 stands (finished: nothing is touched), with it the run
     # continues to 800.
-    train(compose([*TINY, "trainer.total_frames=400"]), tmp_path)
+    train(compose_config([*TINY, "trainer.total_frames=400"]), tmp_path)
     files = {p: p.stat().st_mtime_ns for p in tmp_path.rglob("*") if p.is_file()}
-    again = train(compose([*TINY, "resume=true"]), tmp_path, overrides=["resume=true"])
+    again = train(compose_config([*TINY, "resume=true"]), tmp_path, overrides=["resume=true"])
     assert again == json.loads((tmp_path / "evaluation.json").read_text())
     assert {p: p.stat().st_mtime_ns for p in tmp_path.rglob("*") if p.is_file()} == files
     train(
-        compose([*TINY, "resume=true", "trainer.total_frames=800"]), tmp_path,
+        compose_config([*TINY, "resume=true", "trainer.total_frames=800"]), tmp_path,
         overrides=["resume=true", "trainer.total_frames=800"],
     )  # fmt: skip
     assert torch.load(tmp_path / "checkpoints" / "last.pt", weights_only=False)["frames"] == 800
@@ -420,7 +425,7 @@ def test_resume_takes_only_the_budget_keys_given_on_the_command_line(tmp_path):
 def test_a_resumed_off_policy_run_refills_its_buffer_before_updating(tmp_path, monkeypatch):
     from marl_uav.algorithms.off_policy import OffPolicyAlgorithm
 
-    train(compose([*TINY, "trainer.total_frames=400"]), tmp_path)
+    train(compose_config([*TINY, "trainer.total_frames=400"]), tmp_path)
     seen: list[int] = []
     original = OffPolicyAlgorithm.update
 
@@ -429,7 +434,7 @@ def test_a_resumed_off_policy_run_refills_its_buffer_before_updating(tmp_path, m
         return original(self, batch)
 
     monkeypatch.setattr(OffPolicyAlgorithm, "update", spy)
-    cfg = compose([*TINY, "resume=true", "trainer.total_frames=800"])
+    cfg = compose_config([*TINY, "resume=true", "trainer.total_frames=800"])
     train(cfg, tmp_path, overrides=["trainer.total_frames=800"])
     settings = validate_config(cfg)
     # tiny: 200 random warm-up frames, refilled with the policy before the first update
@@ -438,22 +443,22 @@ def test_a_resumed_off_policy_run_refills_its_buffer_before_updating(tmp_path, m
 
 
 def test_resume_in_a_sweep_starts_a_job_that_never_ran(tmp_path):
-    result = train(compose([*TINY, "resume=true"]), tmp_path, start_if_missing=True)
+    result = train(compose_config([*TINY, "resume=true"]), tmp_path, start_if_missing=True)
     assert math.isfinite(result["time_avg_aoi"])
 
 
 def test_the_final_evaluation_is_on_held_out_episodes(tmp_path):
-    cfg = compose([*TINY, "algorithm=static", "trainer.final_eval_episodes=3"])
+    cfg = compose_config([*TINY, "algorithm=static", "trainer.final_eval_episodes=3"])
     result = train(cfg, tmp_path)
     assert result["episodes"] == 3 and result["seed"] == 999
     periodic = read_rows(tmp_path / "metrics.csv")[-1]
     assert float(periodic["time_avg_aoi"]) != result["time_avg_aoi"]  # other starts
     with pytest.raises(ValueError, match="final_eval_seed"):
-        validate_config(compose([*TINY, "trainer.final_eval_seed=12345"]))
+        validate_config(compose_config([*TINY, "trainer.final_eval_seed=12345"]))
 
 
 def test_a_run_records_its_git_commit(tmp_path):
-    train(compose([*TINY, "algorithm=static"]), tmp_path)
+    train(compose_config([*TINY, "algorithm=static"]), tmp_path)
     git = json.loads((tmp_path / "git.json").read_text())
     assert len(git["commit"]) == 40 and isinstance(git["dirty"], bool)
     assert git["resumes"] == []
@@ -462,9 +467,11 @@ def test_a_run_records_its_git_commit(tmp_path):
 def test_compile_auto_is_on_for_long_off_policy_runs_only():
     from marl_uav.training.config import resolve_compile
 
-    assert not resolve_compile(validate_config(compose(TINY)))
-    assert resolve_compile(validate_config(compose(["budget=standard"])))
-    assert not resolve_compile(validate_config(compose(["budget=standard", "algorithm=ppo"])))
-    assert not resolve_compile(validate_config(compose(["algorithm.compile=false"])))
+    assert not resolve_compile(validate_config(compose_config(TINY)))
+    assert resolve_compile(validate_config(compose_config(["budget=standard"])))
+    assert not resolve_compile(
+        validate_config(compose_config(["budget=standard", "algorithm=ppo"]))
+    )
+    assert not resolve_compile(validate_config(compose_config(["algorithm.compile=false"])))
     with pytest.raises(ValueError, match="algorithm.compile"):
-        validate_config(compose(["algorithm=ppo", "algorithm.compile=true"]))
+        validate_config(compose_config(["algorithm=ppo", "algorithm.compile=true"]))

@@ -18,7 +18,7 @@ from tensordict import TensorDictBase
 from marl_uav.algorithms.base import Algorithm
 from marl_uav.algorithms.config import AlgorithmConfig
 from marl_uav.algorithms.registry import register_algorithm
-from marl_uav.policies.heuristics import make_heuristic
+from marl_uav.policies.heuristics import HEURISTICS, make_heuristic
 from marl_uav.policies.mppi import MPPIPlanner, check_planner_settings
 
 
@@ -45,7 +45,7 @@ class HeuristicAlgorithm(Algorithm):
         raise TypeError(f"{self.name} is a heuristic: it cannot be trained")
 
 
-for _name in ("random", "static", "greedy"):
+for _name in HEURISTICS:
     register_algorithm(_name, HeuristicConfig)(
         type(f"{_name.title()}Heuristic", (HeuristicAlgorithm,), {})
     )

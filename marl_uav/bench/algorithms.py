@@ -19,11 +19,12 @@ import os
 import platform
 import time
 import warnings
-from pathlib import Path
 
 import torch
 
-CONF = Path(__file__).resolve().parents[2] / "conf"
+from marl_uav.training.config import compose_config, resolve_device, validate_config
+from marl_uav.training.trainer import build_algorithm, make_train_env
+
 # (label, overrides); every run adds the scenario, device and batch size.
 CONFIGS: list[tuple[str, list[str]]] = [
     ("sac", ["algorithm=sac"]),
@@ -36,16 +37,6 @@ CONFIGS: list[tuple[str, list[str]]] = [
 ]
 PPO_MINIBATCHES = 8
 PPO_EPOCHS = 4
-
-
-def _compose(overrides: list[str]):
-    from hydra import compose, initialize_config_dir
-
-    from marl_uav.training.config import register_configs
-
-    register_configs()
-    with initialize_config_dir(str(CONF), version_base="1.3"):
-        return compose("config", overrides=overrides)
 
 
 def _sync(device: str) -> None:
@@ -69,14 +60,11 @@ def _collect(env, policy, frames: int, random_actions: bool):
 
 def bench_one(overrides: list[str], batch_size: int, steps: int, device: str) -> dict[str, float]:
     """Gradient steps/s and samples/s of one algorithm (see the module docstring)."""
-    from marl_uav.training.config import validate_config
-    from marl_uav.training.trainer import build_algorithm, make_train_env
-
     name = overrides[0].split("=")[1]
     size = f"algorithm.minibatch_size={batch_size}" if name == "ppo" else (
         f"algorithm.batch_size={batch_size}"
     )  # fmt: skip
-    settings = validate_config(_compose([*overrides, f"device={device}", size]))
+    settings = validate_config(compose_config([*overrides, f"device={device}", size]))
     env = make_train_env(settings)
     env.set_seed(0)
     algo = build_algorithm(settings, env)
@@ -140,8 +128,6 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--only", nargs="+", default=None, help="labels to run (prefix match)")
     args = parser.parse_args(argv)
     warnings.filterwarnings("ignore")
-    from marl_uav.training.config import resolve_device
-
     device = resolve_device(args.device)
     torch.manual_seed(0)
     configs = [

@@ -28,12 +28,12 @@ from pathlib import Path
 
 import torch
 
-from marl_uav.bench.train import compose
 from marl_uav.evaluation import evaluate
 from marl_uav.plots import load_policy, load_run
+from marl_uav.policies import HEURISTICS
+from marl_uav.training.config import compose_config
 from marl_uav.training.trainer import train
 
-HEURISTICS = ("static", "greedy", "random")
 # What the learner must beat; random is in the table for scale (it flies cheaply and badly).
 TARGETS = ("static", "greedy")
 COLUMNS = ("time_avg_aoi", "energy_kj", "q_fraction", "coverage")
@@ -48,7 +48,7 @@ def check(
     scenario: str = "paper",
 ) -> dict[str, dict[str, float]]:
     """Train, then evaluate the learner and the heuristics on the same episodes."""
-    cfg = compose(
+    cfg = compose_config(
         [
             f"scenario={scenario}",
             f"trainer.max_wall_seconds={minutes * 60:g}",

@@ -17,7 +17,7 @@ import warnings
 import torch
 from torchrl.collectors import Collector
 
-from marl_uav.training.config import register_configs, validate_config
+from marl_uav.training.config import compose_config, validate_config
 from marl_uav.training.trainer import build_algorithm, make_train_env
 
 CASES = {
@@ -29,19 +29,8 @@ CASES = {
 }
 
 
-def compose(overrides: list[str]):
-    from hydra import compose as hydra_compose
-    from hydra import initialize_config_dir
-
-    from marl_uav.core.config import conf_dir
-
-    register_configs()
-    with initialize_config_dir(str(conf_dir()), version_base="1.3"):
-        return hydra_compose("config", overrides=overrides)
-
-
 def measure(overrides: list[str], seconds: float) -> dict[str, float]:
-    settings = validate_config(compose(overrides))
+    settings = validate_config(compose_config(overrides))
     env = make_train_env(settings)
     env.set_seed(0)
     algo = build_algorithm(settings, env)

@@ -15,6 +15,8 @@ from typing import Any
 
 import yaml
 
+from marl_uav.core import physics
+
 BEAMFORMING_CHOICES = ("coherent", "single")
 G2A_TIMING_CHOICES = ("sum", "parallel")
 
@@ -59,14 +61,14 @@ class ScenarioConfig:
     beamforming: str = "coherent"
     g2a_timing: str = "sum"
     # Propulsion model of Zeng, Xu, Zhang (2019); rotary-wing constants.
-    blade_power: float = 79.86
-    induced_power: float = 88.63
-    tip_speed: float = 120.0
-    rotor_induced_velocity: float = 4.03
-    fuselage_drag_ratio: float = 0.6
-    air_density: float = 1.225
-    rotor_solidity: float = 0.05
-    rotor_disc_area: float = 0.503
+    blade_power: float = physics.BLADE_POWER
+    induced_power: float = physics.INDUCED_POWER
+    tip_speed: float = physics.TIP_SPEED
+    rotor_induced_velocity: float = physics.ROTOR_INDUCED_VELOCITY
+    fuselage_drag_ratio: float = physics.FUSELAGE_DRAG_RATIO
+    air_density: float = physics.AIR_DENSITY
+    rotor_solidity: float = physics.ROTOR_SOLIDITY
+    rotor_disc_area: float = physics.ROTOR_DISC_AREA
 
     def __post_init__(self) -> None:
         for key in ("n_sn", "n_uav", "episode_length"):

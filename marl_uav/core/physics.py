@@ -14,6 +14,17 @@ from torch import Tensor
 
 SPEED_OF_LIGHT = 299_792_458.0
 
+# Rotary-wing constants of Zeng, Xu, Zhang (2019): the defaults of ``propulsion_power`` and
+# of ``ScenarioConfig``.
+BLADE_POWER = 79.86  # P0, W
+INDUCED_POWER = 88.63  # Pi, W
+TIP_SPEED = 120.0  # U_tip, m/s
+ROTOR_INDUCED_VELOCITY = 4.03  # v0, m/s
+FUSELAGE_DRAG_RATIO = 0.6  # d0
+AIR_DENSITY = 1.225  # rho, kg/m^3
+ROTOR_SOLIDITY = 0.05  # s
+ROTOR_DISC_AREA = 0.503  # A, m^2
+
 
 def dbm_to_watt(dbm: float) -> float:
     """``P[W] = 10^((P[dBm] - 30) / 10)``."""
@@ -171,14 +182,14 @@ def aoi_update(aoi: Tensor, served: Tensor, q: Tensor) -> Tensor:
 
 def propulsion_power(
     speed: Tensor,
-    blade_power: float = 79.86,
-    induced_power: float = 88.63,
-    tip_speed: float = 120.0,
-    induced_velocity: float = 4.03,
-    drag_ratio: float = 0.6,
-    air_density: float = 1.225,
-    solidity: float = 0.05,
-    disc_area: float = 0.503,
+    blade_power: float = BLADE_POWER,
+    induced_power: float = INDUCED_POWER,
+    tip_speed: float = TIP_SPEED,
+    induced_velocity: float = ROTOR_INDUCED_VELOCITY,
+    drag_ratio: float = FUSELAGE_DRAG_RATIO,
+    air_density: float = AIR_DENSITY,
+    solidity: float = ROTOR_SOLIDITY,
+    disc_area: float = ROTOR_DISC_AREA,
 ) -> Tensor:
     """Rotary-wing propulsion power (Zeng, Xu, Zhang 2019).
 

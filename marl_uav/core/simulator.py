@@ -58,6 +58,12 @@ def _small_batch_single_thread(method: _F) -> _F:
     return wrapper  # type: ignore[return-value]
 
 
+def uav_distances(pos: Tensor) -> Tensor:
+    """``(B, N_UAV, N_UAV)`` distances between UAVs at ``pos`` ``(B, N_UAV, 2)``."""
+    # Exact (no matmul trick): collisions compare these with d_min.
+    return torch.cdist(pos, pos, compute_mode="donot_use_mm_for_euclid_dist")
+
+
 @dataclass
 class SlotResult:
     """What one slot produced, for every environment of the batch.
@@ -93,10 +99,6 @@ class SlotResult:
         slot = torch.stack([getattr(self, k) for k in GLOBAL_INFO_KEYS], -1)
         agent = torch.stack([getattr(self, k).to(torch.float32) for k in AGENT_INFO_KEYS], -2)
         return torch.cat([slot.unsqueeze(-1).expand(-1, -1, n_uav), agent], -2)
-
-    def index(self, i: int) -> SlotResult:
-        """The result of environment ``i`` (keeps a batch dim of 1)."""
-        return SlotResult(**{f.name: getattr(self, f.name)[i : i + 1] for f in fields(self)})
 
     def branch(self, k: int) -> SlotResult:
         """Every environment's result repeated ``k`` times: copy j of env b at index ``b k + j``."""
@@ -231,12 +233,26 @@ class Simulator:
 
     def _too_close(self, pos: Tensor, d_min: float) -> Tensor:
         """``(B,)`` bool: some pair of UAVs is closer than ``d_min``."""
-        return self.pair_collisions(pos, d_min).any(-1)
+        return self.pair_collisions(uav_distances(pos), d_min).any(-1)
 
-    def pair_collisions(self, pos: Tensor, d_min: float) -> Tensor:
-        """``(B, N_UAV)`` bool: UAV j is closer than ``d_min`` to another UAV."""
-        dist = torch.cdist(pos, pos, compute_mode="donot_use_mm_for_euclid_dist")
-        return ((dist < d_min) & self._not_eye).any(-1)
+    def pair_collisions(self, uav_dist: Tensor, d_min: float) -> Tensor:
+        """``(B, N_UAV)`` bool: UAV j is closer than ``d_min`` to another UAV.
+
+        Args:
+            uav_dist: ``(B, N_UAV, N_UAV)`` distances between the UAVs (``uav_distances``).
+            d_min: the safety distance.
+        """
+        return ((uav_dist < d_min) & self._not_eye).any(-1)
+
+    def bs_rate(self, uav_pos: Tensor) -> Tensor:
+        """``R_BS`` (bit/s) of the distributed beamforming from UAVs at ``uav_pos``
+        ``(B, N_UAV, 2)`` to the BS: ``(B,)`` (phase 5 of ``step``)."""
+        c = self.config
+        d_bs = torch.sqrt((uav_pos - self.bs_xy).square().sum(-1) + self.bs_dz2)
+        snr = physics.beamforming_snr(
+            d_bs, c.power_uav, self.rho0, c.path_loss_exponent, self.noise_watt, c.beamforming
+        )
+        return physics.shannon_rate(c.bandwidth_bs, snr)
 
     def _check_positions(self, name: str, value: Tensor, rows: int) -> Tensor:
         value = torch.as_tensor(value, dtype=torch.float32, device=self.device)
@@ -357,8 +373,8 @@ class Simulator:
         flown = torch.linalg.vector_norm(new_pos - self.uav_pos, dim=-1)
         speed = flown / c.move_time if c.move_time > 0 else torch.zeros_like(flown)
         self.uav_pos = new_pos
-        uav_dist = torch.cdist(new_pos, new_pos, compute_mode="donot_use_mm_for_euclid_dist")
-        collision = ((uav_dist < c.d_min) & self._not_eye).any(-1)
+        uav_dist = uav_distances(new_pos)
+        collision = self.pair_collisions(uav_dist, c.d_min)
 
         # 2. DPAM association.
         serving, sn_served, nearest_d2 = self.associate(self.sn_pos, new_pos)
@@ -380,11 +396,7 @@ class Simulator:
         delta_a2a = physics.a2a_phase_time(collected, physics.broadcast_rate(pair_rate, self._eye))
 
         # 5. A2G by distributed beamforming.
-        d_bs = torch.sqrt((new_pos - self.bs_xy).square().sum(-1) + self.bs_dz2)
-        snr = physics.beamforming_snr(
-            d_bs, c.power_uav, self.rho0, c.path_loss_exponent, self.noise_watt, c.beamforming
-        )
-        rate_bs = physics.shannon_rate(c.bandwidth_bs, snr)
+        rate_bs = self.bs_rate(new_pos)
         delta_a2g = physics.a2g_phase_time(c.slot_length, c.move_time, delta_g2a, delta_a2a)
         s_a2g = delta_a2g * rate_bs
 

@@ -29,10 +29,9 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Circle, Rectangle
 from torch import Tensor
 
-from marl_uav.core import physics
 from marl_uav.core.config import ScenarioConfig, make_scenario
 from marl_uav.core.simulator import Simulator, SlotResult
-from marl_uav.evaluation import PolicyLike, as_policy
+from marl_uav.evaluation import PolicyLike, as_policy, play
 
 DEFAULT_FIG_SIZE = (7.2, 6.4)
 DEFAULT_DPI = 100
@@ -87,7 +86,7 @@ def frame_data(sim: Simulator, env_index: int = 0, result: SlotResult | None = N
         served = result.sn_served[i : i + 1]
         rate_bs = float(result.rate_bs[i])
     else:
-        rate_bs = float(_rate_bs(sim, uav_pos)[0])
+        rate_bs = float(sim.bs_rate(uav_pos)[0])
     aoi = sim.aoi[i].detach().cpu().numpy()
     return FrameData(
         t=t,
@@ -100,20 +99,6 @@ def frame_data(sim: Simulator, env_index: int = 0, result: SlotResult | None = N
         q_fraction=None if result is None else float(result.q_fraction[i]),
         energy=None if result is None else result.energy[i].detach().cpu().numpy(),
     )
-
-
-def _rate_bs(sim: Simulator, uav_pos: Tensor) -> Tensor:
-    """``R_BS`` (bit/s) of UAVs at ``uav_pos`` ``(B, U, 2)``, for a frame before any slot.
-
-    After a slot the frame shows ``SlotResult.rate_bs``; this is step 5 of
-    ``Simulator.step`` with the simulator's own constants and ``physics`` functions.
-    """
-    c = sim.config
-    d_bs = torch.sqrt((uav_pos - sim.bs_xy).square().sum(-1) + sim.bs_dz2)
-    snr = physics.beamforming_snr(
-        d_bs, c.power_uav, sim.rho0, c.path_loss_exponent, sim.noise_watt, c.beamforming
-    )
-    return physics.shannon_rate(c.bandwidth_bs, snr)
 
 
 class FrameRenderer:
@@ -452,14 +437,8 @@ def record_episode(
     if steps < 0:
         raise ValueError(f"max_steps must be >= 0, got {max_steps}")
     sim = Simulator(cfg, 1, device=device, seed=seed)
-    sim.reset()
-    reset = getattr(policy, "reset", None)
-    if callable(reset):
-        reset(torch.ones(1, dtype=torch.bool, device=sim.device))
-    frames = [frame_data(sim)]
-    positions = [sim.uav_pos[0].cpu().numpy().copy()]
-    for _ in range(steps):
-        result = sim.step(policy(sim.observations()))
+    frames, positions = [], []
+    for result in play(policy, sim, steps):  # None at the start
         frames.append(frame_data(sim, 0, result))
         positions.append(sim.uav_pos[0].cpu().numpy().copy())
     return frames, np.stack(positions)

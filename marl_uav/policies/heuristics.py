@@ -229,10 +229,12 @@ class GreedyPolicy:
         return velocity_action(own, self.targets(obs), self.config)
 
 
+# The registry of heuristics: every list of them is this one (``algorithm=<name>`` too), in
+# the order tables show them (the baselines a learner must beat, then random for scale).
 HEURISTICS: dict[str, type] = {
-    "random": RandomPolicy,
     "static": StaticPolicy,
     "greedy": GreedyPolicy,
+    "random": RandomPolicy,
 }
 
 
