@@ -19,7 +19,16 @@ from torchrl.collectors import Collector
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from marl_uav.algorithms.replay import WindowReplayBuffer, assemble_windows
-from marl_uav.envs.keys import OBSERVATION, REWARD, ROOT_DONE, STEPS_TO_NEXT, WINDOW
+from marl_uav.envs.keys import (
+    OBSERVATION,
+    REWARD,
+    ROOT_DONE,
+    STEP_COUNT,
+    STEPS_TO_NEXT,
+    WINDOW,
+    WINDOW_MASK,
+)
+from marl_uav.envs.window import window_mask
 from marl_uav.training.config import compose_config, validate_config
 from marl_uav.training.trainer import (
     build_algorithm,
@@ -167,7 +176,7 @@ def test_replay_windows_equal_the_collectors_catframes_windows():
     env = make_train_env(settings)
     env.set_seed(0)
     algo = build_algorithm(settings, env)
-    keys = algo.stored_keys() + [WINDOW, ("next", *WINDOW)]
+    keys = algo.stored_keys() + [WINDOW, ("next", *WINDOW), WINDOW_MASK, ("next", WINDOW_MASK)]
     buffer = WindowReplayBuffer(10_000, num_envs=4, window=4, batch_size=512, keys=keys)
     collector = Collector(
         env,
@@ -186,9 +195,55 @@ def test_replay_windows_equal_the_collectors_catframes_windows():
     rebuilt = assemble_windows(frames.exclude("index"), 4)
     assert torch.equal(rebuilt.get(WINDOW), stored.get(WINDOW))
     assert torch.equal(rebuilt.get(("next", *WINDOW)), stored.get(("next", *WINDOW)))
+    # Nothing overwritten yet: the frames found are the ones the step count tells.
+    assert torch.equal(rebuilt.get(WINDOW_MASK), stored.get(WINDOW_MASK))
+    assert torch.equal(rebuilt.get(("next", WINDOW_MASK)), stored.get(("next", WINDOW_MASK)))
     # Episode starts really are in the sample (windows with zero padding).
     assert (sample.get("step_count") < 3).any()
     assert sample.get(WINDOW).shape == (512, 2, 4 * settings.scenario.obs_dim)
+
+
+@pytest.mark.parametrize("n_steps", [1, 3])
+def test_windows_at_the_ring_overwrite_point_mask_the_lost_frames(n_steps):
+    """Where the ring has overwritten a window's older frames, the rebuilt window holds
+    zeros there: the mask the encoder reads must not count them as observations, although
+    the step count says the episode had reached them."""
+    window, envs = 4, 4
+    settings = validate_config(
+        compose_config([*TINY, "scenario.episode_length=50", f"model.window={window}"])
+    )
+    env = make_train_env(settings, num_envs=envs)
+    env.set_seed(0)
+    algo = build_algorithm(settings, env)
+    assert WINDOW_MASK in algo.nets.encoder.in_keys  # what the encoder's mask comes from
+    buffer = WindowReplayBuffer(
+        envs * 10, num_envs=envs, window=window, batch_size=8, keys=algo.stored_keys(),
+        n_steps=n_steps, gamma=0.9,
+    )  # fmt: skip
+    collect = Collector(
+        env, algo.policy, frames_per_batch=envs * 5, total_frames=envs * 25,
+        auto_register_policy_transforms=False,
+    )  # fmt: skip
+    for batch in collect:  # 25 steps into a ring of 10: it wraps, mid-episode
+        buffer.extend(batch)
+    collect.shutdown()
+    storage = buffer.buffer.storage
+    filled = len(storage)
+    # Every stored transition with its window, as the sampler indexes them.
+    offset = torch.arange(1 - window, n_steps) * envs
+    index = (torch.arange(filled).unsqueeze(-1) + offset) % filled
+    out = assemble_windows(storage[index], window, n_steps, 0.9)
+    frames = out.get(WINDOW).unflatten(-1, (window, -1))  # (N, agents, window, obs_dim)
+    holds_frame = frames.abs().sum(-1).gt(0).all(-2)  # (N, window)
+    mask = out.get(WINDOW_MASK)
+    assert torch.equal(mask, holds_frame)
+    next_frames = out.get(("next", *WINDOW)).unflatten(-1, (window, -1))
+    assert torch.equal(out.get(("next", WINDOW_MASK)), next_frames.abs().sum(-1).gt(0).all(-2))
+    # The overwrite point is in there: frames lost although the episode had reached them.
+    by_steps = window_mask(out.get(STEP_COUNT), window)
+    lost = by_steps & ~mask
+    assert lost.any()
+    assert (mask[:, -1]).all() and torch.equal(mask, mask.cummax(-1).values)  # left padding
 
 
 @pytest.mark.parametrize("window", [1, 3])

@@ -1,7 +1,7 @@
 """TensorDict modules of the policies and critics, built from ``ModelConfig``.
 
 Keys (``marl_uav.envs.keys``): an agent reads ``OBSERVATION`` (MLP encoder) or ``WINDOW``
-with the root ``STEP_COUNT`` (TLA encoder, the layout of ``marl_uav.envs.window``). With a
+with the root ``WINDOW_MASK`` (TLA encoder, the layout of ``marl_uav.envs.window``). With a
 shared encoder the features go to ``EMBEDDING`` and both the actor head and the critics
 read them; the actor reads them detached (SAC-AE / DrQ): the critic loss trains the encoder.
 The networks themselves are in ``marl_uav.models``.
@@ -30,8 +30,8 @@ from marl_uav.envs.keys import (
     STATE,
     STATE_ACTION_VALUE,
     STATE_VALUE,
-    STEP_COUNT,
     WINDOW,
+    WINDOW_MASK,
 )
 from marl_uav.models import (
     ActorNet,
@@ -62,7 +62,7 @@ class Networks:
 
 
 def observation_keys(model: ModelConfig) -> list[NestedKey]:
-    return [OBSERVATION] if model.encoder == "mlp" else [WINDOW, STEP_COUNT]
+    return [OBSERVATION] if model.encoder == "mlp" else [WINDOW, WINDOW_MASK]
 
 
 def make_encoder(model: ModelConfig, scenario: ScenarioConfig) -> nn.Module:

@@ -14,12 +14,12 @@ from tensordict.nn import TensorDictModule
 from torch import Tensor
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
-from marl_uav.envs.keys import ACTION, OBSERVATION, STEP_COUNT, WINDOW
-from marl_uav.envs.window import flatten_window, push_frame
+from marl_uav.envs.keys import ACTION, OBSERVATION, STEP_COUNT, WINDOW, WINDOW_MASK
+from marl_uav.envs.window import flatten_window, push_frame, window_mask
 
 
 class LearnedPolicy:
-    """Wraps ``policy`` (reading ``OBSERVATION``, or ``WINDOW`` and ``STEP_COUNT``).
+    """Wraps ``policy`` (reading ``OBSERVATION``, or ``WINDOW`` and ``WINDOW_MASK``).
 
     Args:
         policy: the trained TensorDict policy.
@@ -56,7 +56,12 @@ class LearnedPolicy:
             self._steps = torch.zeros(b, 1, dtype=torch.long, device=obs.device)
         self._frames = push_frame(self._frames, obs)
         td = TensorDict(
-            {OBSERVATION: obs, WINDOW: flatten_window(self._frames), STEP_COUNT: self._steps},
+            {
+                OBSERVATION: obs,
+                WINDOW: flatten_window(self._frames),
+                WINDOW_MASK: window_mask(self._steps, self.window),
+                STEP_COUNT: self._steps,
+            },
             batch_size=[b],
         )
         with set_exploration_type(self.exploration):

@@ -26,7 +26,15 @@ from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 from torchrl.data.replay_buffers.samplers import Sampler
 from torchrl.data.replay_buffers.storages import Storage
 
-from marl_uav.envs.keys import OBSERVATION, REWARD, STEP_COUNT, STEPS_TO_NEXT, TRAJ_IDS, WINDOW
+from marl_uav.envs.keys import (
+    OBSERVATION,
+    REWARD,
+    STEP_COUNT,
+    STEPS_TO_NEXT,
+    TRAJ_IDS,
+    WINDOW,
+    WINDOW_MASK,
+)
 from marl_uav.envs.window import flatten_window
 
 NEXT_REWARD = ("next", *REWARD)
@@ -82,7 +90,11 @@ def assemble_windows(
     """From ``(batch, window + n_steps - 1)`` frames to a ``(batch,)`` transition.
 
     Writes ``WINDOW`` and ``("next", *WINDOW)``, each ``(batch, n_agents, window * obs_dim)``
-    in the layout of ``marl_uav.envs.window``, padding with zeros. With ``n_steps > 1``, the
+    in the layout of ``marl_uav.envs.window``, padding with zeros, and their masks
+    ``WINDOW_MASK`` / ``("next", WINDOW_MASK)`` ``(batch, window)``: the slots that hold a
+    frame of this episode. Where the ring has overwritten a window's older frames (or they
+    belong to an earlier episode) those slots are zeros and masked, whatever the step
+    count says. With ``n_steps > 1``, the
     transition runs ``m = min(n_steps, steps to the episode's end, frames stored)`` steps:
     ``("next", *REWARD)`` is ``sum_k gamma^k r_{t+k}`` over them, every other ``next`` entry
     is the last step's, and ``STEPS_TO_NEXT`` (``(batch, n_agents, 1)``, like the reward)
@@ -94,6 +106,9 @@ def assemble_windows(
         out = cur.clone(False)
         out.set(WINDOW, cur.get(OBSERVATION))
         out.set(("next", *WINDOW), cur.get(("next", *OBSERVATION)))
+        every = torch.ones(cur.batch_size[0], 1, dtype=torch.bool, device=cur.device)
+        out.set(WINDOW_MASK, every)
+        out.set(("next", WINDOW_MASK), every.clone())
         return out
     batch = frames.batch_size[0]
     offset = torch.arange(-t, n_steps)
@@ -122,6 +137,12 @@ def assemble_windows(
     next_window[..., -1, :] = out.get(("next", *OBSERVATION))
     out.set(WINDOW, flatten_window(obs[..., :window, :]))
     out.set(("next", *WINDOW), flatten_window(next_window))
+    # The masks: the frames found (the next window's last, the next observation, always).
+    out.set(WINDOW_MASK, valid[:, :window])
+    padded_valid = torch.cat([valid, torch.zeros_like(valid[:, :1])], dim=-1)
+    next_mask = padded_valid.gather(-1, index[:, 0, :, 0])
+    next_mask[:, -1] = True
+    out.set(("next", WINDOW_MASK), next_mask)
     return out
 
 

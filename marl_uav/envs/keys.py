@@ -32,6 +32,9 @@ GROUP_RESET = (GROUP, "_reset")
 STEP_COUNT = "step_count"
 # CatFrames: the observation window (layout in ``marl_uav.envs.window``).
 WINDOW = (GROUP, "obs_window")
+# Which window slots hold this episode's frames, (*batch, window) bool: from the step count
+# in the env, from the frames it could rebuild in the replay buffer.
+WINDOW_MASK = "obs_window_mask"
 # RewardSum: each agent's return so far in the episode, (*batch, n_uav, 1).
 EPISODE_REWARD = (GROUP, "episode_reward")
 # The collector's trajectory ids (the replay buffer finds episode starts with them).

@@ -1,9 +1,11 @@
 """The observation window: one layout for everything that writes or reads one.
 
 A window holds an agent's last ``n`` observations, oldest first and newest last, flattened
-to ``(..., n_agents, n * obs_dim)``: TorchRL's ``CatFrames(dim=-1)``. Slots before the
-episode's first observation are zeros, and ``window_mask`` tells which slots hold this
-episode's frames.
+to ``(..., n_agents, n * obs_dim)``: TorchRL's ``CatFrames(dim=-1)``. Slots that hold no
+frame of this episode are zeros, and the mask ``WINDOW_MASK`` ``(..., n)`` says which slots
+hold one: ``window_mask`` of the step count in the env and the evaluation policy, the
+frames the replay buffer found when it rebuilt the window (at the ring's overwrite point
+fewer than the step count says).
 
 Who uses it: the collector's env (``window_transform``), the replay buffer (which rebuilds
 windows from single stored frames, ``marl_uav.algorithms.replay``), the evaluation policy
@@ -13,19 +15,27 @@ windows from single stored frames, ``marl_uav.algorithms.replay``), the evaluati
 
 from __future__ import annotations
 
+import functools
+
 import torch
 from torch import Tensor
-from torchrl.envs import CatFrames
+from torchrl.envs import CatFrames, Compose, UnaryTransform
 
-from marl_uav.envs.keys import OBSERVATION, RESET, WINDOW
+from marl_uav.envs.keys import OBSERVATION, RESET, STEP_COUNT, WINDOW, WINDOW_MASK
 
 
-def window_transform(window: int) -> CatFrames:
-    """The transform that writes ``WINDOW`` from ``OBSERVATION`` in the collector's env."""
-    return CatFrames(
+def window_transform(window: int) -> Compose:
+    """The transforms that write ``WINDOW`` from ``OBSERVATION`` and ``WINDOW_MASK`` from
+    ``STEP_COUNT`` in the collector's env (after a ``StepCounter``)."""
+    frames = CatFrames(
         N=window, dim=-1, in_keys=[OBSERVATION], out_keys=[WINDOW], padding="constant",
         reset_key=RESET,
     )  # fmt: skip
+    mask = UnaryTransform(
+        in_keys=[STEP_COUNT], out_keys=[WINDOW_MASK],
+        fn=functools.partial(window_mask, window=window),
+    )  # fmt: skip
+    return Compose(frames, mask)
 
 
 def push_frame(frames: Tensor, obs: Tensor) -> Tensor:

@@ -21,7 +21,7 @@ from collections.abc import Sequence
 import torch
 from torch import Tensor, nn
 
-from marl_uav.envs.window import unflatten_window, window_mask
+from marl_uav.envs.window import unflatten_window
 from marl_uav.models.attention import TemporalAttention
 from marl_uav.models.lngru import LNGRU
 
@@ -195,17 +195,16 @@ class TLAEncoder(nn.Module):
 
 class WindowEncoder(nn.Module):
     """``TLAEncoder`` on the flat window ``(..., U, n * D)`` of ``marl_uav.envs.window`` and
-    the step count ``(..., 1)`` (the mask of the episode's frames)."""
+    its mask ``(..., n)`` (the slots that hold the episode's frames, the same for every agent)."""
 
     def __init__(self, encoder: TLAEncoder) -> None:
         super().__init__()
         self.encoder = encoder
         self.out_dim = encoder.out_dim
 
-    def forward(self, obs_window: Tensor, step_count: Tensor) -> Tensor:
+    def forward(self, obs_window: Tensor, mask: Tensor) -> Tensor:
         window = unflatten_window(obs_window, self.encoder.window)
-        mask = window_mask(step_count.unsqueeze(-2), self.encoder.window)
-        return self.encoder(window, mask.expand(window.shape[:-1]))
+        return self.encoder(window, mask.unsqueeze(-2).expand(window.shape[:-1]))
 
 
 class WithAgentId(nn.Module):
