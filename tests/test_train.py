@@ -421,7 +421,7 @@ def test_team_reward_gives_every_uav_the_mean_of_the_scaled_rewards():
 
 
 def test_learning_check_script_trains_then_compares_with_the_heuristics(tmp_path):
-    from marl_uav.bench.learning_check import aoi_gap, check, verdict
+    from marl_uav.bench.learning_check import PER_EPISODE, aoi_gap, check, verdict
     from marl_uav.policies import HEURISTICS
 
     overrides = ["trainer=tiny", "device=cpu", "env.num_envs=4", "trainer.num_threads=1"]
@@ -438,8 +438,30 @@ def test_learning_check_script_trains_then_compares_with_the_heuristics(tmp_path
     assert set(beats) == {"static", "greedy"}  # random is listed for scale only
     gap, se = aoi_gap(results, "sac_tla", "greedy")
     assert gap == results["greedy"]["time_avg_aoi"] - mine["time_avg_aoi"]
-    spreads = mine["time_avg_aoi_std"] ** 2 + results["greedy"]["time_avg_aoi_std"] ** 2
-    assert se == (spreads / 3) ** 0.5
+    # The paired error: of the per-episode differences on the same 3 episodes.
+    per_episode = {
+        m: torch.tensor(results[m][PER_EPISODE], dtype=torch.float64) for m in ("sac_tla", "greedy")
+    }
+    assert all(len(v) == 3 for v in per_episode.values())
+    assert float(per_episode["greedy"].mean()) == pytest.approx(results["greedy"]["time_avg_aoi"])
+    diff = per_episode["greedy"] - per_episode["sac_tla"]
+    assert se == pytest.approx(float(diff.std()) / 3**0.5, rel=1e-12)
+
+
+def test_learning_check_aoi_gap_is_paired_over_the_same_episodes():
+    from marl_uav.bench.learning_check import PER_EPISODE, aoi_gap
+
+    # Hard episodes are hard for both methods: the other is 1 slot worse in every episode.
+    learner = [4.0, 9.0, 5.0, 12.0]
+    results = {
+        "learner": {"time_avg_aoi": 7.5, PER_EPISODE: learner},
+        "other": {"time_avg_aoi": 8.5, PER_EPISODE: [a + 1.0 for a in learner]},
+    }
+    gap, se = aoi_gap(results, "learner", "other")
+    assert gap == 1.0 and se == 0.0  # unpaired, sqrt((s^2 + s^2) / 4) would be ~2.5
+    results["other"][PER_EPISODE] = [5.0, 10.0, 6.0, 11.0]  # one episode better
+    gap, se = aoi_gap(results, "learner", "other")
+    assert se == pytest.approx(float(torch.tensor([1.0, 1.0, 1.0, -1.0]).std()) / 2)
 
 
 def test_learning_check_plot_draws_the_committed_runs(tmp_path):

@@ -9,7 +9,8 @@ and the ``static``, ``greedy`` and ``random`` heuristics on the same ``--episode
 episodes (``--eval-seed``, not the training run's evaluation seed) and prints one table:
 time-averaged AoI, energy, Q and coverage, each with its spread over episodes, and whether
 the learner beats ``static`` and ``greedy`` on AoI at no more energy (``random`` is listed
-for scale). The run directory keeps the usual outputs (``metrics.csv`` has the learning curve).
+for scale), with the AoI gap's paired standard error (every method runs the same episodes).
+The run directory keeps the usual outputs (``metrics.csv`` has the learning curve).
 
     python -m marl_uav.bench.learning_check --plot OUT.png RUN_DIR [RUN_DIR ...]
 
@@ -21,14 +22,19 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import platform
 import tempfile
 import warnings
 from pathlib import Path
+from typing import Any
 
+import numpy as np
 import torch
 
-from marl_uav.evaluation import evaluate
+from marl_uav.core.config import ScenarioConfig
+from marl_uav.core.simulator import Simulator
+from marl_uav.evaluation import as_policy, run_episodes, summarize
 from marl_uav.plots import load_policy, load_run
 from marl_uav.policies import HEURISTICS
 from marl_uav.training.config import compose_config
@@ -37,6 +43,8 @@ from marl_uav.training.trainer import train
 # What the learner must beat; random is in the table for scale (it flies cheaply and badly).
 TARGETS = ("static", "greedy")
 COLUMNS = ("time_avg_aoi", "energy_kj", "q_fraction", "coverage")
+# Each episode's time-averaged AoI, for the paired comparison.
+PER_EPISODE = "time_avg_aoi_per_episode"
 
 
 def check(
@@ -60,13 +68,20 @@ def check(
     run = load_run(run_dir)
     policy, settings = load_policy(run)
     name = settings.algorithm.name
-    results = {name: evaluate(policy, settings.scenario, episodes=episodes, seed=eval_seed)}
+    results = {name: evaluate_episodes(policy, settings.scenario, episodes, eval_seed)}
     results[name]["frames"] = run.final()["frames"]
     for heuristic in HEURISTICS:
-        results[heuristic] = evaluate(
-            heuristic, settings.scenario, episodes=episodes, seed=eval_seed
-        )
+        results[heuristic] = evaluate_episodes(heuristic, settings.scenario, episodes, eval_seed)
     return results
+
+
+def evaluate_episodes(
+    policy: Any, scenario: ScenarioConfig, episodes: int, seed: int
+) -> dict[str, Any]:
+    """``marl_uav.evaluation.evaluate``'s metrics, plus each episode's AoI (``PER_EPISODE``)."""
+    simulator = Simulator(scenario, num_envs=episodes, seed=seed)
+    stats = run_episodes(as_policy(policy, scenario, seed), simulator)
+    return {**summarize(stats), PER_EPISODE: stats.time_avg_aoi.tolist()}
 
 
 def verdict(results: dict[str, dict[str, float]], learner: str) -> dict[str, bool]:
@@ -79,12 +94,17 @@ def verdict(results: dict[str, dict[str, float]], learner: str) -> dict[str, boo
     }
 
 
-def aoi_gap(results: dict[str, dict[str, float]], learner: str, other: str):
-    """``other``'s AoI minus the learner's, and that difference's standard error (both were
-    evaluated on the same ``episodes`` episodes)."""
+def aoi_gap(results: dict[str, dict[str, Any]], learner: str, other: str) -> tuple[float, float]:
+    """``other``'s AoI minus the learner's, and that difference's paired standard error.
+
+    Both ran the same episodes (the same starts), so the error is that of the per-episode
+    differences, ``std(diff) / sqrt(n)``: what the two share (a hard start is hard for
+    both) cancels, which the unpaired ``sqrt((s_a^2 + s_b^2) / n)`` would count twice.
+    """
     a, b = results[learner], results[other]
     gap = b["time_avg_aoi"] - a["time_avg_aoi"]
-    se = ((a["time_avg_aoi_std"] ** 2 + b["time_avg_aoi_std"] ** 2) / a["episodes"]) ** 0.5
+    diff = np.asarray(b[PER_EPISODE]) - np.asarray(a[PER_EPISODE])
+    se = float(diff.std(ddof=1)) / math.sqrt(diff.size) if diff.size > 1 else math.nan
     return gap, se
 
 
