@@ -373,6 +373,17 @@ def test_training_returns_are_rewardsums_of_the_episodes_that_end():
     torch.testing.assert_close(torch.tensor(returns), torch.tensor(expected), rtol=1e-6, atol=0)
 
 
+def test_cadence_is_due_at_its_points_and_on_the_last_batch():
+    from marl_uav.training.trainer import Cadence
+
+    cadence = Cadence(every=400, next_at=400)
+    due = [f for f in range(200, 2001, 200) if cadence.due(f)]
+    assert due == [400, 800, 1200, 1600, 2000] and cadence.next_at == 2400
+    jumpy = Cadence(every=400, next_at=400)
+    assert jumpy.due(1000) and jumpy.next_at == 1200  # 400 and 800 were jumped over: once
+    assert not jumpy.due(1100) and jumpy.due(1100, last=True) and jumpy.next_at == 1600
+
+
 def test_heuristic_run_writes_the_same_outputs_and_a_gif(tmp_path):
     result = train(
         compose_config(

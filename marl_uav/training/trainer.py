@@ -238,6 +238,7 @@ def train(
     progress = _progress_bar(t_cfg.total_frames, run.frames) if t_cfg.progress else None
 
     # The loop: learn from each batch; evaluate and checkpoint on their cadence.
+    clock = WallClock(run.wall_seconds)
     pending, train_returns = [], []
     for batch in collector:
         if refill > 0:
@@ -248,14 +249,14 @@ def train(
         pending.append(algo.update(batch))
         train_returns += finished_episode_returns(batch)
         out_of_time = t_cfg.max_wall_seconds is not None and (
-            run.clock.session() > t_cfg.max_wall_seconds
+            clock.session() > t_cfg.max_wall_seconds
         )
         last = run.frames >= t_cfg.total_frames or out_of_time
         if run.evaluation.due(run.frames, last):
             run.last_eval = evaluate_policy(algo, settings, t_cfg.eval_episodes, t_cfg.eval_seed)
             row = _row(
                 run.frames, settings.scenario.n_uav, run.last_eval, pending, train_returns,
-                run.clock.total(),
+                clock.total(),
             )  # fmt: skip
             _log_row(row, metrics_csv, logger, run.frames)
             pending, train_returns = [], []
@@ -263,7 +264,7 @@ def train(
                 aoi, ret = run.last_eval["time_avg_aoi"], run.last_eval["return_mean"]
                 progress.set_postfix(aoi=f"{aoi:.2f}", ret=f"{ret:.1f}")
         if run.checkpointing.due(run.frames, last):
-            _save_checkpoint(run, algo, cfg, run_dir)
+            _save_checkpoint(run, algo, cfg, run_dir, wall_seconds=clock.total())
         if progress is not None:
             progress.update(batch.numel())
         if out_of_time:
@@ -300,8 +301,9 @@ class Cadence:
     next_at: int
 
     def due(self, frames: int, last: bool = False) -> bool:
-        """Whether it is due at ``frames`` (always on the ``last`` batch); if so, the next
-        point is the first multiple of ``every`` past ``frames`` (missed ones are skipped)."""
+        """Whether it is due at ``frames`` (always on the ``last`` batch); if so, ``next_at``
+        moves on by whole ``every`` steps to past ``frames`` (points a batch jumped over are
+        skipped, not made up)."""
         if frames < self.next_at and not last:
             return False
         self.next_at += self.every * max(1, math.ceil((frames - self.next_at + 1) / self.every))
@@ -310,13 +312,15 @@ class Cadence:
 
 @dataclass
 class RunState:
-    """What the loop carries from batch to batch, and a checkpoint saves."""
+    """What a checkpoint restores: the frames so far, the cadences, the latest evaluation and
+    the wall time of the run's earlier processes."""
 
     frames: int
     evaluation: Cadence
     checkpointing: Cadence
     last_eval: dict[str, float]
-    clock: WallClock
+    # Training wall time of the run's earlier processes (max_wall_seconds is per process).
+    wall_seconds: float
 
     @classmethod
     def fresh(cls, t_cfg: TrainerConfig) -> RunState:
@@ -325,7 +329,7 @@ class RunState:
             evaluation=Cadence(t_cfg.eval_every_frames, t_cfg.eval_every_frames),
             checkpointing=Cadence(t_cfg.checkpoint_every_frames, t_cfg.checkpoint_every_frames),
             last_eval={},
-            clock=WallClock(),
+            wall_seconds=0.0,
         )
 
 
@@ -366,12 +370,13 @@ def _restore(
         evaluation=Cadence(t_cfg.eval_every_frames, checkpoint["next_eval"]),
         checkpointing=Cadence(t_cfg.checkpoint_every_frames, checkpoint["next_ckpt"]),
         last_eval=checkpoint.get("last_eval", {}),
-        # Wall time counts across resumes (max_wall_seconds is per process, though).
-        clock=WallClock(checkpoint.get("wall_seconds", 0.0)),
+        wall_seconds=checkpoint.get("wall_seconds", 0.0),
     )
 
 
-def _save_checkpoint(run: RunState, algo: Algorithm, cfg: DictConfig, run_dir: Path) -> None:
+def _save_checkpoint(
+    run: RunState, algo: Algorithm, cfg: DictConfig, run_dir: Path, wall_seconds: float
+) -> None:
     atomic_torch_save(
         {
             "algorithm": algo.state_dict(),
@@ -382,7 +387,7 @@ def _save_checkpoint(run: RunState, algo: Algorithm, cfg: DictConfig, run_dir: P
             "config": OmegaConf.to_container(cfg, resolve=True),
             "run_dir": str(run_dir),
             "last_eval": run.last_eval,
-            "wall_seconds": run.clock.total(),
+            "wall_seconds": wall_seconds,
         },
         run_dir / CHECKPOINT_DIR / LAST,
     )
