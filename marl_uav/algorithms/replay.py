@@ -5,9 +5,9 @@ the buffer must not keep ``n`` copies of each frame. Frames are written time-maj
 (``index = t * num_envs + env``) into a TorchRL ``LazyTensorStorage``, so the previous frame
 of the same environment is ``index - num_envs``. ``WindowSampler`` draws transitions and
 returns the ``(batch, n)`` indices of their windows; ``assemble_windows`` turns those frames
-into ``obs_window`` / ``("next", obs_window)`` exactly as ``CatFrames`` wrote them during
+into ``WINDOW`` / ``("next", *WINDOW)`` exactly as ``CatFrames`` wrote them during
 collection (zeros before the episode start), using the collector's trajectory ids and the
-step counter to find episode starts.
+step counter to find episode starts, and masks them by the frames it found.
 
 With ``n_steps > 1`` the sampler also returns the ``n - 1`` frames after each transition
 and ``assemble_windows`` turns it into an n-step transition (discounted reward sum up to
@@ -94,11 +94,12 @@ def assemble_windows(
     ``WINDOW_MASK`` / ``("next", WINDOW_MASK)`` ``(batch, window)``: the slots that hold a
     frame of this episode. Where the ring has overwritten a window's older frames (or they
     belong to an earlier episode) those slots are zeros and masked, whatever the step
-    count says. With ``n_steps > 1``, the
-    transition runs ``m = min(n_steps, steps to the episode's end, frames stored)`` steps:
-    ``("next", *REWARD)`` is ``sum_k gamma^k r_{t+k}`` over them, every other ``next`` entry
-    is the last step's, and ``STEPS_TO_NEXT`` (``(batch, n_agents, 1)``, like the reward)
-    holds ``m``.
+    count says.
+
+    With ``n_steps > 1``, the transition runs ``m = min(n_steps, steps to the episode's
+    end, frames stored)`` steps: ``("next", *REWARD)`` is ``sum_k gamma^k r_{t+k}`` over
+    them, every other ``next`` entry is the last step's, and ``STEPS_TO_NEXT``
+    (``(batch, n_agents, 1)``, like the reward) holds ``m``.
     """
     t = window - 1  # position of the sampled transition
     cur = frames[:, t]
