@@ -7,7 +7,8 @@ import math
 
 import pytest
 import torch
-from conftest import compose
+
+from marl_uav.training.config import compose_config as compose
 
 pytestmark = pytest.mark.skipif(not torch.cuda.is_available(), reason="needs a CUDA device")
 

@@ -11,7 +11,7 @@ import re
 import pytest
 import torch
 import yaml
-from conftest import CONF, compose
+from conftest import CONF
 
 from marl_uav.bench.generalisation import (
     UNSEEN_LAYOUT_SEEDS,
@@ -22,8 +22,9 @@ from marl_uav.bench.generalisation import (
 )
 from marl_uav.core.config import ScenarioConfig, make_scenario
 from marl_uav.evaluation import evaluate
-from marl_uav.plots import load_policy, load_run
 from marl_uav.policies.heuristics import GreedyPolicy, parse_observation
+from marl_uav.runs import load_policy, load_run
+from marl_uav.training.config import compose_config as compose
 from marl_uav.training.trainer import train
 
 TINY = ["scenario=small", "trainer=tiny", "device=cpu", "env.num_envs=4"]

@@ -14,19 +14,28 @@ from pathlib import Path
 
 import pytest
 import torch
-from conftest import CONF, REPO, compose
+from conftest import CONF, REPO
 from torchrl.collectors import Collector
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
-from marl_uav.training.config import validate_config
-from marl_uav.training.replay import (
-    OBS,
+from marl_uav.algorithms.replay import WindowReplayBuffer, assemble_windows
+from marl_uav.envs.keys import (
+    OBSERVATION,
+    REWARD,
+    ROOT_DONE,
+    STEP_COUNT,
     STEPS_TO_NEXT,
     WINDOW,
-    WindowReplayBuffer,
-    assemble_windows,
+    WINDOW_MASK,
 )
-from marl_uav.training.trainer import build_algorithm, make_train_env, train
+from marl_uav.envs.window import window_mask
+from marl_uav.training.config import compose_config, validate_config
+from marl_uav.training.trainer import (
+    build_algorithm,
+    finished_episode_returns,
+    make_train_env,
+    train,
+)
 
 TINY = ["scenario=small", "trainer=tiny", "device=cpu", "env.num_envs=4"]
 COLUMNS = [
@@ -107,7 +116,7 @@ def test_sigkill_then_resume_continues_frames_without_duplicate_rows(tmp_path):
 
 def test_resume_without_checkpoint_is_a_clear_error(tmp_path):
     with pytest.raises(FileNotFoundError, match="hydra.run.dir"):
-        train(compose([*TINY, "resume=true"]), tmp_path)
+        train(compose_config([*TINY, "resume=true"]), tmp_path)
 
 
 def test_every_yaml_composes_into_its_schema():
@@ -120,7 +129,7 @@ def test_every_yaml_composes_into_its_schema():
         if group in ("experiment", "budget", "launcher", "hydra"):
             continue
         for option in options:
-            cfg = compose([f"{group}={option}"])
+            cfg = compose_config([f"{group}={option}"])
             settings = validate_config(cfg)
             if group == "algorithm":
                 assert settings.algorithm.name == option
@@ -143,7 +152,7 @@ def test_every_yaml_composes_into_its_schema():
 )
 def test_bad_values_fail_before_training_naming_the_key(override, match, tmp_path):
     with pytest.raises(ValueError, match=match):
-        train(compose([*TINY, override]), tmp_path)
+        train(compose_config([*TINY, override]), tmp_path)
     assert not (tmp_path / "metrics.csv").exists()
 
 
@@ -151,21 +160,23 @@ def test_typos_and_unknown_algorithm_fail_at_composition():
     from hydra.errors import ConfigCompositionException, HydraException
 
     with pytest.raises((ConfigCompositionException, HydraException), match="trainer.total_frame"):
-        compose(["trainer.total_frame=10"])
+        compose_config(["trainer.total_frame=10"])
     with pytest.raises((ConfigCompositionException, HydraException), match="nope"):
-        compose(["algorithm=nope"])
+        compose_config(["algorithm=nope"])
     with pytest.raises(Exception, match="total_frames"):
-        compose(["trainer.total_frames=many"])
+        compose_config(["trainer.total_frames=many"])
     with pytest.raises(ValueError, match="allowed"):
         validate_config({"algorithm": {"name": "nope"}})
 
 
 def test_replay_windows_equal_the_collectors_catframes_windows():
-    settings = validate_config(compose([*TINY, "scenario.episode_length=12", "model.window=4"]))
+    settings = validate_config(
+        compose_config([*TINY, "scenario.episode_length=12", "model.window=4"])
+    )
     env = make_train_env(settings)
     env.set_seed(0)
     algo = build_algorithm(settings, env)
-    keys = algo.stored_keys() + [WINDOW, ("next", *WINDOW)]
+    keys = algo.stored_keys() + [WINDOW, ("next", *WINDOW), WINDOW_MASK, ("next", WINDOW_MASK)]
     buffer = WindowReplayBuffer(10_000, num_envs=4, window=4, batch_size=512, keys=keys)
     collector = Collector(
         env,
@@ -180,22 +191,66 @@ def test_replay_windows_equal_the_collectors_catframes_windows():
     sample = buffer.sample()
     # Rebuilt windows vs the ones CatFrames wrote during collection (stored here for the test).
     frames = buffer.buffer.sample()  # raw frames with the stored windows
-    from marl_uav.training.replay import assemble_windows
-
     stored = frames[:, -1]
     rebuilt = assemble_windows(frames.exclude("index"), 4)
     assert torch.equal(rebuilt.get(WINDOW), stored.get(WINDOW))
     assert torch.equal(rebuilt.get(("next", *WINDOW)), stored.get(("next", *WINDOW)))
+    # Nothing overwritten yet: the frames found are the ones the step count tells.
+    assert torch.equal(rebuilt.get(WINDOW_MASK), stored.get(WINDOW_MASK))
+    assert torch.equal(rebuilt.get(("next", WINDOW_MASK)), stored.get(("next", WINDOW_MASK)))
     # Episode starts really are in the sample (windows with zero padding).
     assert (sample.get("step_count") < 3).any()
     assert sample.get(WINDOW).shape == (512, 2, 4 * settings.scenario.obs_dim)
+
+
+@pytest.mark.parametrize("n_steps", [1, 3])
+def test_windows_at_the_ring_overwrite_point_mask_the_lost_frames(n_steps):
+    """Where the ring has overwritten a window's older frames, the rebuilt window holds
+    zeros there: the mask the encoder reads must not count them as observations, although
+    the step count says the episode had reached them."""
+    window, envs = 4, 4
+    settings = validate_config(
+        compose_config([*TINY, "scenario.episode_length=50", f"model.window={window}"])
+    )
+    env = make_train_env(settings, num_envs=envs)
+    env.set_seed(0)
+    algo = build_algorithm(settings, env)
+    assert WINDOW_MASK in algo.nets.encoder.in_keys  # what the encoder's mask comes from
+    buffer = WindowReplayBuffer(
+        envs * 10, num_envs=envs, window=window, batch_size=8, keys=algo.stored_keys(),
+        n_steps=n_steps, gamma=0.9,
+    )  # fmt: skip
+    collect = Collector(
+        env, algo.policy, frames_per_batch=envs * 5, total_frames=envs * 25,
+        auto_register_policy_transforms=False,
+    )  # fmt: skip
+    for batch in collect:  # 25 steps into a ring of 10: it wraps, mid-episode
+        buffer.extend(batch)
+    collect.shutdown()
+    storage = buffer.buffer.storage
+    filled = len(storage)
+    # Every stored transition with its window, as the sampler indexes them.
+    offset = torch.arange(1 - window, n_steps) * envs
+    index = (torch.arange(filled).unsqueeze(-1) + offset) % filled
+    out = assemble_windows(storage[index], window, n_steps, 0.9)
+    frames = out.get(WINDOW).unflatten(-1, (window, -1))  # (N, agents, window, obs_dim)
+    holds_frame = frames.abs().sum(-1).gt(0).all(-2)  # (N, window)
+    mask = out.get(WINDOW_MASK)
+    assert torch.equal(mask, holds_frame)
+    next_frames = out.get(("next", *WINDOW)).unflatten(-1, (window, -1))
+    assert torch.equal(out.get(("next", WINDOW_MASK)), next_frames.abs().sum(-1).gt(0).all(-2))
+    # The overwrite point is in there: frames lost although the episode had reached them.
+    by_steps = window_mask(out.get(STEP_COUNT), window)
+    lost = by_steps & ~mask
+    assert lost.any()
+    assert (mask[:, -1]).all() and torch.equal(mask, mask.cummax(-1).values)  # left padding
 
 
 @pytest.mark.parametrize("window", [1, 3])
 def test_n_step_transitions_match_the_collected_trajectories(window):
     n, gamma, envs, steps = 4, 0.9, 3, 30
     settings = validate_config(
-        compose([*TINY, "scenario.episode_length=7", f"model.window={window}"])
+        compose_config([*TINY, "scenario.episode_length=7", f"model.window={window}"])
     )
     env = make_train_env(settings, num_envs=envs)
     env.set_seed(1)
@@ -236,19 +291,19 @@ def test_n_step_transitions_match_the_collected_trajectories(window):
 
 
 def test_n_step_sac_trains_through_the_loss(tmp_path):
-    result = train(compose([*TINY, "algorithm=sac", "algorithm.n_steps=3"]), tmp_path)
+    result = train(compose_config([*TINY, "algorithm=sac", "algorithm.n_steps=3"]), tmp_path)
     rows = read_rows(tmp_path / "metrics.csv")
     assert all(math.isfinite(float(r["loss_qvalue"])) for r in rows[1:])
     assert math.isfinite(result["time_avg_aoi"])
     with pytest.raises(ValueError, match="n_steps"):
-        validate_config(compose([*TINY, "algorithm.n_steps=0"]))
+        validate_config(compose_config([*TINY, "algorithm.n_steps=0"]))
 
 
 @pytest.mark.parametrize("algorithm", ["sac", "tqc"])
 def test_n_step_targets_bootstrap_with_gamma_to_the_m(algorithm):
     gamma = 0.5
     overrides = [f"algorithm={algorithm}", "algorithm.n_steps=3", f"algorithm.gamma={gamma}"]
-    settings = validate_config(compose([*TINY, *overrides]))
+    settings = validate_config(compose_config([*TINY, *overrides]))
     env = make_train_env(settings)
     algo = build_algorithm(settings, env)
     collect_into_buffer(env, algo, frames=80)
@@ -271,10 +326,10 @@ def test_n_step_targets_bootstrap_with_gamma_to_the_m(algorithm):
 
 
 def test_buffer_stores_single_frames_and_fits_the_memory_target():
-    settings = validate_config(compose(["scenario=paper", "device=cpu", "env.num_envs=4"]))
+    settings = validate_config(compose_config(["scenario=paper", "device=cpu", "env.num_envs=4"]))
     env = make_train_env(settings)
     algo = build_algorithm(settings, env)
-    assert WINDOW not in algo.stored_keys() and OBS in algo.stored_keys()
+    assert WINDOW not in algo.stored_keys() and OBSERVATION in algo.stored_keys()
     collect_into_buffer(env, algo, frames=40)
     per_agent_transition = algo.buffer.bytes_per_frame() / settings.scenario.n_uav
     assert per_agent_transition * 1_000_000 < 4 * 2**30
@@ -283,7 +338,7 @@ def test_buffer_stores_single_frames_and_fits_the_memory_target():
 
 
 def test_learned_policy_adapter_matches_the_collection_policy():
-    settings = validate_config(compose([*TINY, "model.window=3"]))
+    settings = validate_config(compose_config([*TINY, "model.window=3"]))
     env = make_train_env(settings, num_envs=2)
     env.set_seed(3)
     algo = build_algorithm(settings, env)
@@ -292,13 +347,48 @@ def test_learned_policy_adapter_matches_the_collection_policy():
     adapter = algo.evaluation_policy(deterministic=True)
     adapter.reset()
     for t in range(10):
-        action = adapter(rollout[:, t].get(OBS))
+        action = adapter(rollout[:, t].get(OBSERVATION))
         torch.testing.assert_close(action, rollout[:, t].get(("uav", "action")))
+
+
+def test_training_returns_are_rewardsums_of_the_episodes_that_end():
+    settings = validate_config(compose_config([*TINY, "scenario.episode_length=7"]))
+    env = make_train_env(settings, num_envs=3)
+    env.set_seed(2)
+    collector = Collector(
+        env, None, frames_per_batch=3 * 10, total_frames=3 * 30,
+        auto_register_policy_transforms=False,
+    )  # fmt: skip
+    running, returns, expected = torch.zeros(3, dtype=torch.float64), [], []
+    for batch in collector:  # episodes of 7 steps across batches of 10
+        returns += finished_episode_returns(batch)
+        rewards = batch.get(("next", *REWARD)).double().mean((-2, -1))  # (envs, T)
+        done = batch.get(("next", ROOT_DONE)).squeeze(-1)
+        for t in range(rewards.shape[1]):  # time-major: the order episodes end in
+            running += rewards[:, t]
+            expected += running[done[:, t]].tolist()
+            running[done[:, t]] = 0.0
+    collector.shutdown()
+    assert len(returns) == 3 * (30 // 7)
+    torch.testing.assert_close(torch.tensor(returns), torch.tensor(expected), rtol=1e-6, atol=0)
+
+
+def test_cadence_is_due_at_its_points_and_on_the_last_batch():
+    from marl_uav.training.trainer import Cadence
+
+    cadence = Cadence(every=400, next_at=400)
+    due = [f for f in range(200, 2001, 200) if cadence.due(f)]
+    assert due == [400, 800, 1200, 1600, 2000] and cadence.next_at == 2400
+    jumpy = Cadence(every=400, next_at=400)
+    assert jumpy.due(1000) and jumpy.next_at == 1200  # 400 and 800 were jumped over: once
+    assert not jumpy.due(1100) and jumpy.due(1100, last=True) and jumpy.next_at == 1600
 
 
 def test_heuristic_run_writes_the_same_outputs_and_a_gif(tmp_path):
     result = train(
-        compose([*TINY, "algorithm=greedy", "trainer.gif=true", "scenario.episode_length=5"]),
+        compose_config(
+            [*TINY, "algorithm=greedy", "trainer.gif=true", "scenario.episode_length=5"]
+        ),
         tmp_path,
     )
     assert math.isfinite(result["time_avg_aoi"])
@@ -308,14 +398,14 @@ def test_heuristic_run_writes_the_same_outputs_and_a_gif(tmp_path):
 
 
 def test_a_fresh_run_refuses_an_occupied_run_directory(tmp_path):
-    train(compose([*TINY, "algorithm=static"]), tmp_path)
+    train(compose_config([*TINY, "algorithm=static"]), tmp_path)
     with pytest.raises(FileExistsError, match="resume=true"):
-        train(compose([*TINY, "algorithm=static"]), tmp_path)
+        train(compose_config([*TINY, "algorithm=static"]), tmp_path)
 
 
 def sampled(*overrides: str):
     """Settings, algorithm and one replay sample after 40 collected frames."""
-    settings = validate_config(compose([*TINY, *overrides]))
+    settings = validate_config(compose_config([*TINY, *overrides]))
     env = make_train_env(settings)
     algo = build_algorithm(settings, env)
     collect_into_buffer(env, algo, frames=40)
@@ -328,7 +418,7 @@ def test_reward_scale_scales_the_loss_rewards_only():
     scaled = algo._scaled(sample).get(("next", "uav", "reward"))
     torch.testing.assert_close(scaled, 0.5 * raw)
     with pytest.raises(ValueError, match="reward_scale"):
-        validate_config(compose([*TINY, "algorithm.reward_scale=-1"]))
+        validate_config(compose_config([*TINY, "algorithm.reward_scale=-1"]))
 
 
 def test_team_reward_gives_every_uav_the_mean_of_the_scaled_rewards():
@@ -342,7 +432,8 @@ def test_team_reward_gives_every_uav_the_mean_of_the_scaled_rewards():
 
 
 def test_learning_check_script_trains_then_compares_with_the_heuristics(tmp_path):
-    from marl_uav.bench.learning_check import HEURISTICS, aoi_gap, check, verdict
+    from marl_uav.bench.learning_check import PER_EPISODE, aoi_gap, check, verdict
+    from marl_uav.policies import HEURISTICS
 
     overrides = ["trainer=tiny", "device=cpu", "env.num_envs=4", "trainer.num_threads=1"]
     results = check(overrides, 0.1, tmp_path, episodes=3, eval_seed=7, scenario="small")
@@ -358,8 +449,30 @@ def test_learning_check_script_trains_then_compares_with_the_heuristics(tmp_path
     assert set(beats) == {"static", "greedy"}  # random is listed for scale only
     gap, se = aoi_gap(results, "sac_tla", "greedy")
     assert gap == results["greedy"]["time_avg_aoi"] - mine["time_avg_aoi"]
-    spreads = mine["time_avg_aoi_std"] ** 2 + results["greedy"]["time_avg_aoi_std"] ** 2
-    assert se == (spreads / 3) ** 0.5
+    # The paired error: of the per-episode differences on the same 3 episodes.
+    per_episode = {
+        m: torch.tensor(results[m][PER_EPISODE], dtype=torch.float64) for m in ("sac_tla", "greedy")
+    }
+    assert all(len(v) == 3 for v in per_episode.values())
+    assert float(per_episode["greedy"].mean()) == pytest.approx(results["greedy"]["time_avg_aoi"])
+    diff = per_episode["greedy"] - per_episode["sac_tla"]
+    assert se == pytest.approx(float(diff.std()) / 3**0.5, rel=1e-12)
+
+
+def test_learning_check_aoi_gap_is_paired_over_the_same_episodes():
+    from marl_uav.bench.learning_check import PER_EPISODE, aoi_gap
+
+    # Hard episodes are hard for both methods: the other is 1 slot worse in every episode.
+    learner = [4.0, 9.0, 5.0, 12.0]
+    results = {
+        "learner": {"time_avg_aoi": 7.5, PER_EPISODE: learner},
+        "other": {"time_avg_aoi": 8.5, PER_EPISODE: [a + 1.0 for a in learner]},
+    }
+    gap, se = aoi_gap(results, "learner", "other")
+    assert gap == 1.0 and se == 0.0  # unpaired, sqrt((s^2 + s^2) / 4) would be ~2.5
+    results["other"][PER_EPISODE] = [5.0, 10.0, 6.0, 11.0]  # one episode better
+    gap, se = aoi_gap(results, "learner", "other")
+    assert se == pytest.approx(float(torch.tensor([1.0, 1.0, 1.0, -1.0]).std()) / 2)
 
 
 def test_learning_check_plot_draws_the_committed_runs(tmp_path):
@@ -382,13 +495,13 @@ def test_resume_takes_only_the_budget_keys_given_on_the_command_line(tmp_path):
     # A 400-frame run resumed with a config composed at tiny's 800 frames: without the key on
     # the command line the saved 400 stands (finished: nothing is touched), with it the run
     # continues to 800.
-    train(compose([*TINY, "trainer.total_frames=400"]), tmp_path)
+    train(compose_config([*TINY, "trainer.total_frames=400"]), tmp_path)
     files = {p: p.stat().st_mtime_ns for p in tmp_path.rglob("*") if p.is_file()}
-    again = train(compose([*TINY, "resume=true"]), tmp_path, overrides=["resume=true"])
+    again = train(compose_config([*TINY, "resume=true"]), tmp_path, overrides=["resume=true"])
     assert again == json.loads((tmp_path / "evaluation.json").read_text())
     assert {p: p.stat().st_mtime_ns for p in tmp_path.rglob("*") if p.is_file()} == files
     train(
-        compose([*TINY, "resume=true", "trainer.total_frames=800"]), tmp_path,
+        compose_config([*TINY, "resume=true", "trainer.total_frames=800"]), tmp_path,
         overrides=["resume=true", "trainer.total_frames=800"],
     )  # fmt: skip
     assert torch.load(tmp_path / "checkpoints" / "last.pt", weights_only=False)["frames"] == 800
@@ -398,9 +511,9 @@ def test_resume_takes_only_the_budget_keys_given_on_the_command_line(tmp_path):
 
 
 def test_a_resumed_off_policy_run_refills_its_buffer_before_updating(tmp_path, monkeypatch):
-    from marl_uav.algorithms.base import OffPolicyAlgorithm
+    from marl_uav.algorithms.off_policy import OffPolicyAlgorithm
 
-    train(compose([*TINY, "trainer.total_frames=400"]), tmp_path)
+    train(compose_config([*TINY, "trainer.total_frames=400"]), tmp_path)
     seen: list[int] = []
     original = OffPolicyAlgorithm.update
 
@@ -409,7 +522,7 @@ def test_a_resumed_off_policy_run_refills_its_buffer_before_updating(tmp_path, m
         return original(self, batch)
 
     monkeypatch.setattr(OffPolicyAlgorithm, "update", spy)
-    cfg = compose([*TINY, "resume=true", "trainer.total_frames=800"])
+    cfg = compose_config([*TINY, "resume=true", "trainer.total_frames=800"])
     train(cfg, tmp_path, overrides=["trainer.total_frames=800"])
     settings = validate_config(cfg)
     # tiny: 200 random warm-up frames, refilled with the policy before the first update
@@ -418,22 +531,22 @@ def test_a_resumed_off_policy_run_refills_its_buffer_before_updating(tmp_path, m
 
 
 def test_resume_in_a_sweep_starts_a_job_that_never_ran(tmp_path):
-    result = train(compose([*TINY, "resume=true"]), tmp_path, start_if_missing=True)
+    result = train(compose_config([*TINY, "resume=true"]), tmp_path, start_if_missing=True)
     assert math.isfinite(result["time_avg_aoi"])
 
 
 def test_the_final_evaluation_is_on_held_out_episodes(tmp_path):
-    cfg = compose([*TINY, "algorithm=static", "trainer.final_eval_episodes=3"])
+    cfg = compose_config([*TINY, "algorithm=static", "trainer.final_eval_episodes=3"])
     result = train(cfg, tmp_path)
     assert result["episodes"] == 3 and result["seed"] == 999
     periodic = read_rows(tmp_path / "metrics.csv")[-1]
     assert float(periodic["time_avg_aoi"]) != result["time_avg_aoi"]  # other starts
     with pytest.raises(ValueError, match="final_eval_seed"):
-        validate_config(compose([*TINY, "trainer.final_eval_seed=12345"]))
+        validate_config(compose_config([*TINY, "trainer.final_eval_seed=12345"]))
 
 
 def test_a_run_records_its_git_commit(tmp_path):
-    train(compose([*TINY, "algorithm=static"]), tmp_path)
+    train(compose_config([*TINY, "algorithm=static"]), tmp_path)
     git = json.loads((tmp_path / "git.json").read_text())
     assert len(git["commit"]) == 40 and isinstance(git["dirty"], bool)
     assert git["resumes"] == []
@@ -442,9 +555,11 @@ def test_a_run_records_its_git_commit(tmp_path):
 def test_compile_auto_is_on_for_long_off_policy_runs_only():
     from marl_uav.training.config import resolve_compile
 
-    assert not resolve_compile(validate_config(compose(TINY)))
-    assert resolve_compile(validate_config(compose(["budget=standard"])))
-    assert not resolve_compile(validate_config(compose(["budget=standard", "algorithm=ppo"])))
-    assert not resolve_compile(validate_config(compose(["algorithm.compile=false"])))
+    assert not resolve_compile(validate_config(compose_config(TINY)))
+    assert resolve_compile(validate_config(compose_config(["budget=standard"])))
+    assert not resolve_compile(
+        validate_config(compose_config(["budget=standard", "algorithm=ppo"]))
+    )
+    assert not resolve_compile(validate_config(compose_config(["algorithm.compile=false"])))
     with pytest.raises(ValueError, match="algorithm.compile"):
-        validate_config(compose(["algorithm=ppo", "algorithm.compile=true"]))
+        validate_config(compose_config(["algorithm=ppo", "algorithm.compile=true"]))

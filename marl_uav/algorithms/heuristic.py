@@ -10,16 +10,16 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, ClassVar
+from typing import ClassVar
 
 import torch
 from tensordict import TensorDictBase
 
 from marl_uav.algorithms.base import Algorithm
+from marl_uav.algorithms.config import AlgorithmConfig
 from marl_uav.algorithms.registry import register_algorithm
-from marl_uav.policies.heuristics import make_heuristic
+from marl_uav.policies.heuristics import HEURISTICS, make_heuristic
 from marl_uav.policies.mppi import MPPIPlanner, check_planner_settings
-from marl_uav.training.config import AlgorithmConfig
 
 
 @dataclass
@@ -44,14 +44,8 @@ class HeuristicAlgorithm(Algorithm):
     def update(self, batch: TensorDictBase) -> dict[str, float]:
         raise TypeError(f"{self.name} is a heuristic: it cannot be trained")
 
-    def state_dict(self) -> dict[str, Any]:
-        return {}
 
-    def load_state_dict(self, state: dict[str, Any]) -> None:
-        pass
-
-
-for _name in ("random", "static", "greedy"):
+for _name in HEURISTICS:
     register_algorithm(_name, HeuristicConfig)(
         type(f"{_name.title()}Heuristic", (HeuristicAlgorithm,), {})
     )

@@ -318,7 +318,7 @@ def algorithm_factory(
     from omegaconf import OmegaConf
 
     from marl_uav.algorithms import get_algorithm, registered_algorithms
-    from marl_uav.bench.train import compose
+    from marl_uav.training.config import compose_config as compose
     from marl_uav.training.config import validate_config
     from marl_uav.training.trainer import build_algorithm
 
