@@ -29,11 +29,13 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from marl_uav.policies import HEURISTICS as RULES
+
 log = logging.getLogger(__name__)
 
 LEARNERS = ("sac_tla", "sac_critic_ln", "sac", "td3", "tqc", "ppo")
-# Evaluation-only algorithms in display order; any other registered one follows.
-HEURISTICS = ("static", "greedy", "random", "mppi")
+# Evaluation-only methods in display order (is_heuristic asks the registry for any other).
+HEURISTICS = (*RULES, "mppi")
 METHODS = LEARNERS + HEURISTICS
 ABLATIONS = ("sac_tla", "sac_tla_no_window", "sac_tla_no_layer_norm", "sac_tla_no_attention")
 SINGLE_BF = "_single_bf"

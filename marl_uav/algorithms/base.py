@@ -175,7 +175,7 @@ class Algorithm(ABC):
         if self.cfg.max_grad_norm is not None:
             grad_norm = torch.nn.utils.clip_grad_norm_(self._clipped, self.cfg.max_grad_norm)
         else:
-            grad_norm = torch.full((), math.nan)
+            grad_norm = torch.full((), math.nan, device=self.device)
         self.optimizer.step()  # parameters without a gradient (TD3's actor off-steps) stay
         self.optimizer.zero_grad(set_to_none=True)
         if step_actor:

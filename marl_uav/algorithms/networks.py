@@ -143,8 +143,8 @@ def build_networks(
             distribution_class=TanhDelta,
             # safe=False: no log-prob to guard, and the safe tanh does not compile
             distribution_kwargs={
-                "low": -torch.ones(ACTION_DIM),
-                "high": torch.ones(ACTION_DIM),
+                "low": -torch.ones(ACTION_DIM, device=device),
+                "high": torch.ones(ACTION_DIM, device=device),
                 "safe": False,
             },
         )

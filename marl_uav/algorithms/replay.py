@@ -112,7 +112,8 @@ def assemble_windows(
         out.set(("next", WINDOW_MASK), every.clone())
         return out
     batch = frames.batch_size[0]
-    offset = torch.arange(-t, n_steps)
+    device = frames.device  # the buffer's: index helpers are made there, not on the CPU
+    offset = torch.arange(-t, n_steps, device=device)
     same_traj = frames.get(TRAJ_IDS) == cur.get(TRAJ_IDS).unsqueeze(-1)
     steps = frames.get(STEP_COUNT).squeeze(-1)
     consistent = steps == cur.get(STEP_COUNT).squeeze(-1).unsqueeze(-1) + offset
@@ -121,19 +122,20 @@ def assemble_windows(
     if n_steps > 1:
         ahead = valid[:, t:].long().cumprod(-1)  # this episode's frames from t on
         m = ahead.sum(-1)  # >= 1: the transition itself is always valid
-        rows = torch.arange(batch)
+        rows = torch.arange(batch, device=device)
         out.set("next", frames.get("next")[rows, t + m - 1])
-        discount = gamma ** torch.arange(n_steps, dtype=torch.float32) * ahead
+        discount = gamma ** torch.arange(n_steps, dtype=torch.float32, device=device) * ahead
         reward = frames.get(NEXT_REWARD)[:, t:]
         out.set(NEXT_REWARD, (reward * discount.view(batch, n_steps, 1, 1)).sum(1))
         out.set(STEPS_TO_NEXT, m.view(batch, 1, 1).expand_as(out.get(NEXT_REWARD)).float())
     else:
-        m = torch.ones(batch, dtype=torch.long)
+        m = torch.ones(batch, dtype=torch.long, device=device)
     obs = frames.get(OBSERVATION) * valid[..., None, None]  # (batch, L, agents, obs_dim)
     obs = obs.transpose(1, 2)  # (batch, agents, L, obs_dim)
     # The next window ends at t + m: the frames before it, then the last step's next obs.
     padded = torch.cat([obs, torch.zeros_like(obs[..., :1, :])], dim=-2)
-    index = (m.view(batch, 1, 1) + torch.arange(window)).unsqueeze(-1)  # (batch, 1, window, 1)
+    # (batch, 1, window, 1)
+    index = (m.view(batch, 1, 1) + torch.arange(window, device=device)).unsqueeze(-1)
     next_window = padded.gather(-2, index.expand(-1, obs.shape[1], -1, obs.shape[-1]))
     next_window[..., -1, :] = out.get(("next", *OBSERVATION))
     out.set(WINDOW, flatten_window(obs[..., :window, :]))
