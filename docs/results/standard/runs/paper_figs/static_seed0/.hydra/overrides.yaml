@@ -1,0 +1,5 @@
+- algorithm=static
+- seed=0
+- experiment=paper_figs
+- budget=standard
+- resume=True
