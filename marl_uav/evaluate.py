@@ -123,7 +123,7 @@ def checkpoint_scenario(
     return make_scenario(values)
 
 
-def build_policy_source(
+def algorithm_to_evaluate(
     cfg: DictConfig, options: EvaluateConfig, device: str, overrides: Sequence[str] = ()
 ) -> tuple[Any, ScenarioConfig, dict[str, Any]]:
     """The algorithm to evaluate, its scenario, and what to record about where it came from.
@@ -213,7 +213,7 @@ def run_evaluation(
     run_dir.mkdir(parents=True, exist_ok=True)
     options = _options(cfg)
     device = resolve_device(options.device)
-    algo, scenario, source = build_policy_source(cfg, options, device, overrides)
+    algo, scenario, source = algorithm_to_evaluate(cfg, options, device, overrides)
 
     log.info(
         "evaluating %s (%s) on scenario '%s': %d episodes, seed %d",

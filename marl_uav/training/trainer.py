@@ -115,7 +115,7 @@ def override_keys(overrides: list[str] | None) -> set[str]:
     return keys
 
 
-def _load_settings(
+def _config_and_checkpoint(
     cfg: DictConfig, run_dir: Path, overrides: list[str] | None, start_if_missing: bool
 ) -> tuple[DictConfig, dict[str, Any] | None]:
     """On resume, the run's saved config wins; of ``RESUME_OVERRIDES`` only the keys given
@@ -204,10 +204,10 @@ def train(
     run_dir.mkdir(parents=True, exist_ok=True)
     cfg = OmegaConf.create(cfg) if isinstance(cfg, dict) else cfg
     resuming = bool(cfg.get("resume"))  # the command line's, not the saved config's
-    cfg, checkpoint = _load_settings(cfg, run_dir, overrides, start_if_missing)
+    cfg, checkpoint = _config_and_checkpoint(cfg, run_dir, overrides, start_if_missing)
     settings = validate_config(cfg)
-    t_cfg = settings.trainer
-    if resuming and _finished(run_dir, checkpoint, t_cfg.total_frames):
+    trainer_cfg = settings.trainer
+    if resuming and _finished(run_dir, checkpoint, trainer_cfg.total_frames):
         # A finished sweep job: its files stay as they are.
         return json.loads((run_dir / EVALUATION).read_text())
     _start_run(cfg, settings, run_dir, checkpoint)
@@ -218,48 +218,50 @@ def train(
     algo = build_algorithm(settings, env)
     metrics_csv = MetricsCSV(run_dir / METRICS)
     if not algo.trainable:  # a heuristic: evaluation only, same outputs as a trained run
-        result = evaluate_policy(algo, settings, t_cfg.eval_episodes, t_cfg.eval_seed)
-        metrics_csv.append(_row(0, settings.scenario.n_uav, result, [], [], 0.0))
+        result = evaluate_policy(algo, settings, trainer_cfg.eval_episodes, trainer_cfg.eval_seed)
+        metrics_csv.append(_metrics_row(0, settings.scenario.n_uav, result, [], [], 0.0))
         return _finish(algo, settings, run_dir)
 
     # Counters and state, restored on resume.
-    run = RunState.fresh(t_cfg)
+    run = RunState.fresh(trainer_cfg)
     if checkpoint is not None:
         run = _restore(checkpoint, algo, env, settings, metrics_csv)
-    if run.frames >= t_cfg.total_frames:  # e.g. checkpoint= a finished run: evaluate it again
+    if run.frames >= trainer_cfg.total_frames:  # e.g. checkpoint= a finished run: evaluate it again
         return _finish(algo, settings, run_dir)
     # A resumed off-policy run starts with an empty replay buffer: refill it with the
     # current policy before any update (these frames are not counted in the budget).
-    refill = algo.refill_frames(t_cfg.init_random_frames) if checkpoint is not None else 0
+    refill = algo.refill_frames(trainer_cfg.init_random_frames) if checkpoint is not None else 0
 
     # Collector, logger, progress bar.
     collector = _make_collector(env, algo, settings, run.frames, refill)
     logger = _make_logger(settings, run_dir)
-    progress = _progress_bar(t_cfg.total_frames, run.frames) if t_cfg.progress else None
+    progress = _progress_bar(trainer_cfg.total_frames, run.frames) if trainer_cfg.progress else None
 
     # The loop: learn from each batch; evaluate and checkpoint on their cadence.
     clock = WallClock(run.wall_seconds)
-    pending, train_returns = [], []
+    update_metrics, train_returns = [], []
     for batch in collector:
         if refill > 0:
             algo.store(batch)
             refill -= batch.numel()
             continue
         run.frames += batch.numel()
-        pending.append(algo.update(batch))
+        update_metrics.append(algo.update(batch))
         train_returns += finished_episode_returns(batch)
-        out_of_time = t_cfg.max_wall_seconds is not None and (
-            clock.session() > t_cfg.max_wall_seconds
+        out_of_time = trainer_cfg.max_wall_seconds is not None and (
+            clock.session() > trainer_cfg.max_wall_seconds
         )
-        last = run.frames >= t_cfg.total_frames or out_of_time
+        last = run.frames >= trainer_cfg.total_frames or out_of_time
         if run.evaluation.due(run.frames, last):
-            run.last_eval = evaluate_policy(algo, settings, t_cfg.eval_episodes, t_cfg.eval_seed)
-            row = _row(
-                run.frames, settings.scenario.n_uav, run.last_eval, pending, train_returns,
+            run.last_eval = evaluate_policy(
+                algo, settings, trainer_cfg.eval_episodes, trainer_cfg.eval_seed
+            )
+            row = _metrics_row(
+                run.frames, settings.scenario.n_uav, run.last_eval, update_metrics, train_returns,
                 clock.total(),
             )  # fmt: skip
             _log_row(row, metrics_csv, logger, run.frames)
-            pending, train_returns = [], []
+            update_metrics, train_returns = [], []
             if progress is not None:
                 aoi, ret = run.last_eval["time_avg_aoi"], run.last_eval["return_mean"]
                 progress.set_postfix(aoi=f"{aoi:.2f}", ret=f"{ret:.1f}")
@@ -323,11 +325,13 @@ class RunState:
     wall_seconds: float
 
     @classmethod
-    def fresh(cls, t_cfg: TrainerConfig) -> RunState:
+    def fresh(cls, trainer_cfg: TrainerConfig) -> RunState:
         return cls(
             frames=0,
-            evaluation=Cadence(t_cfg.eval_every_frames, t_cfg.eval_every_frames),
-            checkpointing=Cadence(t_cfg.checkpoint_every_frames, t_cfg.checkpoint_every_frames),
+            evaluation=Cadence(trainer_cfg.eval_every_frames, trainer_cfg.eval_every_frames),
+            checkpointing=Cadence(
+                trainer_cfg.checkpoint_every_frames, trainer_cfg.checkpoint_every_frames
+            ),
             last_eval={},
             wall_seconds=0.0,
         )
@@ -359,7 +363,7 @@ def _restore(
     metrics_csv: MetricsCSV,
 ) -> RunState:
     """The algorithm, RNGs and counters of a checkpoint; ``metrics.csv`` cut back to it."""
-    t_cfg = settings.trainer
+    trainer_cfg = settings.trainer
     algo.load_state_dict(checkpoint["algorithm"])
     frames = checkpoint["frames"]
     set_rng_state(checkpoint["rng"])
@@ -367,8 +371,8 @@ def _restore(
     metrics_csv.truncate_after(frames, source=Path(checkpoint["run_dir"]) / METRICS)
     return RunState(
         frames=frames,
-        evaluation=Cadence(t_cfg.eval_every_frames, checkpoint["next_eval"]),
-        checkpointing=Cadence(t_cfg.checkpoint_every_frames, checkpoint["next_ckpt"]),
+        evaluation=Cadence(trainer_cfg.eval_every_frames, checkpoint["next_eval"]),
+        checkpointing=Cadence(trainer_cfg.checkpoint_every_frames, checkpoint["next_ckpt"]),
         last_eval=checkpoint.get("last_eval", {}),
         wall_seconds=checkpoint.get("wall_seconds", 0.0),
     )
@@ -397,14 +401,14 @@ def _make_collector(
     env: EnvBase, algo: Algorithm, settings: Settings, frames: int, refill: int
 ) -> Collector:
     """The rest of the budget (plus the refill), with the random warm-up of off-policy runs."""
-    t_cfg = settings.trainer
+    trainer_cfg = settings.trainer
     return Collector(
         env,
         algo.policy,
-        frames_per_batch=t_cfg.frames_per_batch,
-        total_frames=t_cfg.total_frames - frames + refill,
+        frames_per_batch=trainer_cfg.frames_per_batch,
+        total_frames=trainer_cfg.total_frames - frames + refill,
         # Random warm-up frames carry no log-probs: on-policy learners start from their policy.
-        init_random_frames=0 if algo.on_policy else max(0, t_cfg.init_random_frames - frames),
+        init_random_frames=0 if algo.on_policy else max(0, trainer_cfg.init_random_frames - frames),
         exploration_type=ExplorationType.RANDOM,
         device=settings.device,
         auto_register_policy_transforms=False,  # the env already has every transform it needs
@@ -436,11 +440,13 @@ def _log_row(row: dict[str, float], metrics_csv: MetricsCSV, logger: Logger, fra
 
 def _finish(algo: Algorithm, settings: Settings, run_dir: Path) -> dict[str, float]:
     """The final evaluation on held-out episodes into ``evaluation.json`` (and the GIF)."""
-    t_cfg = settings.trainer
-    result = evaluate_policy(algo, settings, t_cfg.final_eval_episodes, t_cfg.final_eval_seed)
-    result = {**result, "seed": t_cfg.final_eval_seed}
+    trainer_cfg = settings.trainer
+    result = evaluate_policy(
+        algo, settings, trainer_cfg.final_eval_episodes, trainer_cfg.final_eval_seed
+    )
+    result = {**result, "seed": trainer_cfg.final_eval_seed}
     (run_dir / EVALUATION).write_text(json.dumps(result, indent=2))
-    if t_cfg.gif:
+    if trainer_cfg.gif:
         _write_gif(algo, settings, run_dir)
     return result
 
@@ -455,7 +461,7 @@ def _write_gif(algo: Algorithm, settings: Settings, run_dir: Path) -> Path:
     )  # fmt: skip
 
 
-def _row(
+def _metrics_row(
     frames: int,
     n_uav: int,
     evaluation: dict[str, float],
