@@ -533,6 +533,13 @@ def test_a_resumed_off_policy_run_refills_its_buffer_before_updating(tmp_path, m
 def test_resume_in_a_sweep_starts_a_job_that_never_ran(tmp_path):
     result = train(compose_config([*TINY, "resume=true"]), tmp_path, start_if_missing=True)
     assert math.isfinite(result["time_avg_aoi"])
+    # killed after its first metrics row, before its first checkpoint: started again
+    other = tmp_path / "killed_early"
+    other.mkdir()
+    (other / "metrics.csv").write_text("frames,time_avg_aoi\n400.0,9.0\n")
+    train(compose_config([*TINY, "resume=true"]), other, start_if_missing=True)
+    assert [int(float(r["frames"])) for r in read_rows(other / "metrics.csv")] == [400, 800]
+    assert (other / "metrics.csv.before_restart").exists()
 
 
 def test_the_final_evaluation_is_on_held_out_episodes(tmp_path):

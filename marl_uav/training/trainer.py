@@ -210,7 +210,7 @@ def train(
     if resuming and _finished(run_dir, checkpoint, trainer_cfg.total_frames):
         # A finished sweep job: its files stay as they are.
         return json.loads((run_dir / EVALUATION).read_text())
-    _start_run(cfg, settings, run_dir, checkpoint)
+    _start_run(cfg, settings, run_dir, checkpoint, start_if_missing)
 
     # Env and algorithm.
     env = make_train_env(settings)
@@ -338,10 +338,17 @@ class RunState:
 
 
 def _start_run(
-    cfg: DictConfig, settings: Settings, run_dir: Path, checkpoint: dict[str, Any] | None
+    cfg: DictConfig,
+    settings: Settings,
+    run_dir: Path,
+    checkpoint: dict[str, Any] | None,
+    start_if_missing: bool = False,
 ) -> None:
     """Refuse a fresh run in an occupied directory; write the config and ``git.json``; set
     the threads, seeds and warnings of the process."""
+    if checkpoint is None and (run_dir / METRICS).exists() and start_if_missing:
+        # A sweep job killed before its first checkpoint: its rows cannot be continued.
+        (run_dir / METRICS).replace(run_dir / f"{METRICS}.before_restart")
     if checkpoint is None and (run_dir / METRICS).exists():
         raise FileExistsError(
             f"{run_dir} already holds a run ({METRICS}); pass resume=true to continue it, "
