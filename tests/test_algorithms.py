@@ -279,6 +279,32 @@ def test_ppo_advantage_is_gae_of_the_per_agent_rewards():
     torch.testing.assert_close(batch.get(ADVANTAGE) + value, expected, rtol=1e-4, atol=1e-3)
 
 
+def test_ppo_reward_scale_scales_the_value_targets_not_the_batch():
+    """GAE is linear in the rewards given the values: scaling them by c scales the TD
+    errors' reward part; the collector's batch (and so the logged returns) is unchanged."""
+    targets = {}
+    for scale in (1.0, 0.1):
+        settings = validate_config(
+            compose_config([*TINY, "algorithm=ppo", f"algorithm.reward_scale={scale}"])
+        )
+        torch.manual_seed(0)
+        algo = build_algorithm(settings, make_train_env(settings))
+        batch = collect_batch(settings, algo)
+        reward = batch.get(("next", "uav", "reward")).clone()
+        algo.nets.value.module.apply(  # values of 0: the targets are the discounted rewards
+            lambda m: torch.nn.init.zeros_(m.weight) if isinstance(m, torch.nn.Linear) else None
+        )
+        algo.nets.value.module.apply(
+            lambda m: torch.nn.init.zeros_(m.bias) if isinstance(m, torch.nn.Linear) else None
+        )
+        sample = next(algo.samples(batch))
+        targets[scale] = sample.get(VALUE_TARGET).abs().mean()
+        torch.testing.assert_close(batch.get(("next", "uav", "reward")), reward)
+    torch.testing.assert_close(targets[0.1], 0.1 * targets[1.0], rtol=1e-4, atol=1e-6)
+    with pytest.raises(ValueError, match="algorithm.reward_scale"):
+        validate_config(compose_config([*TINY, "algorithm=ppo", "algorithm.reward_scale=0"]))
+
+
 # --------------------------------------------------------------------------- MASAC
 def test_masac_critic_reads_the_state_and_the_buffer_stores_it():
     settings = validate_config(compose_config([*TINY, "algorithm=masac", *OFF_POLICY]))

@@ -31,3 +31,5 @@ normalize_advantage: true
 ppo_epochs: 10
 # env frames (each holds every UAV) per minibatch
 minibatch_size: 400
+# rewards are multiplied by this before GAE (value scale); metrics keep the env's
+reward_scale: 1.0

@@ -39,7 +39,15 @@ from marl_uav.algorithms.networks import ActorCritic, build_actor_critic
 from marl_uav.algorithms.registry import register_algorithm
 from marl_uav.checks import check_choice, check_positive
 from marl_uav.core.config import ScenarioConfig
-from marl_uav.envs.keys import ACTION, ADVANTAGE, LOG_PROB, SCALE, STATE_VALUE, VALUE_TARGET
+from marl_uav.envs.keys import (
+    ACTION,
+    ADVANTAGE,
+    LOG_PROB,
+    REWARD,
+    SCALE,
+    STATE_VALUE,
+    VALUE_TARGET,
+)
 
 
 @dataclass
@@ -62,6 +70,9 @@ class PPOConfig(AlgorithmConfig):
     ppo_epochs: int = 10
     # env frames (each holds every agent) per minibatch
     minibatch_size: int = 400
+    # rewards are multiplied by this before GAE (value scale, as the off-policy
+    # algorithms' reward_scale); metrics keep the env's
+    reward_scale: float = 1.0
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -78,6 +89,7 @@ class PPOConfig(AlgorithmConfig):
         check_choice("algorithm", "critic_loss", self.critic_loss, ("l2", "l1", "smooth_l1"))
         check_positive("algorithm", "ppo_epochs", self.ppo_epochs)
         check_positive("algorithm", "minibatch_size", self.minibatch_size)
+        check_positive("algorithm", "reward_scale", self.reward_scale)
 
 
 @register_algorithm("ppo", PPOConfig)
@@ -168,6 +180,10 @@ class PPO(Algorithm):
             self.skipped_frames += batch.numel()
             return
         batch = batch.to(self.device)
+        if cfg.reward_scale != 1.0:  # on a shallow copy: the caller's batch keeps its rewards
+            key = ("next", *REWARD)
+            batch = batch.clone(recurse=False)
+            batch.set(key, batch.get(key) * cfg.reward_scale)
         with torch.no_grad():
             self.gae(batch)  # in place: advantage, value_target, state_value
         frames = batch.reshape(-1).select(*self.loss.in_keys, ADVANTAGE, VALUE_TARGET, strict=False)
