@@ -22,7 +22,7 @@ from __future__ import annotations
 import json
 import logging
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -33,6 +33,7 @@ from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
+from marl_uav.algorithms.config import ModelConfig
 from marl_uav.core.config import ScenarioConfig, conf_dir, make_scenario
 from marl_uav.training.config import register_configs, resolve_device
 
@@ -96,8 +97,42 @@ def _scenario_overrides(overrides: Sequence[str]) -> set[str] | None:
     return keys
 
 
+def check_sizes(trained: Mapping[str, Any], wanted: Mapping[str, Any], model: ModelConfig) -> None:
+    """Refuses an ``n_sn`` / ``n_uav`` the checkpoint's networks cannot take.
+
+    Args:
+        trained: the run's scenario values.
+        wanted: the scenario values to evaluate on.
+        model: the run's model config (``ModelConfig.any_size``: the set encoder with a
+            decentralised critic and no agent one-hot takes any size).
+
+    Raises:
+        ValueError: a size changed that the networks depend on (the keys are named).
+    """
+    changed = [k for k in SIZE_KEYS if wanted[k] != trained[k]]
+    if not changed or model.any_size:
+        return
+    detail = ", ".join(f"scenario.{k}={wanted[k]} (trained with {trained[k]})" for k in changed)
+    if model.obs_encoder == "set":
+        sized = "model.centralised_critic=true" if model.centralised_critic else "model.agent_id"
+        why = f"its set encoder takes any size, but {sized} is sized by n_uav and n_sn"
+    else:
+        obs_dim = 2 * trained["n_uav"] + 3 * trained["n_sn"]
+        why = (
+            f"its networks (model.obs_encoder=flat) read flat observations of "
+            f"2 n_uav + 3 n_sn = {obs_dim} values (model.obs_encoder=set takes any size)"
+        )
+    raise ValueError(
+        f"{detail}: the checkpoint cannot change {' and '.join(changed)}: {why}; leave the "
+        "override out to evaluate at the run's own sizes"
+    )
+
+
 def checkpoint_scenario(
-    saved: dict[str, Any], requested: dict[str, Any], overrides: Sequence[str]
+    saved: dict[str, Any],
+    requested: dict[str, Any],
+    overrides: Sequence[str],
+    model: ModelConfig | None = None,
 ) -> ScenarioConfig:
     """The run's scenario with the command line's scenario keys applied on top.
 
@@ -105,21 +140,17 @@ def checkpoint_scenario(
         saved: the checkpoint's ``config["scenario"]``.
         requested: the composed ``scenario`` of the evaluate app.
         overrides: the command line's overrides (``scenario=small``, ``scenario.n_sn=30``).
+        model: the run's model config (``None``: flat, sized networks).
 
     Raises:
-        ValueError: the overrides change ``n_sn`` or ``n_uav`` (the key is named).
+        ValueError: the overrides change ``n_sn`` or ``n_uav`` and the networks cannot take
+            it (``check_sizes``; the key is named).
     """
     keys = _scenario_overrides(overrides)
     values = dict(saved)
     for key in requested if keys is None else keys:
         values[key] = requested[key]
-    changed = [k for k in SIZE_KEYS if values[k] != saved[k]]
-    if changed:
-        detail = ", ".join(f"scenario.{k}={values[k]} (trained with {saved[k]})" for k in changed)
-        raise ValueError(
-            f"{detail}: the checkpoint's network sizes depend on n_sn and n_uav, so they "
-            "cannot change; leave scenario out to evaluate on the run's own scenario"
-        )
+    check_sizes(saved, values, model or ModelConfig())
     return make_scenario(values)
 
 
@@ -157,6 +188,7 @@ def algorithm_to_evaluate(
             OmegaConf.to_container(saved.scenario, resolve=True),
             OmegaConf.to_container(cfg.scenario, resolve=True),
             overrides,
+            ModelConfig(**OmegaConf.to_container(saved.model, resolve=True)),
         )
         algo, settings = load_algorithm(path, device, scenario=scenario)
         source = {"checkpoint": str(path), "frames": algo.frames}

@@ -1,9 +1,10 @@
 # @package _global_
 # PPO's tuning at the comparison's budget (docs/tuning.md "PPO"): the same frames, episodes
-# and evaluation as paper_figs, 2 seeds per setting. Stage 1 is the grid below (discount,
-# learning rate, value scale); stage 2 varies epochs, minibatch and entropy around the
-# stage-1 winner on the command line (it wins over the grid). Settings are picked on the
-# periodic evaluation (seed 12345), never on the held-out episodes of evaluation.json.
+# and evaluation as paper_figs, seed 0 (a run is ~6 core-minutes; the best settings then
+# get seed 1 too). Stage 1 is the grid below (discount, learning rate, value scale);
+# stage 2 varies epochs, minibatch and entropy around the stage-1 winner on the command
+# line (it wins over the grid). Settings are picked on the periodic evaluation (seed
+# 12345), never on the held-out episodes of evaluation.json.
 #   python -m marl_uav.train -m experiment=ppo_tuning budget=standard \
 #       hydra.sweep.dir=multirun/ppo_tuning/stage1
 #   python -m marl_uav.train -m experiment=ppo_tuning budget=standard \
@@ -21,7 +22,7 @@ hydra:
       algorithm.gamma: 0.95,0.99
       algorithm.lr: 3e-4,1e-3
       algorithm.reward_scale: 1.0,0.1
-      seed: 0,1
+      seed: 0
   sweep:
     dir: multirun/ppo_tuning/${now:%Y-%m-%d_%H-%M-%S}
     # every tuned value names the run's folder

@@ -32,3 +32,10 @@ agent_id: false
 # torch.compile the shared TLA encoder and its target (fewer kernels; the first updates
 # and each new batch shape pay the compilation, about a minute in all)
 compile: false
+# how one observation is read: flat (the vector, sized by n_sn and n_uav) or set (own
+# state + set of UAVs + set of SNs: any layout, any n_sn; docs/generalisation.md)
+obs_encoder: flat
+# set encoder: size of every per-element embedding
+set_embed_dim: 32
+# set encoder: attention (own state as the query) or deepsets (mean + max) pooling
+set_pooling: attention

@@ -15,6 +15,8 @@ from marl_uav.checks import check_choice, check_positive
 from marl_uav.models.encoders import ACTIVATIONS
 
 ENCODERS = ("tla", "mlp")
+OBS_ENCODERS = ("flat", "set")
+SET_POOLINGS = ("attention", "deepsets")
 
 
 @dataclass
@@ -38,6 +40,20 @@ class ModelConfig:
     centralised_critic: bool = False
     agent_id: bool = False
     compile: bool = False
+    # How one observation is read: flat (today's vector, sized by n_sn and n_uav) or set
+    # (marl_uav.models.set_encoder: own state + set of UAVs + set of SNs, order- and
+    # count-independent, so a checkpoint runs on other layouts and sizes)
+    obs_encoder: str = "flat"
+    # set encoder: size of every per-element embedding
+    set_embed_dim: int = 32
+    # set encoder: attention pooling with the own state as the query, or deepsets (mean+max)
+    set_pooling: str = "attention"
+
+    @property
+    def any_size(self) -> bool:
+        """Do the networks take any ``n_sn`` and ``n_uav``? Only with the set encoder, a
+        decentralised critic and no agent one-hot (the state and the one-hot are sized)."""
+        return self.obs_encoder == "set" and not self.centralised_critic and not self.agent_id
 
     @property
     def uses_shared_encoder(self) -> bool:
@@ -47,6 +63,9 @@ class ModelConfig:
 
     def __post_init__(self) -> None:
         check_choice("model", "encoder", self.encoder, ENCODERS)
+        check_choice("model", "obs_encoder", self.obs_encoder, OBS_ENCODERS)
+        check_choice("model", "set_pooling", self.set_pooling, SET_POOLINGS)
+        check_positive("model", "set_embed_dim", self.set_embed_dim)
         if self.compile and not self.uses_shared_encoder:
             raise ValueError(
                 "model.compile=true compiles the shared TLA encoder: it needs model.encoder=tla, "

@@ -41,6 +41,8 @@ from marl_uav.models import (
     Identity,
     MLPEncoder,
     QNet,
+    SetEncoder,
+    SetTLAEncoder,
     TLAEncoder,
     ValueNet,
     WindowEncoder,
@@ -66,10 +68,37 @@ def observation_keys(model: ModelConfig) -> list[NestedKey]:
 
 
 def make_encoder(model: ModelConfig, scenario: ScenarioConfig) -> nn.Module:
-    """A fresh encoder of one agent's observation (``MLPEncoder`` or windowed ``TLAEncoder``),
-    followed by the agent's one-hot index with ``model.agent_id``."""
-    if model.encoder == "mlp":
-        encoder: nn.Module = MLPEncoder(scenario.obs_dim, model.mlp_hidden, model.activation)
+    """A fresh encoder of one agent's observation, followed by the agent's one-hot index with
+    ``model.agent_id``.
+
+    ``model.encoder`` picks the current observation (mlp) or a window (tla);
+    ``model.obs_encoder`` how one observation is read: ``MLPEncoder`` / ``TLAEncoder`` on the
+    flat vector, or ``SetEncoder`` / ``SetTLAEncoder`` on its sets (output
+    ``mlp_hidden[-1]`` / ``hidden_size`` wide, like the flat ones).
+    """
+    if model.obs_encoder == "set":
+        options = {
+            "embed_dim": model.set_embed_dim,
+            "pooling": model.set_pooling,
+            "activation": model.activation,
+        }
+        if model.encoder == "mlp":
+            encoder: nn.Module = SetEncoder.from_scenario(
+                scenario, out_dim=model.mlp_hidden[-1], **options
+            )
+        else:
+            encoder = WindowEncoder(
+                SetTLAEncoder.from_scenario(
+                    scenario,
+                    hidden_size=model.hidden_size,
+                    window=model.window,
+                    layer_norm=model.layer_norm,
+                    attention=model.attention,
+                    **options,
+                )  # fmt: skip
+            )
+    elif model.encoder == "mlp":
+        encoder = MLPEncoder(scenario.obs_dim, model.mlp_hidden, model.activation)
     else:
         tla = TLAEncoder(
             scenario.obs_dim, model.hidden_size, model.window, model.layer_norm,

@@ -44,8 +44,10 @@ import torch
 import yaml
 from torch import Tensor
 
+from marl_uav.algorithms.config import ModelConfig
 from marl_uav.core.config import ScenarioConfig, make_scenario
 from marl_uav.core.simulator import Simulator
+from marl_uav.evaluate import SIZE_KEYS, check_sizes
 from marl_uav.evaluation import PolicyLike, evaluate
 
 # Layout seeds no training config uses (tests/test_generalisation.py checks conf/).
@@ -61,11 +63,6 @@ COLUMNS = {
     "coverage": "coverage",
     "return_mean": "return",
 }
-# Encoders that read the flat observation (2 N_UAV + 3 N_SN values): their input size is
-# fixed at training, so n_sn and n_uav cannot change. An encoder of sets is not listed here;
-# whether its checkpoint loads at the new sizes decides (see ``load_checkpoint_factory``).
-FLAT_ENCODERS = ("mlp", "tla")
-SIZE_KEYS = ("n_sn", "n_uav")
 # The bench chooses these per layout.
 LAYOUT_KEYS = ("layout_seed", "resample_sns")
 
@@ -218,21 +215,6 @@ def parse_overrides(overrides: Sequence[str]) -> dict[str, Any]:
     return values
 
 
-def _check_sizes(trained: ScenarioConfig, wanted: ScenarioConfig, encoder: str) -> None:
-    changed = [k for k in SIZE_KEYS if getattr(wanted, k) != getattr(trained, k)]
-    if changed and encoder in FLAT_ENCODERS:
-        detail = ", ".join(
-            f"scenario.{k}={getattr(wanted, k)} (trained with {getattr(trained, k)})"
-            for k in changed
-        )
-        raise ValueError(
-            f"{detail}: this checkpoint's networks (model.encoder={encoder}) read flat "
-            f"observations of 2 n_uav + 3 n_sn = {trained.obs_dim} values, so "
-            f"{' and '.join(f'scenario.{k}' for k in changed)} cannot change; leave the "
-            "override out (an encoder of sets would take any n_sn)"
-        )
-
-
 def load_checkpoint_factory(
     checkpoint: str | Path,
     overrides: Mapping[str, Any] | None = None,
@@ -267,7 +249,11 @@ def load_checkpoint_factory(
     saved = OmegaConf.create(state["config"])
     trained = make_scenario(OmegaConf.to_container(saved.scenario, resolve=True))
     scenario = make_scenario(trained, **dict(overrides or {}))
-    _check_sizes(trained, scenario, str(saved.model.encoder))
+    check_sizes(
+        dataclasses.asdict(trained),
+        dataclasses.asdict(scenario),
+        ModelConfig(**OmegaConf.to_container(saved.model, resolve=True)),
+    )
     info = {
         "algorithm": str(saved.algorithm.name),
         "frames": int(state["frames"]),

@@ -21,6 +21,7 @@ from marl_uav.models.networks import (
     QNet,
     ValueNet,
 )
+from marl_uav.models.set_encoder import SetEncoder, SetTLAEncoder
 
 __all__ = [
     "LNGRU",
@@ -32,6 +33,8 @@ __all__ = [
     "LNGRUCell",
     "MLPEncoder",
     "QNet",
+    "SetEncoder",
+    "SetTLAEncoder",
     "TLAEncoder",
     "TemporalAttention",
     "ValueNet",
