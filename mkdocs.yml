@@ -21,6 +21,7 @@ nav:
       - Training and evaluation: guide.md
       - Scenarios and the environment: scenarios.md
       - Adding an algorithm: adding_an_algorithm.md
+      - Policies for any sensor field: generalisation.md
   - Model:
       - System model: MODEL.md
       - Modelling decisions: decisions.md

@@ -20,7 +20,7 @@ def test_flop_count_sums_the_registry_formulas():
 def test_bench_writes_the_update_cost_and_its_fraction_of_the_matmul_rate(tmp_path):
     out = tmp_path / "bench.json"
     args = ["--scenario", "small", "--batch-size", "16", "--num-envs", "4", "--seconds", "0.4"]
-    main([*args, "--threads", "1", "--algorithms", "sac,sac_tla", "--modes", "eager",
+    main([*args, "--threads", "1", "--algorithms", "sac,sac_tla,sac_tla_set", "--modes", "eager",
           "--json", str(out)])  # fmt: skip
     result = json.loads(out.read_text())
     assert result["matmul_gflops"] > 0 and result["threads"] == 1 and result["batch"] == 16
@@ -30,3 +30,5 @@ def test_bench_writes_the_update_cost_and_its_fraction_of_the_matmul_rate(tmp_pa
         achieved = row["gflops"] / (row["update_ms"] / 1e3)
         assert row["peak_fraction"] == pytest.approx(achieved / result["matmul_gflops"])
     assert tla["gflops"] > sac["gflops"]  # the recurrent encoder over the window adds work
+    # The set front end embeds every SN of every window step: more work than the flat MLP.
+    assert result["eager"]["sac_tla_set"]["gflops"] > tla["gflops"]

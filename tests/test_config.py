@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import pytest
 
 from marl_uav.core import ScenarioConfig, make_scenario, scenario_presets
@@ -18,6 +20,10 @@ def test_presets():
     large = make_scenario("large")
     assert (large.n_sn, large.n_uav, large.area_size) == (200, 8, 800.0)
     assert make_scenario("sparse").comm_radius == 70.0
+    resample = make_scenario("paper_resample")  # the paper scenario, a new layout per episode
+    assert resample.resample_sns and dataclasses.replace(
+        resample, resample_sns=False, name="paper"
+    ) == make_scenario("paper")
 
 
 def test_default_energy_weight_is_one_over_hover_energy():

@@ -3,7 +3,8 @@ machine's matmul rate it runs, in one run.
 
     python -m marl_uav.bench.train [--batch-size 64] [--threads 1] [--json PATH]
 
-For SAC-TLA, SAC, TQC and TD3 (eager and with ``algorithm.compile=true``): the FLOPs of
+For SAC-TLA, SAC, TQC and TD3 (eager and with ``algorithm.compile=true``; ``--algorithms``
+also takes ``sac_tla_set``, SAC-TLA with ``model.obs_encoder=set``): the FLOPs of
 one gradient step (counted with ``torch.utils.flop_counter``'s registry), its time, the
 achieved GFLOP/s and their fraction of this machine's dense float32 matmul rate (measured
 in the same run with the same threads), collection frames/s, and end-to-end training
@@ -33,6 +34,8 @@ from marl_uav.training.config import compose_config, validate_config
 from marl_uav.training.trainer import build_algorithm, make_train_env
 
 ALGORITHMS = ("sac", "sac_tla", "tqc", "td3")  # SAC first: the others are x SAC
+# Rows that are an algorithm plus model settings (--algorithms sac,sac_tla,sac_tla_set).
+VARIANTS = {"sac_tla_set": ["algorithm=sac_tla", "model.obs_encoder=set"]}
 
 
 class FlopCount(TorchDispatchMode):
@@ -157,7 +160,8 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         out = results["eager"] if mode == "eager" else results
         for name in args.algorithms.split(","):
             compiled = f"algorithm.compile={mode == 'compiled'}"
-            r = out[name] = measure([f"algorithm={name}", compiled, *common], args.seconds)
+            chosen = VARIANTS.get(name, [f"algorithm={name}"])
+            r = out[name] = measure([*chosen, compiled, *common], args.seconds)
             r["peak_fraction"] = r["achieved_gflops_per_s"] / peak
             rows.append(r)
             ratio = r["update_ms"] / out["sac"]["update_ms"] if "sac" in out else float("nan")
