@@ -1,0 +1,11 @@
+#!/usr/bin/env bash
+# Every long run of the development machine, in order, each resumable: the standard
+# comparison (paper_figs, ablations), then the field-independence runs. Run it again after
+# a stop; finished jobs are skipped.
+#   nohup bash docs/results/run_queue.sh > /work/sweeps/run_queue.log 2>&1 &
+#   bash docs/results/run_queue.sh snapshot   # before a stop: commit what it copies
+set -euo pipefail
+HERE="$(cd "$(dirname "$0")" && pwd)"
+mkdir -p "${SWEEPS:-/work/sweeps}"
+bash "$HERE/standard/run_standard.sh" "$@"
+bash "$HERE/layouts/run_layouts.sh" "$@"
