@@ -65,6 +65,8 @@ COLUMNS = {
 }
 # The bench chooses these per layout.
 LAYOUT_KEYS = ("layout_seed", "resample_sns")
+# The two kinds of layout every method is scored on, as the JSON names them.
+LAYOUT_GROUPS = ("training_layout", "unseen_layouts")
 
 PolicyFactory = Callable[[ScenarioConfig], PolicyLike]
 
@@ -473,7 +475,7 @@ def main(argv: Sequence[str] | None = None) -> dict[str, dict[str, Any]]:
     bad = [
         f"{name}.{part}.{key}"
         for name, result in results.items()
-        for part in ("training_layout", "unseen_layouts")
+        for part in LAYOUT_GROUPS
         for key, value in result[part].items()
         if not math.isfinite(value)
     ]
