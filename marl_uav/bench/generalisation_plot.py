@@ -97,9 +97,8 @@ def plot_generalisation(results: Mapping[str, Sequence[Mapping]]) -> Figure:
 
 def format_table(results: Mapping[str, Sequence[Mapping]]) -> str:
     """Markdown: per label, seeds and mean (+- std over seeds) of each metric and layout."""
-    head = [
-        f"{METRICS[m].split(' (')[0]}, {GROUP_NAMES[g]}" for m in METRICS for g in LAYOUT_GROUPS
-    ]
+    short = {"time_avg_aoi": "AoI", "energy_kj": "energy kJ"}
+    head = [f"{short[m]}, {GROUP_NAMES[g]}" for m in METRICS for g in LAYOUT_GROUPS]
     lines = ["| method | seeds | " + " | ".join(head) + " |", "|---|---:|" + "---:|" * len(head)]
     for name, runs in results.items():
         cells = []
