@@ -6,6 +6,7 @@ Walks ``PATH`` (a Hydra multirun folder, a tree of them, or one run directory) w
 | file | what |
 |---|---|
 | ``summary.csv`` | one row per method: final evaluation metrics, mean over seeds, std, 95 % CI |
+| ``claims.md`` | each of the paper's claims with its verdict (``marl_uav.claims``) |
 | ``episode_reward.png`` | the learners' evaluation return against frames (mean, 95 % CI band) |
 | ``aoi_curves.png`` | the learners' time-averaged AoI against frames, heuristics as dashed lines |
 | ``wall_time.png`` | AoI and episode reward against training wall time |
@@ -36,6 +37,7 @@ import pandas as pd
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
+from marl_uav.claims import check_claims, claims_markdown
 from marl_uav.runs import (
     ABLATIONS,
     LEARNERS,
@@ -310,8 +312,9 @@ def make_figures(
     groups = group_runs(runs)
     summary = summarize_runs(runs, notes)
     out.mkdir(parents=True, exist_ok=True)
-    files = {"summary": out / "summary.csv"}
+    files = {"summary": out / "summary.csv", "claims": out / "claims.md"}
     summary.to_csv(files["summary"], index=False)
+    files["claims"].write_text(claims_markdown(check_claims(summary), summary))
 
     # the learners, plus any other trained method that is neither an ablation nor single-BF
     extra = [m for m in groups if m not in METHODS and m not in ABLATIONS and SINGLE_BF not in m]
@@ -582,6 +585,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             "frames",
         ]
         print(report.summary[columns].to_string(index=False, float_format="%.3f"))
+        print("\n" + report.files["claims"].read_text())
     for name, path in report.files.items():
         print(f"{name}: {path}")
     return 0

@@ -257,6 +257,7 @@ def test_pngs_exist_and_are_not_blank(sweep, tmp_path):
     report = plots.make_figures(sweep, tmp_path / "out", dpi=60)
     assert set(report.files) == {
         "summary",
+        "claims",
         "episode_reward",
         "aoi_curves",
         "aoi_energy",
@@ -264,8 +265,10 @@ def test_pngs_exist_and_are_not_blank(sweep, tmp_path):
         "beamforming",
         "wall_time",
     }
+    # The claims table comes from the same summary (its verdicts: tests/test_claims.py).
+    assert "| SAC-TLA has the lowest AoI of the learners |" in report.files["claims"].read_text()
     for name, path in report.files.items():
-        if name == "summary":
+        if name in ("summary", "claims"):
             continue
         assert path.stat().st_size > 5_000, name
         image = imread(path)
@@ -276,7 +279,7 @@ def test_pngs_exist_and_are_not_blank(sweep, tmp_path):
 def test_only_heuristics_is_not_an_error(tmp_path):
     write_run(tmp_path / "s", "static", 0, [(0, 8.0, -90.0)])
     report = plots.make_figures(tmp_path / "s", tmp_path / "out")
-    assert set(report.files) == {"summary", "aoi_energy"}
+    assert set(report.files) == {"summary", "claims", "aoi_energy"}
     assert any("episode_reward" in n for n in report.notes)
 
 

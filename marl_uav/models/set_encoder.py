@@ -492,8 +492,13 @@ class SetTLAEncoder(nn.Module):
         layer_norm: layer-normalised GRU (``False``: plain GRU).
         attention: attention over the window's hidden states (``False``: the last one).
         set_dim: output size of the per-step set encoder (the GRU input); ``None``: ``H``.
-        embed_dim, embed_hidden, pooling, keys, num_heads, activation, chunk_size: as
-            ``SetEncoder``'s (``chunk_size`` counts window steps: observations).
+        embed_dim: as ``SetEncoder``'s.
+        embed_hidden: as ``SetEncoder``'s.
+        pooling: as ``SetEncoder``'s.
+        keys: as ``SetEncoder``'s.
+        num_heads: as ``SetEncoder``'s.
+        activation: as ``SetEncoder``'s.
+        chunk_size: as ``SetEncoder``'s (it counts window steps: observations).
         n_sn: SNs of the scenario the encoder is built for (sets ``obs_dim``).
     """
 
