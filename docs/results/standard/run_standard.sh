@@ -44,6 +44,13 @@ for sweep in paper_figs ablations; do  # a fresh machine: the snapshot's runs co
     mkdir -p "$SWEEPS" && cp -r "$SNAPSHOT/$sweep" "$SWEEPS/$sweep"
   fi
 done
+# A job killed after its first metrics row but before its first checkpoint: the code at
+# $COMMIT refuses its occupied directory on resume (fixed on main in f884621), so its rows
+# go aside and it starts again, as main's trainer does.
+for run in "$SWEEPS"/{paper_figs,ablations}/*/; do
+  [[ -f "$run/metrics.csv" && ! -f "$run/checkpoints/last.pt" && ! -f "$run/evaluation.json" ]] \
+    && mv "$run/metrics.csv" "$run/metrics.csv.before_restart"
+done
 cd "$TREE"
 export PYTHONPATH="$TREE" OMP_NUM_THREADS=1 PYTHONWARNINGS=ignore
 "$PY" -m marl_uav.train -m experiment=paper_figs budget=standard \
