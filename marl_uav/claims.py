@@ -90,7 +90,9 @@ def _describe(rows: pd.DataFrame, methods: Sequence[str], metric: str) -> str:
             parts.append(f"{method}: no runs")
             continue
         mean, low, high = _interval(rows, method, metric)
-        if math.isclose(low, high):
+        if math.isnan(low) or math.isnan(high):  # one seed: no interval
+            parts.append(f"{method} {mean:.2f} (1 seed)")
+        elif math.isclose(low, high):
             parts.append(f"{method} {mean:.2f}")
         else:
             parts.append(f"{method} {mean:.2f} [{low:.2f}, {high:.2f}]")

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import pandas as pd
 import pytest
 
@@ -79,6 +81,14 @@ def test_check_claims_reads_every_claim_from_the_table():
     table = claims_markdown(list(claims.values()), _summary(rows))
     assert "| TD3 has the highest AoI of the learners | holds |" in table
     assert "Seeds per learner: sac_tla 3, sac_critic_ln 3, td3 3." in table
+
+
+def test_one_seed_has_no_interval_and_decides_on_the_means():
+    rows = {"sac_tla": _aoi(3.0), "sac_critic_ln": {"time_avg_aoi": (4.0, math.nan, math.nan)}}
+    claims = {c.name: c for c in check_claims(_summary(rows))}
+    control = claims["SAC-TLA's lead is its temporal encoder, not the Q heads' layer norm"]
+    assert control.verdict == "holds on the means"
+    assert control.evidence == "AoI: sac_tla 3.00 [2.90, 3.10], sac_critic_ln 4.00 (1 seed)"
 
 
 def test_without_the_learners_nothing_is_claimed():
