@@ -9,8 +9,8 @@ defaults:
 
 # registered name (marl_uav.algorithms)
 name: ppo
-# discount factor
-gamma: 0.99
+# discount factor (tuned: 0.95, as the off-policy algorithms'; docs/tuning.md "PPO")
+gamma: 0.95
 # Adam learning rate of the policy and the value
 lr: 3.0e-4
 # gradient clipping (null: none)
@@ -27,9 +27,9 @@ critic_coef: 0.5
 critic_loss: smooth_l1
 # standardise the advantage per minibatch (each agent separately)
 normalize_advantage: true
-# passes over each collected batch (trainer.frames_per_batch frames)
-ppo_epochs: 10
+# passes over each collected batch (trainer.frames_per_batch frames; tuned: 20)
+ppo_epochs: 20
 # env frames (each holds every UAV) per minibatch
 minibatch_size: 400
-# rewards are multiplied by this before GAE (value scale); metrics keep the env's
-reward_scale: 1.0
+# rewards are multiplied by this before GAE (value scale; tuned: 0.1); metrics keep the env's
+reward_scale: 0.1

@@ -52,8 +52,10 @@ from marl_uav.envs.keys import (
 
 @dataclass
 class PPOConfig(AlgorithmConfig):
-    """PPO hyperparameters."""
+    """PPO hyperparameters (the defaults are the tuned ones, docs/tuning.md "PPO")."""
 
+    # discount factor (the off-policy algorithms' 0.95; 0.99 learned far slower here)
+    gamma: float = 0.95
     # GAE's lambda
     gae_lambda: float = 0.95
     # PPO's ratio clipping epsilon
@@ -67,12 +69,12 @@ class PPOConfig(AlgorithmConfig):
     # standardise the advantage per minibatch (each agent separately)
     normalize_advantage: bool = True
     # passes over each collected batch
-    ppo_epochs: int = 10
+    ppo_epochs: int = 20
     # env frames (each holds every agent) per minibatch
     minibatch_size: int = 400
     # rewards are multiplied by this before GAE (value scale, as the off-policy
     # algorithms' reward_scale); metrics keep the env's
-    reward_scale: float = 1.0
+    reward_scale: float = 0.1
 
     def __post_init__(self) -> None:
         super().__post_init__()
