@@ -8,5 +8,5 @@
 set -euo pipefail
 RUN="$(dirname "$0")/../run_pinned.sh"
 if [[ "${1:-}" == "snapshot" ]]; then exec bash "$RUN" ppo snapshot; fi
-exec bash "$RUN" ppo "${COMMIT:?set COMMIT to the tuned-defaults commit}" \
+exec bash "$RUN" ppo "${COMMIT:-86c3a96}" \
   experiment=paper_figs budget=standard algorithm=ppo hydra/launcher="${LAUNCHER:-joblib_2}"
