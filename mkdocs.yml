@@ -27,6 +27,7 @@ nav:
       - Modelling decisions: decisions.md
   - Evidence:
       - Results: results.md
+      - "The paper's claims, checked": results/standard/claims.md
       - Learning check and tuning journal: tuning.md
       - Benchmarks: benchmarks.md
   - API reference: api.md

@@ -167,6 +167,8 @@ def claims_markdown(claims: Sequence[Claim], summary: pd.DataFrame) -> str:
     rows = summary.set_index("algorithm")
     seeds = ", ".join(f"{m} {int(rows.loc[m, 'seeds'])}" for m in LEARNERS if m in rows.index)
     lines = [
+        "# The paper's claims, checked",
+        "",
         "| claim (arXiv 2502.09038) | verdict | evidence: mean [95 % CI over seeds] |",
         "|---|---|---|",
         *(f"| {c.name} | {c.verdict} | {c.evidence} |" for c in claims),

@@ -60,6 +60,7 @@ log = logging.getLogger(__name__)
 
 LABELS = {
     "sac_tla": "SAC-TLA",
+    "sac_critic_ln": "SAC + critic LN",
     "sac": "SAC",
     "td3": "TD3",
     "tqc": "TQC",
@@ -85,6 +86,7 @@ AXIS_LABELS = {
 
 _COLORS = {
     "sac_tla": "tab:red",
+    "sac_critic_ln": "teal",
     "sac": "tab:blue",
     "td3": "tab:green",
     "tqc": "tab:purple",
