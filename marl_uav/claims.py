@@ -106,59 +106,41 @@ def check_claims(summary: pd.DataFrame) -> list[Claim]:
     others = [m for m in learners if m != "sac_tla"]
     not_td3 = [m for m in learners if m != "td3"]
 
-    def claim(name: str, comparisons: list[Comparison], shown: list[str], metric: str) -> Claim:
-        return Claim(name, verdict(rows, comparisons), _describe(rows, shown, metric))
+    def claim(name: str, a: str, bs: list[str], metric: str, lower: bool = True) -> Claim:
+        """``a`` below (``lower``) or above each of ``bs`` in ``metric``."""
+        comparisons = [Comparison(a, b, metric, lower) for b in bs]
+        return Claim(name, verdict(rows, comparisons), _describe(rows, [a, *bs], metric))
 
     claims = [
-        claim(
-            "SAC-TLA has the lowest AoI of the learners",
-            [Comparison("sac_tla", m, "time_avg_aoi") for m in others],
-            ["sac_tla", *others],
-            "time_avg_aoi",
-        ),
+        claim("SAC-TLA has the lowest AoI of the learners", "sac_tla", others, "time_avg_aoi"),
         claim(
             "SAC-TLA has the best episode reward of the learners",
-            [Comparison("sac_tla", m, "return_mean", lower=False) for m in others],
-            ["sac_tla", *others],
+            "sac_tla",
+            others,
             "return_mean",
-        ),
+            lower=False,
+        ),  # fmt: skip
         claim(
             "SAC-TLA's lead is its temporal encoder, not the Q heads' layer norm",
-            [Comparison("sac_tla", "sac_critic_ln", "time_avg_aoi")],
-            ["sac_tla", "sac_critic_ln"],
+            "sac_tla",
+            ["sac_critic_ln"],
             "time_avg_aoi",
-        ),
-        claim(
-            "TD3 uses the least energy of the learners",
-            [Comparison("td3", m, "energy_kj") for m in not_td3],
-            ["td3", *not_td3],
-            "energy_kj",
-        ),
+        ),  # fmt: skip
+        claim("TD3 uses the least energy of the learners", "td3", not_td3, "energy_kj"),
         claim(
             "TD3 has the highest AoI of the learners",
-            [Comparison("td3", m, "time_avg_aoi", lower=False) for m in not_td3],
-            ["td3", *not_td3],
+            "td3",
+            not_td3,
             "time_avg_aoi",
-        ),
+            lower=False,
+        ),  # fmt: skip
     ]
     for ablated in ABLATED:
-        claims.append(
-            claim(
-                f"removing {ablated.removeprefix('sac_tla_no_').replace('_', ' ')} costs AoI",
-                [Comparison("sac_tla", ablated, "time_avg_aoi")],
-                ["sac_tla", ablated],
-                "time_avg_aoi",
-            )
-        )
+        name = f"removing {ablated.removeprefix('sac_tla_no_').replace('_', ' ')} costs AoI"
+        claims.append(claim(name, "sac_tla", [ablated], "time_avg_aoi"))
     for base in BEAMFORMING_BASES:
-        claims.append(
-            claim(
-                f"coherent beamforming beats single-UAV transmission ({base})",
-                [Comparison(base, base + SINGLE_BF, "time_avg_aoi")],
-                [base, base + SINGLE_BF],
-                "time_avg_aoi",
-            )
-        )
+        name = f"coherent beamforming beats single-UAV transmission ({base})"
+        claims.append(claim(name, base, [base + SINGLE_BF], "time_avg_aoi"))
     return claims
 
 
