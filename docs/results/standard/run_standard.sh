@@ -4,6 +4,8 @@
 # tree so that later commits do not change the code a started sweep uses.
 #   bash docs/results/standard/run_standard.sh            # start or resume, in the foreground
 #   nohup bash docs/results/standard/run_standard.sh > /work/sweeps/run_standard.log 2>&1 &
+#   bash docs/results/standard/run_standard.sh ablations  # one sweep (paper_figs|ablations)
+#   SEEDS=0,1 bash docs/results/standard/run_standard.sh ablations   # some of its seeds
 # Snapshot into the repository (every run folder without its logs, with its last
 # checkpoint: unfinished runs resume from it elsewhere, finished ones feed the
 # generalisation bench):
@@ -53,8 +55,13 @@ for run in "$SWEEPS"/{paper_figs,ablations}/*/; do
 done
 cd "$TREE"
 export PYTHONPATH="$TREE" OMP_NUM_THREADS=1 PYTHONWARNINGS=ignore
-"$PY" -m marl_uav.train -m experiment=paper_figs budget=standard \
-  'algorithm=greedy,static,random,sac_tla,sac_critic_ln,sac,tqc,td3' \
-  hydra.sweep.dir="$SWEEPS/paper_figs" resume=true
-"$PY" -m marl_uav.train -m experiment=ablations budget=standard \
-  hydra.sweep.dir="$SWEEPS/ablations" resume=true
+SEEDS="${SEEDS:-0,1,2}"
+if [[ "${1:-paper_figs}" == "paper_figs" ]]; then
+  "$PY" -m marl_uav.train -m experiment=paper_figs budget=standard \
+    'algorithm=greedy,static,random,sac_tla,sac_critic_ln,sac,tqc,td3' seed="$SEEDS" \
+    hydra.sweep.dir="$SWEEPS/paper_figs" resume=true
+fi
+if [[ -z "${1:-}" || "$1" == "ablations" ]]; then
+  "$PY" -m marl_uav.train -m experiment=ablations budget=standard seed="$SEEDS" \
+    hydra.sweep.dir="$SWEEPS/ablations" resume=true
+fi
