@@ -144,8 +144,34 @@ def check_claims(summary: pd.DataFrame) -> list[Claim]:
     return claims
 
 
-def claims_markdown(claims: Sequence[Claim], summary: pd.DataFrame) -> str:
-    """The claims as a Markdown table, with the learners and seeds it rests on."""
+def check_rivals(summary: pd.DataFrame, method: str = "sac_tla") -> list[Claim]:
+    """``method`` against each other learner in AoI and in reward, one verdict a pair.
+
+    The claims "lowest AoI" and "best reward" fail as a whole on one rival; these say which
+    rivals ``method`` does beat, and how firmly.
+    """
+    rows = summary.set_index("algorithm")
+    rivals = [m for m in LEARNERS if m in rows.index and m != method]
+    pairs = []
+    for rival in rivals:
+        for metric, lower, better in (("time_avg_aoi", True, "lower AoI"),
+                                      ("return_mean", False, "higher reward")):  # fmt: skip
+            comparison = Comparison(method, rival, metric, lower)
+            pairs.append(
+                Claim(
+                    f"{method} {better} than {rival}",
+                    verdict(rows, [comparison]),
+                    _describe(rows, [method, rival], metric),
+                )
+            )
+    return pairs
+
+
+def claims_markdown(
+    claims: Sequence[Claim], summary: pd.DataFrame, rivals: Sequence[Claim] = ()
+) -> str:
+    """The claims as a Markdown table, with the learners and seeds it rests on; ``rivals``
+    (``check_rivals``) as a second table."""
     rows = summary.set_index("algorithm")
     seeds = ", ".join(f"{m} {int(rows.loc[m, 'seeds'])}" for m in LEARNERS if m in rows.index)
     lines = [
@@ -158,4 +184,13 @@ def claims_markdown(claims: Sequence[Claim], summary: pd.DataFrame) -> str:
         f"Seeds per learner: {seeds or 'none'}. A verdict without 'on the means' needs "
         "non-overlapping intervals.",
     ]
+    if rivals:
+        lines += [
+            "",
+            "## Against each learner",
+            "",
+            "| comparison | verdict | evidence: mean [95 % CI over seeds] |",
+            "|---|---|---|",
+            *(f"| {c.name} | {c.verdict} | {c.evidence} |" for c in rivals),
+        ]
     return "\n".join(lines) + "\n"

@@ -37,7 +37,7 @@ import pandas as pd
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
-from marl_uav.claims import check_claims, claims_markdown
+from marl_uav.claims import check_claims, check_rivals, claims_markdown
 from marl_uav.runs import (
     ABLATIONS,
     LEARNERS,
@@ -316,7 +316,9 @@ def make_figures(
     out.mkdir(parents=True, exist_ok=True)
     files = {"summary": out / "summary.csv", "claims": out / "claims.md"}
     summary.to_csv(files["summary"], index=False)
-    files["claims"].write_text(claims_markdown(check_claims(summary), summary))
+    files["claims"].write_text(
+        claims_markdown(check_claims(summary), summary, check_rivals(summary))
+    )
 
     # the learners, plus any other trained method that is neither an ablation nor single-BF
     extra = [m for m in groups if m not in METHODS and m not in ABLATIONS and SINGLE_BF not in m]

@@ -7,7 +7,14 @@ import math
 import pandas as pd
 import pytest
 
-from marl_uav.claims import Comparison, check_claims, claims_markdown, compare, verdict
+from marl_uav.claims import (
+    Comparison,
+    check_claims,
+    check_rivals,
+    claims_markdown,
+    compare,
+    verdict,
+)
 from marl_uav.runs import METRICS
 
 
@@ -94,3 +101,32 @@ def test_one_seed_has_no_interval_and_decides_on_the_means():
 def test_without_the_learners_nothing_is_claimed():
     claims = check_claims(_summary({"greedy": _aoi(4.0), "static": _aoi(8.0)}))
     assert {c.verdict for c in claims} == {"not measured"}
+
+
+def test_rivals_say_which_learners_sac_tla_beats():
+    rows = {
+        "sac_tla": {"time_avg_aoi": (5.1, 3.6, 8.0), "return_mean": (-88, -120, -73)},
+        "sac_critic_ln": {"time_avg_aoi": (4.1, 4.0, 4.2), "return_mean": (-78, -79, -77)},
+        "sac": {"time_avg_aoi": (12.5, 10.5, 14.5), "return_mean": (-178, -203, -152)},
+        "greedy": _aoi(4.0, 0.0),  # a heuristic: not a rival
+    }
+    rivals = {c.name: c for c in check_rivals(_summary(rows))}
+    assert set(rivals) == {
+        "sac_tla lower AoI than sac_critic_ln",
+        "sac_tla higher reward than sac_critic_ln",
+        "sac_tla lower AoI than sac",
+        "sac_tla higher reward than sac",
+    }
+    assert rivals["sac_tla lower AoI than sac"].verdict == "holds"
+    assert rivals["sac_tla higher reward than sac"].verdict == "holds"
+    assert rivals["sac_tla lower AoI than sac_critic_ln"].verdict == "not on the means"
+    assert rivals["sac_tla lower AoI than sac"].evidence == (
+        "AoI: sac_tla 5.10 [3.60, 8.00], sac 12.50 [10.50, 14.50]"
+    )
+    # the whole claim fails on sac_critic_ln alone
+    claims = {c.name: c for c in check_claims(_summary(rows))}
+    assert claims["SAC-TLA has the lowest AoI of the learners"].verdict == "not on the means"
+    table = claims_markdown(list(claims.values()), _summary(rows), list(rivals.values()))
+    assert "## Against each learner" in table
+    assert "| sac_tla lower AoI than sac | holds |" in table
+    assert "## Against each learner" not in claims_markdown(list(claims.values()), _summary(rows))
