@@ -34,7 +34,12 @@ from marl_uav.runs import LEARNERS, SINGLE_BF
 VERDICTS = ("holds", "holds on the means", "not on the means", "does not hold", "not measured")
 ABLATED = ("sac_tla_no_window", "sac_tla_no_layer_norm", "sac_tla_no_attention")
 BEAMFORMING_BASES = ("sac_tla", "greedy", "static")
-UNITS = {"time_avg_aoi": "AoI", "energy_kj": "kJ", "return_mean": "reward"}
+UNITS = {
+    "time_avg_aoi": "AoI",
+    "energy_kj": "kJ",
+    "return_mean": "reward",
+    "aoi_over_training": "AoI over training",
+}
 
 
 @dataclass(frozen=True)
@@ -121,6 +126,12 @@ def check_claims(summary: pd.DataFrame) -> list[Claim]:
             lower=False,
         ),  # fmt: skip
         claim(
+            "SAC-TLA converges fastest (lowest AoI averaged over training)",
+            "sac_tla",
+            others,
+            "aoi_over_training",
+        ),  # fmt: skip
+        claim(
             "SAC-TLA's lead is its temporal encoder, not the Q heads' layer norm",
             "sac_tla",
             ["sac_critic_ln"],
@@ -145,7 +156,8 @@ def check_claims(summary: pd.DataFrame) -> list[Claim]:
 
 
 def check_rivals(summary: pd.DataFrame, method: str = "sac_tla") -> list[Claim]:
-    """``method`` against each other learner in AoI and in reward, one verdict a pair.
+    """``method`` against each other learner in final AoI, in reward and in AoI over
+    training, one verdict a pair.
 
     The claims "lowest AoI" and "best reward" fail as a whole on one rival; these say which
     rivals ``method`` does beat, and how firmly.
@@ -154,8 +166,11 @@ def check_rivals(summary: pd.DataFrame, method: str = "sac_tla") -> list[Claim]:
     rivals = [m for m in LEARNERS if m in rows.index and m != method]
     pairs = []
     for rival in rivals:
-        for metric, lower, better in (("time_avg_aoi", True, "lower AoI"),
-                                      ("return_mean", False, "higher reward")):  # fmt: skip
+        for metric, lower, better in (
+            ("time_avg_aoi", True, "lower AoI"),
+            ("return_mean", False, "higher reward"),
+            ("aoi_over_training", True, "faster convergence (AoI over training)"),
+        ):
             comparison = Comparison(method, rival, metric, lower)
             pairs.append(
                 Claim(

@@ -39,9 +39,12 @@ HEURISTICS = (*RULES, "mppi")
 METHODS = LEARNERS + HEURISTICS
 ABLATIONS = ("sac_tla", "sac_tla_no_window", "sac_tla_no_layer_norm", "sac_tla_no_attention")
 SINGLE_BF = "_single_bf"
-# Final-evaluation metrics of summary.csv, each with "_std" (over seeds) and "_ci_low" /
-# "_ci_high" (95 % bootstrap interval of the mean over seeds) columns.
-METRICS = ("time_avg_aoi", "energy_kj", "q_fraction", "coverage", "return_mean")
+# Metrics of summary.csv, each with "_std" (over seeds) and "_ci_low" / "_ci_high" (95 %
+# bootstrap interval of the mean over seeds) columns: the final evaluation's, then how fast
+# the AoI came down (Run.aoi_over_training).
+METRICS = (
+    "time_avg_aoi", "energy_kj", "q_fraction", "coverage", "return_mean", "aoi_over_training",
+)  # fmt: skip
 CONFIDENCE = 0.95
 RUN_FILES = ("metrics.csv", "evaluation.json")
 _SKIP_DIRS = {"checkpoints", "logs", "figures"}
@@ -130,12 +133,31 @@ class Run:
         return float(self.metrics["frames"].max()) >= budget
 
     def final(self) -> dict[str, float]:
-        """The run's final metrics: ``evaluation.json``, else the last ``metrics.csv`` row."""
+        """The run's final metrics: ``evaluation.json``, else the last ``metrics.csv`` row;
+        plus ``aoi_over_training``."""
         out: dict[str, float] = {}
         if len(self.metrics):
             out.update(self.metrics.iloc[-1].to_dict())
         out.update({k: v for k, v in self.evaluation.items() if isinstance(v, int | float)})
+        out["aoi_over_training"] = self.aoi_over_training()
         return {k: float(v) for k, v in out.items() if isinstance(v, int | float)}
+
+    def aoi_over_training(self) -> float:
+        """The AoI of the periodic evaluations averaged over training frames: the area under
+        the AoI learning curve (trapezoids over ``frames``) divided by the frames it spans.
+
+        Lower is faster convergence, the paper's Fig. (a) claim as one number: two runs that
+        end at the same AoI differ here by how soon they got there. A heuristic (one row)
+        gives its AoI; NaN without rows.
+        """
+        if "time_avg_aoi" not in self.metrics or not len(self.metrics):
+            return math.nan
+        rows = self.metrics.sort_values("frames")
+        frames = rows["frames"].to_numpy(dtype=float)
+        aoi = rows["time_avg_aoi"].to_numpy(dtype=float)
+        if len(aoi) == 1 or frames[-1] == frames[0]:
+            return float(aoi.mean())
+        return float(np.trapezoid(aoi, frames) / (frames[-1] - frames[0]))
 
 
 def _load_config(path: Path) -> dict[str, Any]:

@@ -105,21 +105,29 @@ def test_without_the_learners_nothing_is_claimed():
 
 def test_rivals_say_which_learners_sac_tla_beats():
     rows = {
-        "sac_tla": {"time_avg_aoi": (5.1, 3.6, 8.0), "return_mean": (-88, -120, -73)},
-        "sac_critic_ln": {"time_avg_aoi": (4.1, 4.0, 4.2), "return_mean": (-78, -79, -77)},
+        "sac_tla": {
+            "time_avg_aoi": (5.1, 3.6, 8.0), "return_mean": (-88, -120, -73),
+            "aoi_over_training": (8.0, 7.0, 9.0),
+        },
+        "sac_critic_ln": {
+            "time_avg_aoi": (4.1, 4.0, 4.2), "return_mean": (-78, -79, -77),
+            "aoi_over_training": (11.0, 10.0, 12.0),
+        },
         "sac": {"time_avg_aoi": (12.5, 10.5, 14.5), "return_mean": (-178, -203, -152)},
         "greedy": _aoi(4.0, 0.0),  # a heuristic: not a rival
-    }
+    }  # fmt: skip
     rivals = {c.name: c for c in check_rivals(_summary(rows))}
     assert set(rivals) == {
-        "sac_tla lower AoI than sac_critic_ln",
-        "sac_tla higher reward than sac_critic_ln",
-        "sac_tla lower AoI than sac",
-        "sac_tla higher reward than sac",
+        f"sac_tla {better} than {rival}"
+        for rival in ("sac_critic_ln", "sac")
+        for better in ("lower AoI", "higher reward", "faster convergence (AoI over training)")
     }
     assert rivals["sac_tla lower AoI than sac"].verdict == "holds"
     assert rivals["sac_tla higher reward than sac"].verdict == "holds"
     assert rivals["sac_tla lower AoI than sac_critic_ln"].verdict == "not on the means"
+    faster = rivals["sac_tla faster convergence (AoI over training) than sac_critic_ln"]
+    assert faster.verdict == "holds"
+    assert faster.evidence.startswith("AoI over training: sac_tla 8.00 [7.00, 9.00]")
     assert rivals["sac_tla lower AoI than sac"].evidence == (
         "AoI: sac_tla 5.10 [3.60, 8.00], sac 12.50 [10.50, 14.50]"
     )

@@ -204,6 +204,10 @@ def test_summary_rows_columns_means_and_spreads(sweep, tmp_path):
     assert row.loc["greedy", "time_avg_aoi_ci_low"] == row.loc["greedy", "time_avg_aoi_ci_high"]
     assert math.isnan(row.loc["sac_tla_no_window", "energy_kj_ci_low"])  # one seed
     assert row.loc["sac_tla", "commit"] == "?"  # no git.json in these hand-made runs
+    # AoI over training, the area under each seed's AoI curve over the frames it spans:
+    # seed 0 (20, 14, 10 at 3200, 6400, 9600) -> (17 + 12) / 2 = 14.5, seed 1 -> 18
+    assert row.loc["sac_tla", "aoi_over_training"] == pytest.approx((14.5 + 18.0) / 2)
+    assert row.loc["greedy", "aoi_over_training"] == pytest.approx(5.0)  # one row: its AoI
     # missing methods are notes, not errors
     assert any("td3" in n and "tqc" in n and "ppo" in n for n in report.notes)
     assert any("no_layer_norm" in n for n in report.notes)
