@@ -104,6 +104,14 @@ def _describe(rows: pd.DataFrame, methods: Sequence[str], metric: str) -> str:
     return f"{UNITS.get(metric, metric)}: " + ", ".join(parts)
 
 
+def build_claim(
+    rows: pd.DataFrame, name: str, a: str, bs: Sequence[str], metric: str, lower: bool = True
+) -> Claim:
+    """The claim ``name``: ``a`` below (``lower``) or above each of ``bs`` in ``metric``."""
+    comparisons = [Comparison(a, b, metric, lower) for b in bs]
+    return Claim(name, verdict(rows, comparisons), _describe(rows, [a, *bs], metric))
+
+
 def check_claims(summary: pd.DataFrame) -> list[Claim]:
     """One ``Claim`` per claim of the paper (and the control for SAC-TLA's critic)."""
     rows = summary.set_index("algorithm")
@@ -112,9 +120,7 @@ def check_claims(summary: pd.DataFrame) -> list[Claim]:
     not_td3 = [m for m in learners if m != "td3"]
 
     def claim(name: str, a: str, bs: list[str], metric: str, lower: bool = True) -> Claim:
-        """``a`` below (``lower``) or above each of ``bs`` in ``metric``."""
-        comparisons = [Comparison(a, b, metric, lower) for b in bs]
-        return Claim(name, verdict(rows, comparisons), _describe(rows, [a, *bs], metric))
+        return build_claim(rows, name, a, bs, metric, lower)
 
     claims = [
         claim("SAC-TLA has the lowest AoI of the learners", "sac_tla", others, "time_avg_aoi"),
@@ -163,23 +169,17 @@ def check_rivals(summary: pd.DataFrame, method: str = "sac_tla") -> list[Claim]:
     rivals ``method`` does beat, and how firmly.
     """
     rows = summary.set_index("algorithm")
-    rivals = [m for m in LEARNERS if m in rows.index and m != method]
-    pairs = []
-    for rival in rivals:
-        for metric, lower, better in (
-            ("time_avg_aoi", True, "lower AoI"),
-            ("return_mean", False, "higher reward"),
-            ("aoi_over_training", True, "faster convergence (AoI over training)"),
-        ):
-            comparison = Comparison(method, rival, metric, lower)
-            pairs.append(
-                Claim(
-                    f"{method} {better} than {rival}",
-                    verdict(rows, [comparison]),
-                    _describe(rows, [method, rival], metric),
-                )
-            )
-    return pairs
+    aspects = (
+        ("time_avg_aoi", True, "lower AoI"),
+        ("return_mean", False, "higher reward"),
+        ("aoi_over_training", True, "faster convergence (AoI over training)"),
+    )
+    return [
+        build_claim(rows, f"{method} {better} than {rival}", method, [rival], metric, lower)
+        for rival in LEARNERS
+        if rival in rows.index and rival != method
+        for metric, lower, better in aspects
+    ]
 
 
 def claims_markdown(

@@ -133,13 +133,11 @@ class Run:
         return float(self.metrics["frames"].max()) >= budget
 
     def final(self) -> dict[str, float]:
-        """The run's final metrics: ``evaluation.json``, else the last ``metrics.csv`` row;
-        plus ``aoi_over_training``."""
+        """The run's final metrics: ``evaluation.json``, else the last ``metrics.csv`` row."""
         out: dict[str, float] = {}
         if len(self.metrics):
             out.update(self.metrics.iloc[-1].to_dict())
         out.update({k: v for k, v in self.evaluation.items() if isinstance(v, int | float)})
-        out["aoi_over_training"] = self.aoi_over_training()
         return {k: float(v) for k, v in out.items() if isinstance(v, int | float)}
 
     def aoi_over_training(self) -> float:
@@ -289,7 +287,8 @@ def group_runs(runs: Iterable[Run]) -> dict[str, list[Run]]:
 
 
 def summarize_runs(runs: Sequence[Run], notes: list[str] | None = None) -> pd.DataFrame:
-    """One row per method: each final metric's mean over runs, its ``*_std`` (ddof 1) and
+    """One row per method: each metric's mean over runs (the final evaluation's, and
+    ``Run.aoi_over_training`` of the learning curve), its ``*_std`` (ddof 1) and
     its 95 % bootstrap interval ``*_ci_low`` / ``*_ci_high`` (``mean_ci``).
 
     Columns: ``algorithm`` (the method), ``seeds`` (distinct seeds), ``runs``, ``frames``
@@ -302,7 +301,7 @@ def summarize_runs(runs: Sequence[Run], notes: list[str] | None = None) -> pd.Da
     notes = notes if notes is not None else []
     rows = []
     for method, group in group_runs(runs).items():
-        finals = [r.final() for r in group]
+        finals = [{**r.final(), "aoi_over_training": r.aoi_over_training()} for r in group]
         seeds = sorted({r.seed for r in group})
         if len(seeds) < len(group):
             _note(notes, f"{method}: {len(group)} runs but only seeds {seeds}; all averaged")
