@@ -1,0 +1,5 @@
+- algorithm=tqc
+- seed=2
+- experiment=paper_figs
+- budget=standard
+- resume=True
