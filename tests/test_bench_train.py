@@ -7,7 +7,7 @@ import json
 import pytest
 import torch
 
-from marl_uav.bench.train import FlopCount, main
+from marl_uav.bench.train import FlopCount, main, replay_seconds
 
 
 def test_flop_count_sums_the_registry_formulas():
@@ -29,6 +29,20 @@ def test_bench_writes_the_update_cost_and_its_fraction_of_the_matmul_rate(tmp_pa
         assert row["update_ms"] > 0 and 0 < row["peak_fraction"] < 1
         achieved = row["gflops"] / (row["update_ms"] / 1e3)
         assert row["peak_fraction"] == pytest.approx(achieved / result["matmul_gflops"])
+        # the matmuls alone take part of the step, so they run at a higher rate than it
+        assert 0 < row["gemm_ms"] < row["update_ms"]
+        assert row["gemm_peak_fraction"] > row["peak_fraction"]
     assert tla["gflops"] > sac["gflops"]  # the recurrent encoder over the window adds work
     # The set front end embeds every SN of every window step: more work than the flat MLP.
     assert result["eager"]["sac_tla_set"]["gflops"] > tla["gflops"]
+
+
+def test_replayed_matmuls_are_the_counted_ones_and_cheaper_than_the_step():
+    a, b, w = torch.randn(64, 128), torch.randn(128, 32), torch.randn(16, 32)
+    with FlopCount() as counter:
+        torch.nn.functional.linear(torch.relu(a @ b), w)
+    # mm and the linear's addmm/mm, with the operands' layouts (the weight is transposed)
+    assert len(counter.calls) == 2
+    func, args, _ = counter.calls[1]
+    assert [spec.size for spec in args if hasattr(spec, "size")][-1] == (32, 16)
+    assert replay_seconds(counter.calls, seconds=0.05) > 0

@@ -8,10 +8,12 @@ also takes ``sac_tla_set``, SAC-TLA with ``model.obs_encoder=set``): the FLOPs o
 one gradient step (counted with ``torch.utils.flop_counter``'s registry), its time, the
 achieved GFLOP/s and their fraction of this machine's dense float32 matmul rate (measured
 in the same run with the same threads), collection frames/s, and end-to-end training
-frames/s at the algorithm's ``utd_ratio``. Then the replay buffer's bytes per
-agent-transition. ``--json`` writes ``{"sac_tla": {"update_ms", "gflops",
-"peak_fraction", ...}, "sac": ..., "tqc": ..., "td3": ..., "eager": {the same},
-"matmul_gflops": ...}`` (the top level: compiled, as the standard budget trains).
+frames/s at the algorithm's ``utd_ratio``; and the same step's matmuls replayed alone at
+their own shapes, the ceiling of this model at this batch (small matmuls run below the
+1024 x 1024 rate). Then the replay buffer's bytes per agent-transition. ``--json`` writes
+``{"sac_tla": {"update_ms", "gflops", "peak_fraction", "gemm_ms", "gemm_peak_fraction",
+...}, "sac": ..., "tqc": ..., "td3": ..., "eager": {the same}, "matmul_gflops": ...}`` (the
+top level: compiled, as the standard budget trains).
 """
 
 from __future__ import annotations
@@ -23,10 +25,11 @@ import statistics
 import time
 import warnings
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import torch
 from torch.utils._python_dispatch import TorchDispatchMode
+from torch.utils._pytree import tree_map, tree_map_only
 from torch.utils.flop_counter import flop_registry
 from torchrl.collectors import Collector
 
@@ -42,12 +45,15 @@ class FlopCount(TorchDispatchMode):
     """Sums ``torch.utils.flop_counter``'s per-op counts over every aten op dispatched.
 
     ``FlopCounterMode`` itself trips over TensorDict modules in its module tracker; the
-    registry's formulas are what it sums anyway.
+    registry's formulas are what it sums anyway. Every counted op (the matmuls) is also
+    recorded with its operands' shapes and strides, so ``replay_seconds`` can time the
+    update's matmuls alone.
     """
 
     def __init__(self) -> None:
         super().__init__()
         self.flops = 0
+        self.calls: list[tuple[Any, tuple, dict]] = []
 
     def __torch_dispatch__(self, func, types, args=(), kwargs=None):
         kwargs = kwargs or {}
@@ -55,7 +61,52 @@ class FlopCount(TorchDispatchMode):
         formula = flop_registry.get(func._overloadpacket)
         if formula is not None:
             self.flops += formula(*args, **kwargs, out_val=out)
+            self.calls.append((func, _specs(args), _specs(kwargs)))
         return out
+
+
+class _TensorSpec(NamedTuple):
+    """The size, stride and dtype of a recorded operand."""
+
+    size: tuple[int, ...]
+    stride: tuple[int, ...]
+    dtype: torch.dtype
+
+
+def _specs(tree: Any) -> Any:
+    """Tensors replaced by ``_TensorSpec``, the rest kept (the args of a recorded op)."""
+    return tree_map_only(
+        torch.Tensor, lambda t: _TensorSpec(tuple(t.size()), t.stride(), t.dtype), tree
+    )
+
+
+def replay_seconds(calls: list[tuple[Any, tuple, dict]], seconds: float = 1.0) -> float:
+    """Time of one pass over ``calls`` (``FlopCount.calls``) on fresh operands of the same
+    shapes, strides and dtypes, median of repeated passes: what the update's matmuls cost
+    with every other op, and every kernel launch between them, taken away."""
+
+    def make(spec: Any) -> Any:
+        if isinstance(spec, _TensorSpec):
+            # the same layout over random storage (an expanded operand has stride 0)
+            span = 1 + sum((n - 1) * step for n, step in zip(spec.size, spec.stride, strict=True))
+            storage = torch.empty(span if 0 not in spec.size else 0, dtype=spec.dtype)
+            return storage.uniform_(-1, 1).as_strided(spec.size, spec.stride)
+        return spec
+
+    # _TensorSpec is a leaf: tree_map stops at it (a NamedTuple is a pytree node otherwise)
+    is_spec = lambda x: isinstance(x, _TensorSpec)  # noqa: E731
+    live = [
+        (func, *(tree_map(make, tree, is_leaf=is_spec) for tree in (args, kwargs)))
+        for func, args, kwargs in calls
+    ]
+    passes = []
+    deadline = time.perf_counter() + seconds
+    while time.perf_counter() < deadline or len(passes) < 5:
+        start = time.perf_counter()
+        for func, args, kwargs in live:
+            func(*args, **kwargs)
+        passes.append(time.perf_counter() - start)
+    return statistics.median(passes)
 
 
 def matmul_gflops(size: int = 1024, seconds: float = 2.0) -> float:
@@ -114,6 +165,7 @@ def measure(overrides: list[str], seconds: float) -> dict[str, Any]:
     with FlopCount() as counter:  # the same arithmetic as compiled; counted eagerly
         step = getattr(algo._update_step, "_torchdynamo_orig_callable", algo._update_step)
         step(algo.buffer.sample().to(algo.device), True)
+    gemm_s = replay_seconds(counter.calls, seconds / 8)
     # End to end: collecting one frame costs 1/collect_fps, plus utd_ratio updates.
     train_fps = 1.0 / (1.0 / collect_fps + settings.algorithm.utd_ratio * (update_s + sample_s))
     return {
@@ -121,6 +173,9 @@ def measure(overrides: list[str], seconds: float) -> dict[str, Any]:
         "sample_ms": 1e3 * sample_s,
         "gflops": counter.flops / 1e9,
         "achieved_gflops_per_s": counter.flops / 1e9 / update_s,
+        # the update's matmuls alone, at their own shapes: the ceiling of this model and batch
+        "gemm_ms": 1e3 * gemm_s,
+        "gemm_gflops_per_s": counter.flops / 1e9 / gemm_s,
         "warmup_s": warmup_s,
         "collect_fps": collect_fps,
         "train_fps": train_fps,
@@ -152,8 +207,9 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     print(f"# {platform.processor() or platform.machine()}, {args.threads} threads, torch "
           f"{torch.__version__}; dense float32 matmul: {peak:.0f} GFLOP/s")  # fmt: skip
     print("| algorithm | mode | update (ms) | x SAC | GFLOP/update | GFLOP/s | of matmul rate "
-          "| compile (s) | train frames/s |")  # fmt: skip
-    print("|---|---|---:|---:|---:|---:|---:|---:|---:|")
+          "| its matmuls alone (ms) | their rate, of matmul rate | compile (s) "
+          "| train frames/s |")  # fmt: skip
+    print("|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
     results: dict[str, Any] = {"eager": {}}
     rows = []
     for mode in args.modes.split(","):
@@ -163,10 +219,12 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
             chosen = VARIANTS.get(name, [f"algorithm={name}"])
             r = out[name] = measure([*chosen, compiled, *common], args.seconds)
             r["peak_fraction"] = r["achieved_gflops_per_s"] / peak
+            r["gemm_peak_fraction"] = r["gemm_gflops_per_s"] / peak
             rows.append(r)
             ratio = r["update_ms"] / out["sac"]["update_ms"] if "sac" in out else float("nan")
             print(f"| {name} | {mode} | {r['update_ms']:.1f} | {ratio:.2f} | {r['gflops']:.3f} | "
                   f"{r['achieved_gflops_per_s']:.1f} | {100 * r['peak_fraction']:.1f} % | "
+                  f"{r['gemm_ms']:.1f} | {100 * r['gemm_peak_fraction']:.1f} % | "
                   f"{r['warmup_s']:.0f} | {r['train_fps']:,.0f} |", flush=True)  # fmt: skip
     results.update(matmul_gflops=peak, threads=args.threads, batch=args.batch_size)
     per = rows[0]["bytes_per_agent_transition"]
