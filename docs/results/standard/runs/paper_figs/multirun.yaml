@@ -129,11 +129,12 @@ hydra:
     - experiment=paper_figs
     - budget=standard
     - algorithm=greedy,static,random,sac_tla,sac_critic_ln,sac,tqc,td3
+    - seed=0,1,2
     - resume=true
   job:
     name: train
     chdir: false
-    override_dirname: algorithm=greedy,static,random,sac_tla,sac_critic_ln,sac,tqc,td3,budget=standard,experiment=paper_figs,resume=true
+    override_dirname: algorithm=greedy,static,random,sac_tla,sac_critic_ln,sac,tqc,td3,budget=standard,experiment=paper_figs,resume=true,seed=0,1,2
     id: ???
     num: ???
     config_name: config
