@@ -1,0 +1,5 @@
+- algorithm=td3
+- seed=1
+- experiment=paper_figs
+- budget=standard
+- resume=True
