@@ -1,0 +1,5 @@
+- algorithm=td3
+- seed=2
+- experiment=paper_figs
+- budget=standard
+- resume=True
