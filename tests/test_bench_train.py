@@ -37,7 +37,7 @@ def test_bench_writes_the_update_cost_and_its_fraction_of_the_matmul_rate(tmp_pa
     assert result["eager"]["sac_tla_set"]["gflops"] > tla["gflops"]
 
 
-def test_replayed_matmuls_are_the_counted_ones_and_cheaper_than_the_step():
+def test_flop_count_records_the_matmuls_with_their_layouts_for_the_replay():
     a, b, w = torch.randn(64, 128), torch.randn(128, 32), torch.randn(16, 32)
     with FlopCount() as counter:
         torch.nn.functional.linear(torch.relu(a @ b), w)

@@ -93,8 +93,9 @@ def replay_seconds(calls: list[tuple[Any, tuple, dict]], seconds: float = 1.0) -
             return storage.uniform_(-1, 1).as_strided(spec.size, spec.stride)
         return spec
 
-    # _TensorSpec is a leaf: tree_map stops at it (a NamedTuple is a pytree node otherwise)
-    is_spec = lambda x: isinstance(x, _TensorSpec)  # noqa: E731
+    def is_spec(node: Any) -> bool:  # a leaf: a NamedTuple is a pytree node otherwise
+        return isinstance(node, _TensorSpec)
+
     live = [
         (func, *(tree_map(make, tree, is_leaf=is_spec) for tree in (args, kwargs)))
         for func, args, kwargs in calls
