@@ -5,7 +5,18 @@ hydra:
     dir: /work/sweeps/ppo
     subdir: ${algorithm.name}_seed${seed}
   launcher:
-    _target_: hydra._internal.core_plugins.basic_launcher.BasicLauncher
+    _target_: hydra_plugins.hydra_joblib_launcher.joblib_launcher.JoblibLauncher
+    n_jobs: 2
+    backend: null
+    prefer: processes
+    require: null
+    verbose: 1
+    timeout: null
+    pre_dispatch: 2*n_jobs
+    batch_size: auto
+    temp_folder: null
+    max_nbytes: null
+    mmap_mode: r
   sweeper:
     _target_: hydra._internal.core_plugins.basic_sweeper.BasicSweeper
     max_batch_size: null
@@ -112,7 +123,7 @@ hydra:
   output_subdir: .hydra
   overrides:
     hydra:
-    - hydra/launcher=basic
+    - hydra/launcher=joblib_2
     - hydra.sweep.dir=/work/sweeps/ppo
     - hydra.mode=MULTIRUN
     task:
@@ -125,7 +136,7 @@ hydra:
     name: train
     chdir: false
     override_dirname: algorithm=ppo,budget=standard,experiment=paper_figs,resume=True,seed=1
-    id: '1'
+    id: train_1
     num: 1
     config_name: config
     env_set: {}
@@ -166,6 +177,6 @@ hydra:
       hydra/hydra_help: default
       hydra/help: default
       hydra/sweeper: basic
-      hydra/launcher: basic
+      hydra/launcher: joblib_2
       hydra/output: default
   verbose: false
