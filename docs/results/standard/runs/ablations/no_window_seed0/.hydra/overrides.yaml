@@ -1,0 +1,5 @@
+- +experiment/ablation=no_window
+- seed=0
+- experiment=ablations
+- budget=standard
+- resume=True
