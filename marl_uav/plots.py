@@ -36,6 +36,7 @@ import numpy as np
 import pandas as pd
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
+from matplotlib.ticker import FuncFormatter
 
 from marl_uav.claims import check_claims, check_rivals, claims_markdown
 from marl_uav.runs import (
@@ -179,8 +180,11 @@ def plot_learning_curves(
                 linewidth=1.2,
                 label=f"{label(method)} (heuristic)",
             )
-    frames_label = "training frames (env steps of all envs)"
-    ax.set_xlabel("training wall time (min)" if x == "wall_seconds" else frames_label)
+    if x == "wall_seconds":
+        ax.set_xlabel("training wall time (min)")
+    else:  # 50k, not 50000: six-digit ticks run together on a narrow panel
+        ax.set_xlabel("training frames (env steps of all envs)")
+        ax.xaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v / 1000:g}k" if v else "0"))
     ax.set_ylabel(AXIS_LABELS.get(metric, metric))
     ax.grid(alpha=0.3)
     if ax.lines and legend_outside:  # the curves and the heuristics' lines fill the axes

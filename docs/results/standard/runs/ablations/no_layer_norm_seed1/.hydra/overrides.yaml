@@ -1,0 +1,5 @@
+- +experiment/ablation=no_layer_norm
+- seed=1
+- experiment=ablations
+- budget=standard
+- resume=True
