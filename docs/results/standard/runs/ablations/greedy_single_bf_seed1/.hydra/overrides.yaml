@@ -1,0 +1,5 @@
+- +experiment/ablation=greedy_single_bf
+- seed=1
+- experiment=ablations
+- budget=standard
+- resume=True
