@@ -1,0 +1,5 @@
+- +experiment/ablation=no_attention
+- seed=0
+- experiment=ablations
+- budget=standard
+- resume=True
