@@ -1,0 +1,5 @@
+- +experiment/ablation=single_bf
+- seed=1
+- experiment=ablations
+- budget=standard
+- resume=True
