@@ -28,5 +28,7 @@ hydra:
   sweep:
     dir: multirun/${now:%Y-%m-%d}/${now:%H-%M-%S}
     subdir: ${hydra.job.num}_${algorithm.name}_seed${seed}
+  # a relaunch (resume=true) records itself beside the first launch's record, not over it
+  output_subdir: ${marl_uav_hydra_record:${hydra.runtime.output_dir}}
   job:
     chdir: false

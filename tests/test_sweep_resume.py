@@ -47,8 +47,10 @@ def sweep(sweep_dir: Path, launcher: str, *extra: str) -> subprocess.Popen:
 
 
 def snapshot(run_dir: Path) -> dict[str, tuple[int, bytes]]:
-    files = [p for p in run_dir.rglob("*") if p.is_file() and ".hydra" not in p.parts]
-    files = [p for p in files if p.suffix != ".log"]  # Hydra's job log is appended to
+    """Every file of a run with its mtime, the first launch's ``.hydra/`` record included."""
+    files = [p for p in run_dir.rglob("*") if p.is_file() and p.suffix != ".log"]
+    # Hydra's job log is appended to; a relaunch writes its record beside the first one.
+    files = [p for p in files if not any(part.startswith("relaunch-") for part in p.parts)]
     return {str(p.relative_to(run_dir)): (p.stat().st_mtime_ns, p.read_bytes()) for p in files}
 
 
@@ -81,6 +83,8 @@ def test_killed_sweep_resumes_and_skips_finished_jobs(tmp_path, launcher):
     out, _ = resumed.communicate(timeout=600)
     assert resumed.returncode == 0, out.decode()[-3000:]
     assert snapshot(greedy) == before  # the finished job: not run again, files untouched
+    relaunches = sorted((greedy / ".hydra").glob("relaunch-*/overrides.yaml"))
+    assert len(relaunches) == 1 and "resume=true" in relaunches[0].read_text().lower()
     final = torch.load(ckpt, weights_only=False)
     assert final["frames"] >= 6000
     assert final["algorithm"]["updates"] > killed["algorithm"]["updates"]

@@ -10,6 +10,8 @@ composes ``conf/`` in-process (tests, benchmarks, scripts).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from datetime import datetime, timezone
+from pathlib import Path
 from typing import Any
 
 import torch
@@ -187,9 +189,24 @@ def resolve_compile(settings: Settings) -> bool:
     return utd is not None and settings.trainer.total_frames * utd >= COMPILE_AUTO_UPDATES
 
 
-def register_configs() -> None:
-    """Register the schemas in Hydra's ConfigStore (the yaml files name them as defaults)."""
+def hydra_record_dir(output_dir: str | None) -> str:
+    """Where Hydra writes its record of a launch (``hydra.output_subdir``, relative to the run).
 
+    ``.hydra`` for a new run directory. A relaunch into one that has a record already (a
+    resumed run, or a finished sweep job that ``resume=true`` skips) writes into
+    ``.hydra/relaunch-<UTC time>`` instead, so the first launch's record stays as it was.
+    """
+    if output_dir and (Path(output_dir) / ".hydra" / "config.yaml").exists():
+        return f".hydra/relaunch-{datetime.now(timezone.utc):%Y%m%dT%H%M%S%fZ}"
+    return ".hydra"
+
+
+def register_configs() -> None:
+    """Register the schemas in Hydra's ConfigStore (the yaml files name them as defaults),
+    and the ``marl_uav_hydra_record`` resolver that ``conf/config.yaml`` uses."""
+
+    if not OmegaConf.has_resolver("marl_uav_hydra_record"):
+        OmegaConf.register_new_resolver("marl_uav_hydra_record", hydra_record_dir)
     cs = ConfigStore.instance()
     cs.store(name="base_config", node=TrainConfig)
     cs.store(group="scenario", name="base_scenario", node=ScenarioConfig)
