@@ -1,0 +1,5 @@
+- +experiment/layouts=set
+- seed=1
+- experiment=layouts
+- budget=standard
+- resume=True
