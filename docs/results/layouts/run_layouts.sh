@@ -3,7 +3,9 @@
 # with the set encoder, 3 seeds at 200,000 frames, from commit adda3a2.
 # A checkpoint every 5,000 frames (not the default 20,000): a set-encoder run takes about
 # 7 h here beside another job, 20,000 frames about 40 minutes, and each stop of a session
-# loses what came after the last checkpoint. Checkpointing does not change training.
+# loses what came after the last checkpoint. Checkpointing does not change training. It
+# holds for jobs that start with it: a resumed run keeps its saved config (set seeds 0-1
+# checkpoint every 20,000).
 #   nohup bash docs/results/layouts/run_layouts.sh > /work/sweeps/run_layouts.log 2>&1 &
 #   bash docs/results/layouts/run_layouts.sh snapshot
 set -euo pipefail
