@@ -3,7 +3,8 @@
 # once (an existing JSON is kept): the fixed-layout SAC-TLA (paper_figs sac_tla seeds), and
 # SAC-TLA trained across layouts, flat and with the set encoder (experiment=layouts); the
 # set encoder also zero-shot at 30 and 100 SNs. Only the checkpoint is scored: the
-# heuristics' and the planner's rows are heuristics_paper*.json, from the same starts.
+# heuristics' and the planner's rows are heuristics_paper*.json (the planner's at 30 and 100
+# SNs mppi_paper_nsn*.json), from the same starts.
 # Then the figures and the tables are redrawn. Run it after the layouts sweep (run_queue.sh
 # does); the run folders come from $SWEEPS, else from the committed snapshots.
 #   bash docs/results/generalisation/run_bench.sh
@@ -60,8 +61,10 @@ for n_sn in 30 100; do
   mapfile -t sizes < <(
     entries "SAC-TLA set, zero-shot" set_resample "_nsn$n_sn"
     for method in greedy static; do echo "$method=$OUT/heuristics_paper_nsn$n_sn.json:$method"; done
+    mppi="$OUT/mppi_paper_nsn$n_sn.json"
+    [[ -f "$mppi" ]] && echo "mppi (privileged)=$mppi:mppi"
   )
-  [[ ${#sizes[@]} -gt 2 ]] || continue
+  [[ "${sizes[*]}" == *"SAC-TLA"* ]] || continue  # no set-encoder checkpoint yet
   "$PY" -m marl_uav.bench.generalisation_plot "$OUT/sizes_nsn$n_sn.png" "${sizes[@]}" \
     | tee "$OUT/sizes_nsn${n_sn}_table.txt"
 done
