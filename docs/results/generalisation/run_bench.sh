@@ -3,8 +3,8 @@
 # once (an existing JSON is kept): the fixed-layout SAC-TLA (paper_figs sac_tla seeds), and
 # SAC-TLA trained across layouts, flat and with the set encoder (experiment=layouts); the
 # set encoder also zero-shot at 30 and 100 SNs. Only the checkpoint is scored: the
-# heuristics' and the planner's rows are heuristics_paper*.json (the planner's at 30 and 100
-# SNs mppi_paper_nsn*.json), from the same starts.
+# heuristics' and the planner's rows are heuristics_paper*.json, and the planner's at 30 and
+# 100 SNs mppi_paper_nsn*.json (made here if missing), all from the same starts.
 # Then the figures and the tables are redrawn. Run it after the layouts sweep (run_queue.sh
 # does); the run folders come from $SWEEPS, else from the committed snapshots.
 #   bash docs/results/generalisation/run_bench.sh
@@ -40,6 +40,16 @@ for seed in 0 1 2; do
   for n_sn in 30 100; do
     bench "set_resample_seed${seed}_nsn$n_sn" "$set_dir" --override "scenario.n_sn=$n_sn"
   done
+done
+
+for n_sn in 30 100; do  # the planner's reference at the other sizes (greedy's and static's
+  # are heuristics_paper_nsn*.json); about 1-1.5 h each on the loaded machine
+  mppi="$OUT/mppi_paper_nsn$n_sn.json"
+  [[ -f "$mppi" ]] && continue
+  echo "== mppi at $n_sn SNs"
+  "$PY" -m marl_uav.bench.generalisation --scenario paper --override "scenario.n_sn=$n_sn" \
+    --methods mppi --episodes 8 --threads "${THREADS:-2}" --no-progress --json "$mppi" \
+    | tee "${mppi%.json}.txt"
 done
 
 entries() {  # LABEL PREFIX: one LABEL=FILE entry per seed's JSON that exists
