@@ -24,12 +24,18 @@ run_dir() {  # SWEEP RUN: the live run folder if finished, else the snapshot's
   done
 }
 
-bench() {  # NAME RUN_DIR [bench args...]: one JSON + its printed table
+bench_json() {  # NAME [bench args...]: one JSON + its printed table, unless it exists
+  local name="$1"; shift
+  [[ -f "$OUT/$name.json" ]] && return 0
+  echo "== $name: $*"
+  "$PY" -m marl_uav.bench.generalisation --episodes 8 --threads "${THREADS:-2}" --no-progress \
+    --json "$OUT/$name.json" "$@" | tee "$OUT/$name.txt"
+}
+
+bench() {  # NAME RUN_DIR [bench args...]: the checkpoint alone (a missing run: nothing)
   local name="$1" dir="$2"; shift 2
-  [[ -f "$OUT/$name.json" || -z "$dir" ]] && return 0
-  echo "== $name from $dir"
-  "$PY" -m marl_uav.bench.generalisation --checkpoint "$dir" --episodes 8 --methods checkpoint \
-    --threads "${THREADS:-2}" --no-progress --json "$OUT/$name.json" "$@" | tee "$OUT/$name.txt"
+  [[ -n "$dir" ]] || return 0
+  bench_json "$name" --checkpoint "$dir" --methods checkpoint "$@"
 }
 
 for seed in 0 1 2; do
@@ -42,14 +48,10 @@ for seed in 0 1 2; do
   done
 done
 
-for n_sn in 30 100; do  # the planner's reference at the other sizes (greedy's and static's
-  # are heuristics_paper_nsn*.json); about 1-1.5 h each on the loaded machine
-  mppi="$OUT/mppi_paper_nsn$n_sn.json"
-  [[ -f "$mppi" ]] && continue
-  echo "== mppi at $n_sn SNs"
-  "$PY" -m marl_uav.bench.generalisation --scenario paper --override "scenario.n_sn=$n_sn" \
-    --methods mppi --episodes 8 --threads "${THREADS:-2}" --no-progress --json "$mppi" \
-    | tee "${mppi%.json}.txt"
+# The planner's reference at the other sizes (greedy's and static's are
+# heuristics_paper_nsn*.json); about 1-1.5 h each on the loaded machine.
+for n_sn in 30 100; do
+  bench_json "mppi_paper_nsn$n_sn" --scenario paper --override "scenario.n_sn=$n_sn" --methods mppi
 done
 
 entries() {  # LABEL PREFIX: one LABEL=FILE entry per seed's JSON that exists
@@ -68,13 +70,10 @@ mapfile -t layouts < <(
 "$PY" -m marl_uav.bench.generalisation_plot "$OUT/layouts.png" "${layouts[@]}" \
   | tee "$OUT/layouts_table.txt"
 for n_sn in 30 100; do
-  mapfile -t sizes < <(
-    entries "SAC-TLA set, zero-shot" set_resample "_nsn$n_sn"
-    for method in greedy static; do echo "$method=$OUT/heuristics_paper_nsn$n_sn.json:$method"; done
-    mppi="$OUT/mppi_paper_nsn$n_sn.json"
-    [[ -f "$mppi" ]] && echo "mppi (privileged)=$mppi:mppi"
-  )
-  [[ "${sizes[*]}" == *"SAC-TLA"* ]] || continue  # no set-encoder checkpoint yet
+  mapfile -t sizes < <(entries "SAC-TLA set, zero-shot" set_resample "_nsn$n_sn")
+  [[ ${#sizes[@]} -gt 0 ]] || continue  # no set-encoder checkpoint yet
+  for method in greedy static; do sizes+=("$method=$OUT/heuristics_paper_nsn$n_sn.json:$method"); done
+  sizes+=("mppi (privileged)=$OUT/mppi_paper_nsn$n_sn.json:mppi")
   "$PY" -m marl_uav.bench.generalisation_plot "$OUT/sizes_nsn$n_sn.png" "${sizes[@]}" \
     | tee "$OUT/sizes_nsn${n_sn}_table.txt"
 done
