@@ -144,14 +144,23 @@ def test_generalisation_page_table_is_the_bench_table():
         assert cells[2:] == bench[method][2:], method
 
 
-def test_generalisation_page_sizes_table_is_the_bench_json():
-    """The heuristics' and the planner's AoI at each SN count, training / unseen layouts."""
+def test_generalisation_page_sizes_table_is_the_bench_output():
+    """AoI at each SN count, training / unseen layouts: the set encoder's from the bench's
+    tables (mean over seeds), the heuristics' and the planner's from their JSONs."""
     results = REPO / "docs" / "results" / "generalisation"
     markdown = (REPO / "docs" / "generalisation.md").read_text(encoding="utf-8")
-    rows = table(markdown, "| SNs | greedy | static | mppi")
+    rows = table(markdown, "| SNs | SAC-TLA set | greedy | static | mppi")
     assert [r[0] for r in rows] == ["30", "60", "100"]
-    for n_sn, *cells in rows:
+    for n_sn, set_cell, *cells in rows:
         suffix = "" if n_sn == "60" else f"_nsn{n_sn}"
+        bench_table = LAYOUTS_TABLE if n_sn == "60" else results / f"sizes{suffix}_table.txt"
+        set_row = next(
+            r
+            for r in table(bench_table.read_text(encoding="utf-8"), "| method |")
+            if r[0].startswith("SAC-TLA set")
+        )
+        # the bench table's "mean +- std" cells, means only
+        assert numbers(set_cell) == [numbers(set_row[2])[0], numbers(set_row[3])[0]], n_sn
         heuristics = json.loads((results / f"heuristics_paper{suffix}.json").read_text())
         planner = (
             heuristics

@@ -128,11 +128,12 @@ hydra:
     task:
     - experiment=layouts
     - budget=standard
+    - trainer.checkpoint_every_frames=5000
     - resume=true
   job:
     name: train
     chdir: false
-    override_dirname: budget=standard,experiment=layouts,resume=true
+    override_dirname: budget=standard,experiment=layouts,resume=true,trainer.checkpoint_every_frames=5000
     id: ???
     num: ???
     config_name: config
@@ -263,7 +264,7 @@ trainer:
   eval_seed: 12345
   final_eval_episodes: 64
   final_eval_seed: 999
-  checkpoint_every_frames: 20000
+  checkpoint_every_frames: 5000
   max_wall_seconds: null
   progress: false
   gif: false

@@ -130,11 +130,12 @@ hydra:
     - seed=0
     - experiment=layouts
     - budget=standard
+    - trainer.checkpoint_every_frames=5000
     - resume=True
   job:
     name: train
     chdir: false
-    override_dirname: +experiment/layouts=set,budget=standard,experiment=layouts,resume=True,seed=0
+    override_dirname: +experiment/layouts=set,budget=standard,experiment=layouts,resume=True,seed=0,trainer.checkpoint_every_frames=5000
     id: train_0
     num: 0
     config_name: config

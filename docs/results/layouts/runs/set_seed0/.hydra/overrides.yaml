@@ -2,4 +2,5 @@
 - seed=0
 - experiment=layouts
 - budget=standard
+- trainer.checkpoint_every_frames=5000
 - resume=True

@@ -84,7 +84,7 @@ trainer:
   eval_seed: 12345
   final_eval_episodes: 64
   final_eval_seed: 999
-  checkpoint_every_frames: 20000
+  checkpoint_every_frames: 5000
   max_wall_seconds: null
   progress: false
   gif: false

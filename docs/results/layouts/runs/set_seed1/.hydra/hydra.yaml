@@ -130,11 +130,12 @@ hydra:
     - seed=1
     - experiment=layouts
     - budget=standard
+    - trainer.checkpoint_every_frames=5000
     - resume=True
   job:
     name: train
     chdir: false
-    override_dirname: +experiment/layouts=set,budget=standard,experiment=layouts,resume=True,seed=1
+    override_dirname: +experiment/layouts=set,budget=standard,experiment=layouts,resume=True,seed=1,trainer.checkpoint_every_frames=5000
     id: train_1
     num: 1
     config_name: config
