@@ -37,6 +37,7 @@ LABELS = {
     "greedy, single-UAV transmission": "greedy_single_bf",
     "static, single-UAV transmission": "static_single_bf",
 }
+AOI_COLUMNS = ["time_avg_aoi", "time_avg_aoi_ci_low", "time_avg_aoi_ci_high"]  # mean [CI]
 KINDS = ("training_layout", "unseen_layouts")  # the generalisation bench's two kinds
 # a minus right after a digit is a range ("3.62-7.95"), not a sign
 _NUMBER = re.compile(r"(?<![\d.])-?\d[\d,]*(?:\.\d+)?")
@@ -107,8 +108,7 @@ def test_readme_comparison_table_is_summary_csv(summary):
     for label, seeds, aoi, energy in rows:
         row = summary.loc[LABELS[label]]
         assert int(seeds) == row["seeds"], label
-        aoi_columns = ["time_avg_aoi", "time_avg_aoi_ci_low", "time_avg_aoi_ci_high"]
-        _check_comparison_row([aoi, energy], row, [aoi_columns, ["energy_kj"]])
+        _check_comparison_row([aoi, energy], row, [AOI_COLUMNS, ["energy_kj"]])
 
 
 def test_results_page_comparison_table_is_summary_csv(summary):
@@ -125,7 +125,7 @@ def test_results_page_comparison_table_is_summary_csv(summary):
             row,
             [
                 ["frames"],
-                ["time_avg_aoi", "time_avg_aoi_ci_low", "time_avg_aoi_ci_high"],
+                AOI_COLUMNS,
                 ["energy_kj", "energy_kj_ci_low", "energy_kj_ci_high"],
                 ["q_fraction"],
                 ["coverage"],
