@@ -1,0 +1,6 @@
+- +experiment/layouts=flat
+- seed=2
+- experiment=layouts
+- budget=standard
+- trainer.checkpoint_every_frames=5000
+- resume=True
