@@ -10,6 +10,8 @@ defaults:
 
 # a checkpoint file (.pt) or the run directory that holds checkpoints/last.pt
 checkpoint: null
+# a policy export instead: a name in docs/results/policies/ (sac_tla_paper) or a .pt path
+policy: null
 # episodes run side by side, each from its own start
 episodes: 10
 # seed of the episodes' starts (and of the random heuristic)
@@ -29,9 +31,9 @@ progress: false
 
 hydra:
   run:
-    dir: outputs/eval/${now:%Y-%m-%d}/${now:%H-%M-%S}_${oc.select:algorithm.name,checkpoint}
+    dir: outputs/eval/${now:%Y-%m-%d}/${now:%H-%M-%S}_${marl_uav_eval_name:${oc.select:algorithm.name,null},${policy},${checkpoint}}
   sweep:
     dir: multirun/eval/${now:%Y-%m-%d}/${now:%H-%M-%S}
-    subdir: ${hydra.job.num}_${oc.select:algorithm.name,checkpoint}_seed${seed}
+    subdir: ${hydra.job.num}_${marl_uav_eval_name:${oc.select:algorithm.name,null},${policy},${checkpoint}}_seed${seed}
   job:
     chdir: false

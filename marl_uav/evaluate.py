@@ -10,9 +10,12 @@ Examples::
     python -m marl_uav.evaluate checkpoint=<run>/checkpoints/last.pt gif_steps=30 device=cpu
     python -m marl_uav.evaluate algorithm=static scenario=paper episodes=20
     python -m marl_uav.evaluate algorithm=greedy scenario=small scenario.n_sn=30 gif=false
+    python -m marl_uav.evaluate policy=sac_tla_paper gif=false   # a committed policy export
 
 A checkpoint brings its run's config: the policy is rebuilt from it and evaluated on the
-run's scenario. Scenario keys given on the command line are applied on top of that scenario
+run's scenario. ``policy=NAME`` does the same for a policy export (``docs/results/policies/
+NAME.pt``, or a path to one; ``checkpoint=`` takes an export's path too). Scenario keys
+given on the command line are applied on top of that scenario
 (e.g. ``scenario.resample_sns=true`` to test generalisation), except ``n_sn`` and ``n_uav``:
 the networks' input sizes depend on them, so changing them is an error.
 """
@@ -50,6 +53,8 @@ class EvaluateConfig:
     """The whole ``marl_uav.evaluate`` config (``conf/evaluate.yaml``)."""
 
     checkpoint: str | None = None
+    # A policy export: a name in docs/results/policies/ or a path (instead of checkpoint).
+    policy: str | None = None
     episodes: int = 10
     seed: int = 0
     gif: bool = True
@@ -167,22 +172,32 @@ def algorithm_to_evaluate(
             checkpoint, an algorithm that disagrees with the checkpoint's, or a size change.
     """
     from marl_uav.algorithms import get_algorithm, registered_algorithms
-    from marl_uav.runs import load_algorithm
-    from marl_uav.training.checkpoint import find_checkpoint, load_checkpoint
+    from marl_uav.training.checkpoint import (
+        export_path,
+        load_policy_export,
+        load_source,
+        load_trained,
+    )
     from marl_uav.training.config import validate_config
     from marl_uav.training.trainer import build_algorithm
 
     chosen = cfg.get("algorithm")
     chosen_name = None if chosen is None else str(chosen.name)
-    if options.checkpoint:
-        path = Path(options.checkpoint)
-        path = (find_checkpoint(path) or path) if path.is_dir() else path
-        checkpoint = load_checkpoint(options.checkpoint)
+    if options.checkpoint and options.policy:
+        raise ValueError("give checkpoint=PATH or policy=NAME, not both")
+    if options.checkpoint or options.policy:
+        # Loaded once; the algorithm is built from this state below.
+        if options.policy:
+            key, given = "policy", options.policy
+            checkpoint, path = load_policy_export(given), export_path(given)
+        else:
+            key, given = "checkpoint", options.checkpoint
+            checkpoint, path = load_source(given)
         saved = OmegaConf.create(checkpoint["config"])
         if chosen_name is not None and chosen_name != saved.algorithm.name:
             raise ValueError(
-                f"algorithm={chosen_name} but checkpoint={options.checkpoint} was trained "
-                f"with algorithm={saved.algorithm.name}; leave algorithm out with a checkpoint"
+                f"algorithm={chosen_name} but {key}={given} was trained "
+                f"with algorithm={saved.algorithm.name}; leave algorithm out with a {key}"
             )
         scenario = checkpoint_scenario(
             OmegaConf.to_container(saved.scenario, resolve=True),
@@ -190,7 +205,7 @@ def algorithm_to_evaluate(
             overrides,
             ModelConfig(**OmegaConf.to_container(saved.model, resolve=True)),
         )
-        algo, settings = load_algorithm(path, device, scenario=scenario)
+        algo, settings = load_trained(checkpoint, device, scenario=scenario)
         source = {"checkpoint": str(path), "frames": algo.frames}
         return algo, settings.scenario, source
 
@@ -285,6 +300,11 @@ def run_evaluation(
 
 register_configs()
 ConfigStore.instance().store(name="base_evaluate", node=EvaluateConfig)
+if not OmegaConf.has_resolver("marl_uav_eval_name"):
+    # The run directory's name: the algorithm, else the policy export, else the checkpoint.
+    OmegaConf.register_new_resolver(
+        "marl_uav_eval_name", lambda *names: next((n for n in names if n), None)
+    )
 
 
 # An absolute path: the console script imports this module instead of running it as a file.

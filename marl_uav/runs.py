@@ -1,8 +1,9 @@
 """Finding, loading and summarising runs: what ``marl_uav.plots`` draws and notebooks read.
 
 A run directory holds ``config.yaml``, ``metrics.csv``, ``evaluation.json`` (the final
-evaluation on held-out episodes), ``git.json`` and ``checkpoints/last.pt``. A run's
-*method* is its algorithm's name plus a suffix per ablation read from its config
+evaluation on held-out episodes), ``git.json`` and ``checkpoints/last.pt`` (a committed
+run folder under ``docs/results`` keeps no checkpoint: its policy, where kept, is an
+export). A run's *method* is its algorithm's name plus a suffix per ablation read from its config
 (``model.window=1`` -> ``_no_window``, ``model.layer_norm=false`` -> ``_no_layer_norm``,
 ``model.attention=false`` -> ``_no_attention`` for the temporal encoder, and
 ``scenario.beamforming=single`` -> ``_single_bf``), so ``sac_tla_no_window`` and
@@ -381,10 +382,11 @@ def per_agent_columns(metrics: pd.DataFrame, prefix: str) -> list[str]:
 
 
 def load_algorithm(path: str | Path, device: str = "cpu", scenario: Any = None) -> tuple[Any, Any]:
-    """A trained algorithm rebuilt from a checkpoint (a ``.pt`` file or a run directory).
+    """A trained algorithm rebuilt from a checkpoint (a ``.pt`` file or a run directory) or a
+    policy export (its file or name): ``marl_uav.training.checkpoint.load_trained``.
 
     Args:
-        path: ``checkpoints/last.pt`` or the run directory holding it.
+        path: ``checkpoints/last.pt``, the run directory holding it, or an export.
         device: where the networks go (the run may have trained elsewhere).
         scenario: a ``ScenarioConfig`` to evaluate on instead of the run's own (same
             ``n_sn`` / ``n_uav`` for networks whose sizes depend on them).
@@ -393,41 +395,34 @@ def load_algorithm(path: str | Path, device: str = "cpu", scenario: Any = None) 
         ``(algorithm, settings)``, ``settings`` the run's validated config; the
         checkpoint's frame count is ``algorithm.frames``.
     """
-    import dataclasses
+    from marl_uav.training.checkpoint import load_trained
 
-    from marl_uav.training.checkpoint import load_checkpoint
-    from marl_uav.training.config import validate_config
-    from marl_uav.training.trainer import build_algorithm
-
-    checkpoint = load_checkpoint(path)
-    config = {**checkpoint["config"], "device": device}
-    if scenario is not None:
-        config["scenario"] = dataclasses.asdict(scenario)
-    settings = validate_config(config)
-    algo = build_algorithm(settings)
-    algo.load_state_dict(checkpoint["algorithm"])
-    algo.frames = int(checkpoint["frames"])
-    return algo, settings
+    return load_trained(path, device, scenario=scenario)
 
 
 def load_policy(run: Run, device: str = "cpu") -> tuple[Any, Any]:
     """The run's deterministic policy and its validated settings.
 
-    A trained run's policy is rebuilt from its ``checkpoints/last.pt`` (``load_algorithm``);
-    a heuristic run's is the heuristic itself (it has no checkpoint).
+    A trained run's policy is rebuilt from its ``checkpoints/last.pt`` (``load_algorithm``),
+    or from the policy export made from it (a committed run folder keeps no checkpoint); a
+    heuristic run's is the heuristic itself (it has no checkpoint).
 
     Returns:
         ``(policy, settings)``: an ``obs -> action`` callable for ``run_episodes`` and
         the run's ``marl_uav.training.config.Settings``.
     """
-    from marl_uav.training.checkpoint import find_checkpoint
+    from marl_uav.training.checkpoint import find_checkpoint, find_export
     from marl_uav.training.config import validate_config
     from marl_uav.training.trainer import build_algorithm
 
     if run.trained:
-        if find_checkpoint(run.path) is None:
-            raise FileNotFoundError(f"{run.path} trained but has no checkpoints/last.pt")
-        algo, settings = load_algorithm(run.path, device)
+        source = find_checkpoint(run.path) or find_export(run.path)
+        if source is None:
+            raise FileNotFoundError(
+                f"{run.path} trained but has no checkpoints/last.pt and no policy export "
+                "in docs/results/policies was made from it"
+            )
+        algo, settings = load_algorithm(source, device)
     else:
         settings = validate_config({**run.config, "device": device})
         algo = build_algorithm(settings)

@@ -34,6 +34,7 @@ import argparse
 import dataclasses
 import json
 import math
+import pickle
 import sys
 import warnings
 from collections.abc import Callable, Iterable, Mapping, Sequence
@@ -222,10 +223,12 @@ def load_checkpoint_factory(
     overrides: Mapping[str, Any] | None = None,
     device: str = "cpu",
 ) -> tuple[PolicyFactory, ScenarioConfig, dict[str, Any]]:
-    """Rebuild a run's algorithm from its checkpoint, as ``marl_uav.evaluate`` does.
+    """Rebuild a run's algorithm from its checkpoint, as ``marl_uav.evaluate`` does
+    (``marl_uav.training.checkpoint.load_trained``).
 
     Args:
-        checkpoint: a ``.pt`` file or a run directory (its ``checkpoints/last.pt``).
+        checkpoint: a ``.pt`` file or a run directory (its ``checkpoints/last.pt``), or a
+            policy export (its file or its name in ``docs/results/policies``).
         overrides: scenario fields to change for evaluation (``n_sn`` and ``n_uav`` only
             where the networks take any size).
         device: torch device of the networks.
@@ -241,13 +244,9 @@ def load_checkpoint_factory(
     """
     from omegaconf import OmegaConf
 
-    from marl_uav.training.checkpoint import find_checkpoint, load_checkpoint
-    from marl_uav.training.config import validate_config
-    from marl_uav.training.trainer import build_algorithm
+    from marl_uav.training.checkpoint import load_source, load_trained
 
-    path = Path(checkpoint)
-    path = (find_checkpoint(path) or path) if path.is_dir() else path
-    state = load_checkpoint(checkpoint)
+    state, path = load_source(checkpoint)
     saved = OmegaConf.create(state["config"])
     trained = make_scenario(OmegaConf.to_container(saved.scenario, resolve=True))
     scenario = make_scenario(trained, **dict(overrides or {}))
@@ -265,15 +264,10 @@ def load_checkpoint_factory(
         "trained_device": str(saved.get("device", "?")),
         "resample_sns": trained.resample_sns,
     }
-    saved.scenario = dataclasses.asdict(scenario)
-    saved.device = device
-    # Compiling speeds up long training, not a few evaluation episodes (it would cost
-    # minutes); the weights and state_dict keys are the same either way.
-    saved.model.compile = False
-    saved.algorithm.compile = False
-    algo = build_algorithm(validate_config(saved))
     try:
-        algo.load_state_dict(state["algorithm"])
+        # Compiling speeds up long training, not a few evaluation episodes (it would cost
+        # minutes); the weights and state_dict keys are the same either way.
+        algo, _ = load_trained(state, device, scenario=scenario, compile=False)
     except RuntimeError as err:
         if "size mismatch" not in str(err):
             raise
@@ -491,6 +485,7 @@ def main(argv: Sequence[str] | None = None) -> dict[str, dict[str, Any]]:
 if __name__ == "__main__":
     try:
         main()
-    except (ValueError, KeyError, FileNotFoundError) as err:
-        # A bad option: its message (which names the key), not a traceback.
+    except (ValueError, KeyError, FileNotFoundError, pickle.UnpicklingError) as err:
+        # A bad option or checkpoint: its message (which names the key or file), not a
+        # traceback.
         sys.exit(f"error: {err.args[0] if err.args else err}")

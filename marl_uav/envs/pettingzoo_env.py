@@ -119,6 +119,11 @@ class UAVForwardingEnv(ParallelEnv):
             action = np.asarray(actions[agent])
             if action.shape != (2,):
                 raise ValueError(f"action of {agent} must have shape (2,), got {action.shape}")
+            if action.dtype.kind not in "biuf":  # object, str, complex: isfinite would fail
+                raise TypeError(
+                    f"action of {agent} must be real numbers, got dtype {action.dtype}: "
+                    f"{actions[agent]!r}"
+                )
             # Clip in the input's dtype: a finite 1e39 (float64) would turn into inf as float32.
             # NaN and inf stay NaN, so the simulator still rejects them, naming the agent.
             joint[0, j] = np.where(np.isfinite(action), np.clip(action, -1.0, 1.0), np.nan)

@@ -31,6 +31,8 @@ from marl_uav.envs import BACKENDS
 # compiled step saves ~25 % of a 30-50 ms update on 1 thread and costs 0.5-1 min to build.
 COMPILE_AUTO_UPDATES = 10_000
 LOGGERS = ("csv", "tensorboard", "wandb")
+# The largest seed numpy's global RNG takes (``np.random.seed``).
+MAX_SEED = 2**32 - 1
 
 
 @dataclass
@@ -166,8 +168,16 @@ def validate_config(cfg: DictConfig | dict[str, Any]) -> Settings:
         raise ValueError(str(err.args[0])) from None
     scenario = cfg.get("scenario") or {}
     scenario = make_scenario(OmegaConf.to_container(scenario, resolve=True))
+    given = cfg.get("seed", 0)
+    try:
+        seed = int(given)
+    except (TypeError, ValueError):
+        raise ValueError(f"seed must be an integer in [0, {MAX_SEED}], got {given!r}") from None
+    # numpy's global seed (set before anything is written) takes 0 <= seed < 2**32 only.
+    if not 0 <= seed <= MAX_SEED:
+        raise ValueError(f"seed must be an integer in [0, {MAX_SEED}], got {given!r}")
     return Settings(
-        seed=int(cfg.get("seed", 0)),
+        seed=seed,
         device=resolve_device(str(cfg.get("device", "auto"))),
         resume=bool(cfg.get("resume", False)),
         checkpoint=cfg.get("checkpoint"),

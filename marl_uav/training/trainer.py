@@ -40,6 +40,7 @@ from marl_uav.training.checkpoint import (
     atomic_torch_save,
     find_checkpoint,
     load_checkpoint,
+    lock_run_dir,
     rng_state,
     set_rng_state,
 )
@@ -198,9 +199,22 @@ def train(
 
     Returns:
         The final evaluation's metrics (held-out episodes).
+
+    Raises:
+        RunDirLockedError: another process is training in ``run_dir``.
     """
-    # Config: the saved one on resume, validated before anything is written.
     run_dir = Path(run_dir)
+    with lock_run_dir(run_dir):  # one process per run directory (two resumes: the second stops)
+        return _train(cfg, run_dir, overrides, start_if_missing)
+
+
+def _train(
+    cfg: DictConfig | dict[str, Any],
+    run_dir: Path,
+    overrides: list[str] | None,
+    start_if_missing: bool,
+) -> dict[str, float]:
+    # Config: the saved one on resume, validated before anything is written.
     run_dir.mkdir(parents=True, exist_ok=True)
     cfg = OmegaConf.create(cfg) if isinstance(cfg, dict) else cfg
     resuming = bool(cfg.get("resume"))  # the command line's, not the saved config's
