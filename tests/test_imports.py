@@ -110,7 +110,11 @@ def test_no_import_cycle_between_parts():
 def test_the_layers_point_one_way():
     graph = part_graph(PACKAGE)
     assert "training" not in graph["algorithms"]  # the trainer imports algorithms, not back
-    assert not set(graph["core"]) - {"checks"}  # the system model needs nothing of ours
+    # The system model needs nothing of ours but the leaves (checks, and paths: conf_dir).
+    assert not set(graph["core"]) - {"checks", "paths"}
+    assert not graph.get("checks") and not graph.get("paths")
+    # The command line answers --help before anything heavy: only the leaves.
+    assert not set(graph["cli"]) - {"checks", "paths"}
     assert "algorithms" not in graph["models"] and "training" not in graph["models"]
 
 

@@ -10,12 +10,12 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
 import yaml
 
 from marl_uav.core import physics
+from marl_uav.paths import conf_dir  # noqa: F401  re-exported: its home before marl_uav.paths
 
 BEAMFORMING_CHOICES = ("coherent", "single")
 G2A_TIMING_CHOICES = ("sum", "parallel")
@@ -125,27 +125,6 @@ class ScenarioConfig:
 
 
 SCENARIO_KEYS = tuple(f.name for f in dataclasses.fields(ScenarioConfig))
-
-
-def conf_dir() -> Path:
-    """The Hydra config folder: the checkout's ``conf/``, else the wheel's ``marl_uav/conf``.
-
-    A checkout (run in place or installed editable) edits ``conf/`` directly; a regular
-    ``pip install`` of the wheel has only the copy the wheel carries (see pyproject.toml).
-    """
-    package = Path(__file__).resolve().parents[1]
-    checkout = package.parent / "conf"
-    # pyproject.toml as well: site-packages/conf of some other distribution is not ours.
-    if (checkout / "config.yaml").is_file() and (package.parent / "pyproject.toml").is_file():
-        return checkout
-    packaged = package / "conf"
-    if (packaged / "config.yaml").is_file():
-        return packaged
-    raise FileNotFoundError(
-        f"marl_uav found no config folder: neither {checkout} (a checkout) nor {packaged} "
-        "(an installed wheel); reinstall the package (pip install marl-uav, or pip install -e . "
-        "from a checkout)"
-    )
 
 
 def scenario_presets() -> list[str]:

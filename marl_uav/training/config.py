@@ -23,7 +23,8 @@ from omegaconf.errors import OmegaConfBaseException
 import marl_uav.algorithms  # noqa: F401  registers the built-in algorithms' schemas
 from marl_uav.algorithms import get_algorithm, registered_algorithms
 from marl_uav.algorithms.config import AlgorithmConfig, ModelConfig
-from marl_uav.checks import check_choice, check_positive
+from marl_uav.checks import ConfigError, check_choice, check_positive
+from marl_uav.cli import register_resolvers
 from marl_uav.core.config import ScenarioConfig, conf_dir, make_scenario
 from marl_uav.envs import BACKENDS
 
@@ -145,6 +146,8 @@ def resolve_device(device: str) -> str:
 def _section(schema: type, cfg: Any, name: str) -> Any:
     """Merge ``cfg`` into ``schema`` (unknown keys and wrong types fail) and build the object."""
     try:
+        if isinstance(cfg, DictConfig):  # interpolations into other sections (env=batched's)
+            cfg = OmegaConf.to_container(cfg, resolve=True)
         merged = OmegaConf.merge(OmegaConf.structured(schema), cfg)
         return OmegaConf.to_object(merged)
     except OmegaConfBaseException as err:
@@ -155,9 +158,17 @@ def validate_config(cfg: DictConfig | dict[str, Any]) -> Settings:
     """Check a composed config and return typed objects.
 
     Raises:
-        ValueError: a bad value, an unknown key or an unknown algorithm (the key is named).
+        ConfigError: a bad value, an unknown key or an unknown algorithm (the key is named).
     """
-    cfg = OmegaConf.create(cfg) if isinstance(cfg, dict) else cfg
+    try:
+        return _validate(OmegaConf.create(cfg) if isinstance(cfg, dict) else cfg)
+    except (ValueError, KeyError) as err:  # the schemas' checks: the message names the key
+        if isinstance(err, ConfigError):
+            raise
+        raise ConfigError(err.args[0] if err.args else str(err)) from err
+
+
+def _validate(cfg: DictConfig) -> Settings:
     algo_cfg = cfg.get("algorithm")
     if algo_cfg is None or "name" not in algo_cfg:
         raise ValueError(f"algorithm must be chosen; allowed: {registered_algorithms()}")
@@ -211,12 +222,29 @@ def hydra_record_dir(output_dir: str | None) -> str:
     return ".hydra"
 
 
+# env=batched's rollouts: every environment runs at least this many slots per batch.
+ROLLOUT_SLOTS = 32
+
+
+def rollout_envs(frames_per_batch: int | str, slots: int = ROLLOUT_SLOTS) -> int:
+    """``env=batched``'s ``num_envs``: the most environments whose rollouts of at least
+    ``slots`` slots make up ``frames_per_batch`` exactly (a divisor of it, so the collector
+    neither rounds the batch up nor warns): 1,024 for 32,768 frames, 5 for 200."""
+    frames = int(frames_per_batch)
+    check_positive("trainer", "frames_per_batch", frames)
+    most = max(1, frames // slots)
+    return max(n for n in range(1, most + 1) if frames % n == 0)
+
+
 def register_configs() -> None:
     """Register the schemas in Hydra's ConfigStore (the yaml files name them as defaults),
     and the ``marl_uav_hydra_record`` resolver that ``conf/config.yaml`` uses."""
 
     if not OmegaConf.has_resolver("marl_uav_hydra_record"):
         OmegaConf.register_new_resolver("marl_uav_hydra_record", hydra_record_dir)
+    if not OmegaConf.has_resolver("marl_uav_rollout_envs"):
+        OmegaConf.register_new_resolver("marl_uav_rollout_envs", rollout_envs)
+    register_resolvers()  # the --help templates' (conf/hydra/help)
     cs = ConfigStore.instance()
     cs.store(name="base_config", node=TrainConfig)
     cs.store(group="scenario", name="base_scenario", node=ScenarioConfig)
