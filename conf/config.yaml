@@ -12,6 +12,8 @@ defaults:
   - _self_
   # an experiment: a sweep grid with its launcher, experiment=paper_figs|ablations
   - optional experiment: null
+  # the curated --help page (conf/hydra/help/train.yaml)
+  - override hydra/help: train
 
 # seed of torch, numpy, python and the environments
 seed: 0
