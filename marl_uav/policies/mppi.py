@@ -23,12 +23,16 @@ At every slot, for every environment of the batch:
    candidates) and greedy's sequence (the other half).
 3. The first action of the best sequence seen is applied; that sequence, shifted by one
    slot, is the next slot's warm start.
+
+A ``proposal`` policy (e.g. a distilled student, ``marl_uav.algorithms.dagger``) is run
+closed-loop like greedy: its sequence is one more unperturbed candidate of the first round
+and, where there is no previous plan, the first round's warm centre in place of greedy's.
 """
 
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from typing import NamedTuple
 
@@ -151,6 +155,9 @@ class MPPIPlanner:
         seed: seed of the planner's own noise generator (plans are reproducible).
         num_threads: intra-op threads while planning (``None``: leave torch's setting);
             one thread is fastest for these sizes on a small, shared CPU.
+        proposal: an ``obs -> action`` policy (with ``reset``, like
+            ``marl_uav.algorithms.policy.LearnedPolicy``) whose closed-loop sequence joins
+            the candidates beside greedy's; ``None``: greedy only.
 
     Raises:
         ValueError: a bad setting (see ``check_planner_settings``).
@@ -169,6 +176,7 @@ class MPPIPlanner:
         elites: int = 16,
         seed: int = 0,
         num_threads: int | None = 1,
+        proposal: Callable[[Tensor], Tensor] | None = None,
     ) -> None:
         check_planner_settings(
             samples, horizon, iterations, temperature, noise_std, discount, method, elites
@@ -184,6 +192,7 @@ class MPPIPlanner:
         self.elites = elites
         self.num_threads = num_threads
         self.greedy = GreedyPolicy(config)
+        self.proposal = proposal
         # CPU generator: the same noise whatever device the simulator lives on.
         self.generator = torch.Generator().manual_seed(int(seed))
         self._sims: dict[tuple[int, str], Simulator] = {}
@@ -238,13 +247,22 @@ class MPPIPlanner:
             self._sims[key] = Simulator(self.config, num_envs, device=device, seed=0)
         return self._sims[key]
 
-    def _greedy_sequence(self, state: SimulatorState, steps: int) -> Tensor:
-        """``(B, H, U, 2)``: greedy closed-loop for ``steps`` slots, then its last action held."""
+    def _greedy_sequence(
+        self, state: SimulatorState, steps: int, policy: Callable[[Tensor], Tensor] | None = None
+    ) -> Tensor:
+        """``(B, H, U, 2)``: greedy (or ``policy``) closed-loop for ``steps`` slots, then its
+        last action held."""
+        if policy is None:
+            policy = self.greedy
+        else:  # a student: its window starts at the present; tanh actions onto the disc
+            policy.reset()
+            student = policy
+            policy = lambda obs: project_to_disc(student(obs).to(torch.float32))  # noqa: E731
         sim = self._simulator(state.num_envs, state.uav_pos.device)
         sim.restore(state)
         actions = []
         for _ in range(steps):
-            actions.append(self.greedy(sim.observations()))
+            actions.append(policy(sim.observations()))
             sim.step(actions[-1])
         held = actions[-1:] * (self.horizon - steps)
         return torch.stack(actions + held, 1)
@@ -280,7 +298,10 @@ class MPPIPlanner:
             slot < left.unsqueeze(1), self.discount ** slot.to(torch.float32), 0.0
         )  # (B, L)
         greedy = self._greedy_sequence(state, steps)
-        warm = greedy.clone()
+        proposed = None
+        if self.proposal is not None:
+            proposed = self._greedy_sequence(state, steps, self.proposal)
+        warm = greedy.clone() if proposed is None else proposed.clone()
         if self._previous is not None and self._previous.shape[0] == b:
             shifted = torch.cat([self._previous[:, 1:], self._previous[:, -1:]], 1)
             warm[self._has_previous] = shifted[self._has_previous]
@@ -291,7 +312,8 @@ class MPPIPlanner:
         centre, scale = warm, torch.full_like(warm, self.noise_std)
         for i in range(self.iterations):
             # Kept unperturbed: greedy (the floor), the best so far and the refitted centre.
-            fixed = ([greedy, warm] if i == 0 else [greedy, best, centre])[:k]
+            first = [greedy, warm] if proposed is None else [greedy, warm, proposed]
+            fixed = (first if i == 0 else [greedy, best, centre])[:k]
             n_noisy = k - len(fixed)
             noise = self._noise(b, n_noisy, device) * scale.unsqueeze(1)
             if i == 0:
