@@ -15,6 +15,7 @@ import math
 from abc import ABC, abstractmethod
 from collections import defaultdict
 from collections.abc import Callable, Iterator
+from pathlib import Path
 from typing import Any, ClassVar
 
 import torch
@@ -71,6 +72,9 @@ class Algorithm(ABC):
         self.device = torch.device(device)
         # The run's seed (set by the trainer); seeds e.g. the random heuristic.
         self.seed = 0
+        # The run's directory (set by the trainer; None outside a run), for an algorithm that
+        # keeps data on disk (DAgger's labels).
+        self.run_dir: Path | None = None
         self.updates = 0
         self.optimizer: torch.optim.Optimizer | None = None
         # The TorchRL loss's target networks, and (target, online, tau) parameter views of

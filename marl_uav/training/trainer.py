@@ -230,6 +230,7 @@ def _train(
     env = make_train_env(settings)
     env.set_seed(settings.seed)
     algo = build_algorithm(settings, env)
+    algo.run_dir = run_dir
     metrics_csv = MetricsCSV(run_dir / METRICS)
     if not algo.trainable:  # a heuristic: evaluation only, same outputs as a trained run
         result = evaluate_policy(algo, settings, trainer_cfg.eval_episodes, trainer_cfg.eval_seed)

@@ -1,0 +1,372 @@
+"""``algorithm=dagger``: distil the MPPI planner into the project's actor, by DAgger.
+
+The teacher is ``MPPIPlanner`` through the batched ``Labeller``
+(``marl_uav.policies.labeller``); the student is the actor every learner has
+(``model=mlp`` or ``tla``, flat or ``model.obs_encoder=set``; a ``TanhNormal`` head), so its
+checkpoint evaluates, renders and benchmarks like any learner's.
+
+It runs through the normal trainer, unchanged: each batch the collector gathers is one
+DAgger round.
+
+* **Collection** (``policy``): the student acts; in each env and slot, with probability
+  ``beta``, the planner acts instead (planned from the state the observation and the step
+  count describe), and that state's label is kept as it is. ``beta`` starts at
+  ``algorithm.beta`` (1: the first round is the planner's own rollouts, plain behaviour
+  cloning) and is multiplied by ``algorithm.beta_decay`` after every round.
+* **Labelling** (``samples``): the round's other states (those the student chose the action
+  in) become simulator snapshots in a TorchRL ``LazyMemmapStorage`` under
+  ``<label_dir>/round_<r>/states``, labelled in resumable shards (``label_states``).
+* **Aggregation and training**: every label so far sits in a replay buffer over a
+  ``LazyMemmapStorage`` (on disk, ``<label_dir>/dataset``); ``updates_per_round`` minibatches
+  of it train the actor on the planner's actions (``bc_updates`` after the first round).
+
+Loss (``algorithm.loss``): ``nll``, the negative log-likelihood of the planner's action
+under the student's tanh-Gaussian, or ``mse``, the squared error of its deterministic action
+(the tanh of the mean) minus ``entropy_coef`` times the Gaussian's entropy.
+
+Labels live outside git: ``algorithm.label_dir``, by default ``<run directory>/labels``. A
+resumed run rebuilds the dataset from the rounds its checkpoint counted and labels the next
+round from the states the killed process saved, if it saved them (no label twice).
+"""
+
+from __future__ import annotations
+
+import math
+import shutil
+import tempfile
+import time
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, ClassVar
+
+import torch
+from tensordict import TensorDict, TensorDictBase
+from tensordict.nn import TensorDictModule, TensorDictModuleBase, TensorDictSequential
+from torchrl.data import LazyMemmapStorage, TensorDictReplayBuffer
+from torchrl.data.replay_buffers import RandomSampler
+
+from marl_uav.algorithms.base import Algorithm, Losses
+from marl_uav.algorithms.config import AlgorithmConfig, ModelConfig
+from marl_uav.algorithms.networks import ACTION_DIM, make_encoder, tanh_normal_actor
+from marl_uav.algorithms.policy import LearnedPolicy
+from marl_uav.algorithms.registry import register_algorithm
+from marl_uav.checks import check_choice, check_positive
+from marl_uav.core.config import ScenarioConfig
+from marl_uav.envs.keys import ACTION, LOC, OBSERVATION, SCALE, STEP_COUNT, WINDOW, WINDOW_MASK
+from marl_uav.models import ActorNet
+from marl_uav.policies.labeller import (
+    GREEDY_VALUE,
+    LABEL_ACTION,
+    LABEL_VALUE,
+    Labeller,
+    PlannerSettings,
+    label_states,
+    load_labels,
+    load_states,
+    save_states,
+    snapshot_rows,
+)
+from marl_uav.policies.mppi import check_planner_settings, state_from_observations
+
+LOSSES = ("nll", "mse")
+# Which rows of a collected batch the planner acted in (their labels came with them).
+LABELLED = "labelled"
+# The planner noise of the collection's calls is seeded apart from the shards' seeds.
+_COLLECTION_SEED_OFFSET = 1_000_000_007
+# Labels are clamped inside the tanh's open interval before their log-likelihood.
+_ACTION_EPS = 1e-3
+
+
+@dataclass
+class DAggerConfig(AlgorithmConfig):
+    """DAgger on MPPI labels; ``gamma`` is the planner's discount (1: the plain sum)."""
+
+    gamma: float = 1.0
+    lr: float = 1e-3
+    max_grad_norm: float | None = 10.0
+    compile: bool | None = False
+    loss: str = "nll"
+    entropy_coef: float = 1e-3
+    batch_size: int = 256
+    bc_updates: int = 500
+    updates_per_round: int = 200
+    beta: float = 1.0
+    beta_decay: float = 0.5
+    dataset_size: int = 200_000
+    label_dir: str | None = None
+    samples: int = 256
+    horizon: int = 30
+    iterations: int = 3
+    temperature: float = 0.5
+    noise_std: float = 0.3
+    method: str = "mppi"
+    elites: int = 16
+    student_proposal: bool = False
+    chunk: int = 64
+    seed: int = 0
+    num_threads: int | None = 1
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        check_choice("algorithm", "loss", self.loss, LOSSES)
+        for key in ("batch_size", "updates_per_round", "dataset_size", "chunk"):
+            check_positive("algorithm", key, getattr(self, key))
+        if self.bc_updates < 0:
+            raise ValueError(f"algorithm.bc_updates must be >= 0, got {self.bc_updates}")
+        if self.entropy_coef < 0:
+            raise ValueError(f"algorithm.entropy_coef must be >= 0, got {self.entropy_coef}")
+        for key in ("beta", "beta_decay"):
+            if not 0.0 <= getattr(self, key) <= 1.0:
+                raise ValueError(f"algorithm.{key} must be in [0, 1], got {getattr(self, key)}")
+        check_planner_settings(
+            self.samples, self.horizon, self.iterations, self.temperature, self.noise_std,
+            self.gamma, self.method, self.elites, section="algorithm",
+        )  # fmt: skip
+        if self.num_threads is not None and self.num_threads < 1:
+            raise ValueError(f"algorithm.num_threads must be >= 1 or null, got {self.num_threads}")
+
+    def planner_settings(self) -> PlannerSettings:
+        return PlannerSettings(
+            samples=self.samples, horizon=self.horizon, iterations=self.iterations,
+            temperature=self.temperature, noise_std=self.noise_std, discount=self.gamma,
+            method=self.method, elites=self.elites,
+        )  # fmt: skip
+
+
+class PlannerMixture(TensorDictModuleBase):
+    """After the student's action: with probability ``beta`` per env, the planner's action
+    instead, with its label (``LABELLED`` marks those rows)."""
+
+    def __init__(self, owner: DAgger) -> None:
+        super().__init__()
+        self.owner = owner
+        self.in_keys = [OBSERVATION, STEP_COUNT, ACTION]
+        self.out_keys = [ACTION, LABEL_ACTION, LABEL_VALUE, GREEDY_VALUE, LABELLED]
+
+    def forward(self, td: TensorDictBase) -> TensorDictBase:
+        owner = self.owner
+        obs, action = td.get(OBSERVATION), td.get(ACTION)
+        n = obs.shape[0]
+        use = torch.rand(n, generator=owner.mixture_generator) < owner.beta
+        labels = TensorDict(
+            {
+                LABEL_ACTION: torch.zeros_like(action),
+                LABEL_VALUE: torch.zeros(n, device=obs.device),
+                GREEDY_VALUE: torch.zeros(n, device=obs.device),
+            },
+            batch_size=[n],
+        )
+        if use.any():
+            t = td.get(STEP_COUNT).reshape(n)[use]
+            rows = snapshot_rows(state_from_observations(obs[use], owner.scenario, t))
+            planned = owner.labeller.plan_chunk(rows, _COLLECTION_SEED_OFFSET + owner.plan_calls)
+            owner.plan_calls += 1
+            labels[use] = planned.to(obs.device)
+            action = action.clone()
+            action[use] = planned.get(LABEL_ACTION).to(action)
+        td.set(ACTION, action)
+        td.update(labels)
+        td.set(LABELLED, use)
+        return td
+
+
+@register_algorithm("dagger", DAggerConfig)
+class DAgger(Algorithm):
+    """DAgger: the project's actor trained on the MPPI planner's actions at the states it
+    visits (see the module docstring)."""
+
+    # The trainer skips its random warm-up frames: every round labels the current student's
+    # (or the planner's) own visits.
+    on_policy: ClassVar[bool] = True
+
+    def __init__(
+        self,
+        cfg: DAggerConfig,
+        model: ModelConfig,
+        scenario: ScenarioConfig,
+        env: Any,
+        device: str | torch.device,
+    ) -> None:
+        super().__init__(cfg, model, scenario, env, device)
+        # The actor trains its own encoder (nothing else would train a shared one).
+        self.input_keys = [OBSERVATION] if model.encoder == "mlp" else [WINDOW, WINDOW_MASK]
+        head = ActorNet(
+            make_encoder(model, scenario), ACTION_DIM, model.actor_hidden, model.activation
+        )
+        module = TensorDictModule(head, in_keys=self.input_keys, out_keys=[LOC, SCALE])
+        self.actor = tanh_normal_actor(module, env.full_action_spec[ACTION]).to(self.device)
+        self.beta = float(cfg.beta)
+        self.rounds = 0
+        self.plan_calls = 0
+        self.mixture_generator = torch.Generator().manual_seed(int(cfg.seed))
+        self._labeller: Labeller | None = None
+        self._buffer: TensorDictReplayBuffer | None = None
+        self._policy = TensorDictSequential(self.actor, PlannerMixture(self))
+        self._round_metrics: dict[str, float] = {}
+        self.setup_optimizer()
+
+    # ----------------------------------------------------------------- what the trainer calls
+    @property
+    def policy(self) -> TensorDictSequential:
+        return self._policy
+
+    def evaluation_policy(self, deterministic: bool = True) -> Callable[[torch.Tensor], Any]:
+        """The student alone (no planner)."""
+        return LearnedPolicy(self.actor, self.model.window, deterministic=deterministic)
+
+    @property
+    def labeller(self) -> Labeller:
+        if self._labeller is None:
+            c: DAggerConfig = self.cfg
+            proposal = None
+            if c.student_proposal:
+                proposal = LearnedPolicy(self.actor, self.model.window, deterministic=True)
+            self._labeller = Labeller(
+                self.scenario, c.planner_settings(), chunk=c.chunk, seed=c.seed,
+                num_threads=c.num_threads, proposal=proposal,
+            )  # fmt: skip
+        return self._labeller
+
+    def label_dir(self) -> Path:
+        """Where the rounds' states and labels go (``algorithm.label_dir``, or the run's)."""
+        if self.cfg.label_dir is not None:
+            return Path(self.cfg.label_dir)
+        if self.run_dir is not None:
+            return Path(self.run_dir) / "labels"
+        if not hasattr(self, "_scratch"):  # built outside a run (a bench, a notebook)
+            self._scratch = Path(tempfile.mkdtemp(prefix="dagger_labels_"))
+        return self._scratch
+
+    def update(self, batch: TensorDictBase) -> dict[str, float]:
+        metrics = super().update(batch)
+        metrics.update(self._round_metrics)
+        return metrics
+
+    def state_dict(self) -> dict[str, Any]:
+        return {
+            **super().state_dict(),
+            "actor": self.actor.state_dict(),
+            "beta": self.beta,
+            "rounds": self.rounds,
+            "plan_calls": self.plan_calls,
+            "mixture_generator": self.mixture_generator.get_state(),
+        }
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        super().load_state_dict(state)
+        self.actor.load_state_dict(state["actor"])
+        self.beta = float(state["beta"])
+        self.rounds = int(state["rounds"])
+        self.plan_calls = int(state["plan_calls"])
+        self.mixture_generator.set_state(state["mixture_generator"])
+        self._buffer = None  # rebuilt from the label directory before the next update
+
+    # ----------------------------------------------------------------- hooks of a learner
+    def samples(self, batch: TensorDictBase) -> Iterator[TensorDictBase]:
+        start = time.perf_counter()
+        buffer = self._dataset()
+        online, labels = self._label_round(batch)
+        for part in (online, labels):
+            if part.shape[0]:
+                buffer.extend(self._training_rows(part))
+        labelled = online.shape[0] + labels.shape[0]
+        seconds = time.perf_counter() - start
+        updates = self.cfg.bc_updates if self.rounds == 0 else self.cfg.updates_per_round
+        self._round_metrics = {
+            "beta": self.beta,
+            "round": float(self.rounds),
+            "labels": float(len(buffer)),
+            "planner_actions": float(online.shape[0]),
+            "label_seconds": seconds,
+            "labels_per_second": labelled / seconds if seconds > 0 else math.nan,
+        }
+        self.rounds += 1
+        self.beta *= self.cfg.beta_decay
+        for _ in range(updates):
+            yield buffer.sample()
+
+    def losses(self, sample: TensorDictBase, step_actor: bool) -> Losses:
+        dist = self.actor.get_dist(sample)
+        target = sample.get(LABEL_ACTION)
+        mean = dist.deterministic_sample
+        error = (mean - target).square().sum(-1).mean()
+        entropy = torch.log(sample.get(SCALE)).sum(-1).mean()  # Gaussian's, up to a constant
+        if self.cfg.loss == "nll":
+            inside = target.clamp(-1.0 + _ACTION_EPS, 1.0 - _ACTION_EPS)
+            losses = {"loss_bc": -dist.log_prob(inside).mean()}
+        else:
+            losses = {"loss_bc": error - self.cfg.entropy_coef * entropy}
+        return losses, {"action_error": error.detach(), "log_scale": entropy.detach()}
+
+    def parameter_groups(self) -> list[dict[str, Any]]:
+        return [{"params": list(self.actor.parameters())}]
+
+    # ----------------------------------------------------------------- rounds
+    def _training_rows(self, rows: TensorDictBase) -> TensorDict:
+        return rows.select(*self.input_keys, LABEL_ACTION).to_tensordict().to("cpu")
+
+    def _dataset(self) -> TensorDictReplayBuffer:
+        """Every label of the rounds done so far (rebuilt from disk after a resume)."""
+        if self._buffer is not None:
+            return self._buffer
+        path = self.label_dir() / "dataset"
+        if path.exists():
+            shutil.rmtree(path)
+        self._buffer = TensorDictReplayBuffer(
+            storage=LazyMemmapStorage(self.cfg.dataset_size, scratch_dir=path),
+            sampler=RandomSampler(),
+            batch_size=self.cfg.batch_size,
+        )
+        for r in range(self.rounds):
+            online, labels = self._load_round(self._round_dir(r))
+            for part in (online, labels):
+                if part.shape[0]:
+                    self._buffer.extend(self._training_rows(part))
+        return self._buffer
+
+    def _round_dir(self, r: int) -> Path:
+        return self.label_dir() / f"round_{r:05d}"
+
+    def _label_round(self, batch: TensorDictBase) -> tuple[TensorDict, TensorDict]:
+        """This round's labels: those the collection brought, and those of the other states
+        (saved, then labelled in shards; a killed round's saved states are labelled instead
+        of this batch's)."""
+        rdir = self._round_dir(self.rounds)
+        if not (rdir / "states").exists():
+            if rdir.exists():  # killed before its states were saved: start it again
+                shutil.rmtree(rdir)
+            rows = self._state_rows(batch)
+            done = rows.get(LABELLED)
+            rows = rows.exclude(LABELLED)
+            online = rows[done]
+            if online.shape[0]:
+                online.memmap(rdir / "online")
+            save_states(
+                rows[~done].exclude(LABEL_ACTION, LABEL_VALUE, GREEDY_VALUE), rdir / "states"
+            )
+        labels = label_states(load_states(rdir / "states"), rdir / "labels", self.labeller)
+        return self._load_online(rdir), labels
+
+    def _load_round(self, rdir: Path) -> tuple[TensorDict, TensorDict]:
+        """A finished round's labels: the collection's and the shards'."""
+        return self._load_online(rdir), load_labels(rdir / "labels")
+
+    @staticmethod
+    def _load_online(rdir: Path) -> TensorDict:
+        path = rdir / "online"
+        if not path.exists():
+            return TensorDict({}, batch_size=[0])
+        return TensorDict.load_memmap(path).to_tensordict()
+
+    def _state_rows(self, batch: TensorDictBase) -> TensorDict:
+        """The batch's states, flattened: the student's inputs, the snapshot and, where the
+        planner acted, its label."""
+        flat = batch.reshape(-1)
+        n = flat.shape[0]
+        t = flat.get(STEP_COUNT).reshape(n)
+        state = state_from_observations(flat.get(OBSERVATION), self.scenario, t)
+        rows = flat.select(*self.input_keys, LABEL_ACTION, LABEL_VALUE, GREEDY_VALUE, LABELLED)
+        rows = rows.to_tensordict().to("cpu")
+        rows.update(snapshot_rows(state).to("cpu"))
+        return rows

@@ -1,0 +1,112 @@
+"""algorithm=dagger: behaviour cloning and DAgger rounds on MPPI labels, through the trainer."""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+import pytest
+import torch
+from tensordict import TensorDict
+
+from marl_uav.algorithms.dagger import DAgger
+from marl_uav.core import make_scenario
+from marl_uav.core.simulator import Simulator
+from marl_uav.envs.keys import OBSERVATION
+from marl_uav.evaluate import run_evaluation
+from marl_uav.policies.heuristics import GreedyPolicy
+from marl_uav.policies.labeller import LABEL_ACTION
+from marl_uav.policies.mppi import MPPIPlanner
+from marl_uav.training.checkpoint import load_checkpoint
+from marl_uav.training.config import compose_config, validate_config
+from marl_uav.training.trainer import build_algorithm, train
+
+# A tiny planner and budget: 4 rounds of 40 states, 20-slot episodes.
+TINY = [
+    "algorithm=dagger", "scenario=small", "trainer=tiny", "scenario.episode_length=20",
+    "env.num_envs=4", "trainer.total_frames=160", "trainer.frames_per_batch=40",
+    "trainer.eval_every_frames=80", "trainer.checkpoint_every_frames=80",
+    "trainer.eval_episodes=2", "trainer.num_threads=1", "algorithm.samples=8",
+    "algorithm.horizon=4", "algorithm.iterations=1", "algorithm.elites=4", "algorithm.chunk=16",
+    "algorithm.bc_updates=20", "algorithm.updates_per_round=10", "algorithm.batch_size=32",
+    "device=cpu",
+]  # fmt: skip
+
+
+def _algorithm(*overrides: str) -> DAgger:
+    return build_algorithm(validate_config(compose_config([*TINY, *overrides])))
+
+
+def _greedy_dataset(n_envs: int = 32) -> TensorDict:
+    """Observations of a small scenario and greedy's actions there (a fixed target)."""
+    sim = Simulator(make_scenario("small", episode_length=20), n_envs, seed=0)
+    sim.reset()
+    obs = sim.observations()
+    return TensorDict({OBSERVATION: obs, LABEL_ACTION: GreedyPolicy(sim.config)(obs)}, [n_envs])
+
+
+@pytest.mark.parametrize("loss", ["nll", "mse"])
+def test_loss_falls_on_a_tiny_dataset(loss: str) -> None:
+    torch.manual_seed(0)
+    algo = _algorithm(f"algorithm.loss={loss}")
+    data = _greedy_dataset()
+    first = [algo.gradient_step(data) for _ in range(5)]
+    for _ in range(150):
+        last = algo.gradient_step(data)
+    assert last["loss_bc"] < first[0]["loss_bc"] - 0.5
+    assert last["action_error"] < 0.5 * first[0]["action_error"]
+
+
+def test_checkpoint_round_trips(tmp_path: Path) -> None:
+    torch.manual_seed(0)
+    algo = _algorithm()
+    data = _greedy_dataset()
+    for _ in range(10):
+        algo.gradient_step(data)
+    algo.beta, algo.rounds = 0.25, 3
+    path = tmp_path / "state.pt"
+    torch.save(algo.state_dict(), path)
+    other = _algorithm()
+    other.load_state_dict(torch.load(path, weights_only=True))
+    obs = data.get(OBSERVATION)
+    assert torch.equal(algo.evaluation_policy()(obs), other.evaluation_policy()(obs))
+    assert (other.beta, other.rounds, other.updates) == (0.25, 3, 10)
+
+
+def test_the_first_round_is_the_planners_rollout() -> None:
+    """With beta=1 the collection's actions and labels are the planner's (the same planner
+    as a label, seeded by its call)."""
+    algo = _algorithm()
+    sim = Simulator(algo.scenario, 3, seed=0)
+    sim.reset()
+    td = TensorDict(
+        {OBSERVATION: sim.observations(), "step_count": torch.zeros(3, 1, dtype=torch.long)}, [3]
+    )
+    out = algo.policy(td)
+    assert out["labelled"].all()
+    planner = MPPIPlanner(
+        algo.scenario, samples=8, horizon=4, iterations=1, elites=4, seed=1_000_000_007
+    )
+    assert torch.allclose(out["uav", "action"], planner.act(sim), atol=1e-5)
+    assert torch.equal(out["uav", "action"], out[LABEL_ACTION])
+
+
+@pytest.mark.parametrize("obs_encoder", ["flat", "set"])
+def test_tiny_train_writes_metrics_and_a_checkpoint_that_evaluates(
+    tmp_path: Path, obs_encoder: str
+) -> None:
+    train(compose_config([*TINY, f"model.obs_encoder={obs_encoder}"]), tmp_path)
+    with open(tmp_path / "metrics.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert [float(r["frames"]) for r in rows] == [80.0, 160.0]
+    assert float(rows[-1]["labels"]) == 140.0  # mean of rounds 2 and 3: 120 and 160 labels
+    assert float(rows[0]["beta"]) == 0.75  # mean of rounds 0 and 1: beta 1, then 0.5
+    rounds = sorted(p.name for p in (tmp_path / "labels").glob("round_*"))
+    assert rounds == [f"round_{r:05d}" for r in range(4)]
+    checkpoint = load_checkpoint(tmp_path / "checkpoints" / "last.pt")
+    assert checkpoint["algorithm"]["rounds"] == 4
+    result = run_evaluation(
+        compose_config([f"checkpoint={tmp_path}", "episodes=2", "gif=false"], "evaluate"),
+        tmp_path / "eval",
+    )
+    assert result["time_avg_aoi"] > 0
