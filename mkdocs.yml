@@ -6,6 +6,13 @@ site_description: >-
   Multi-agent RL for UAV-assisted, AoI-sensitive IoT data forwarding with distributed
   beamforming (PettingZoo + TorchRL + Hydra).
 docs_dir: docs
+# Raw run folders (config, metrics, logs of every run) and the policy exports are data for
+# the tooling (marl_uav.plots, the tests), not pages: the site leaves them out.
+exclude_docs: |
+  results/**/runs/
+  results/ppo_tuning/*/
+  results/learning_check/seed*/
+  results/policies/
 
 theme:
   name: material

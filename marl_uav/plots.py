@@ -14,6 +14,10 @@ Walks ``PATH`` (a Hydra multirun folder, a tree of them, or one run directory) w
 | ``ablations.png`` | SAC-TLA against its ablations (no window, no layer norm, no attention) |
 | ``beamforming.png`` | coherent beamforming against ``scenario.beamforming=single`` |
 
+``python -m marl_uav.plots results=docs/results`` redraws every committed figure and table
+from the committed data (``make_result_figures``): run folders' ``evaluation.json`` and
+``metrics.csv``, the policy exports and the generalisation bench's JSON files.
+
 Methods with no runs are skipped with a note. The functions draw on
 ``matplotlib.figure.Figure`` objects, never pyplot, so the caller's backend (Agg here,
 inline in a notebook) is left alone; the notebook ``notebooks/per_agent_rewards.ipynb``
@@ -532,6 +536,101 @@ def plot_episode_per_agent(run: Run, episodes: Episodes, index: int = 0) -> Figu
     return fig
 
 
+def plot_trajectory_panels(
+    runs: Sequence[Run], episodes: int = 8, seed: int = 999, index: int = 0
+) -> Figure:
+    """One held-out episode of each run side by side (``plot_trajectories``): each run's
+    policy from its checkpoint or its policy export, ``episodes`` episodes from ``seed``."""
+    from marl_uav.runs import evaluation_episodes
+
+    fig = Figure(figsize=(6.05 * len(runs), 7.26), layout="constrained")
+    for ax, run in zip(np.atleast_1d(fig.subplots(1, len(runs))), runs, strict=True):
+        played = evaluation_episodes(run, episodes=episodes, seed=seed)
+        plot_trajectories(played, index, ax)
+        stats = played.stats
+        ax.set_title(
+            f"{run.path.name}: time-averaged AoI {float(stats.time_avg_aoi[index]):.2f}, "
+            f"energy {float(stats.energy_kj[index]):.1f} kJ",
+            fontsize="medium",
+        )
+    return fig
+
+
+# The committed results under docs/results that ``results=`` redraws: the comparison's
+# sweeps, the runs of the trajectories figure (seed 999's first episode), the learning
+# check's runs and the generalisation bench's JSON files.
+RESULT_SWEEPS = ("standard/runs/paper_figs", "ppo/runs", "standard/runs/ablations")
+TRAJECTORY_RUNS = (
+    "standard/runs/paper_figs/sac_tla_seed0",
+    "standard/runs/paper_figs/sac_tla_seed2",
+    "standard/runs/paper_figs/sac_critic_ln_seed0",
+    "standard/runs/paper_figs/greedy_seed0",
+)
+_SEEDS = (0, 1, 2)
+
+
+def _bench_entries(folder: Path, label: str, prefix: str, suffix: str = "") -> list[str]:
+    files = [folder / f"{prefix}_seed{seed}{suffix}.json" for seed in _SEEDS]
+    return [f"{label}={path}" for path in files if path.exists()]
+
+
+def make_result_figures(results_dir: str | Path, dpi: int = 120) -> dict[str, Path]:
+    """Redraw every figure and table of the committed results from their data.
+
+    ``standard/``: ``summary.csv``, ``claims.md`` and the comparison's figures from the run
+    folders' ``evaluation.json`` and ``metrics.csv`` (``make_figures``), and
+    ``trajectories.png`` from the policy exports; ``learning_check/curves.png`` from its
+    runs' ``metrics.csv``; ``generalisation/``: the bench's figures and tables from its JSON
+    files (``marl_uav.bench.generalisation_plot``). Nothing is trained or benched again.
+
+    Args:
+        results_dir: ``docs/results`` (or a copy of it).
+        dpi: resolution of the comparison's PNGs.
+
+    Returns:
+        Every file written, by name.
+    """
+    from contextlib import redirect_stdout
+
+    from marl_uav.bench import generalisation_plot
+    from marl_uav.bench.learning_check import plot_checks
+    from marl_uav.runs import load_run
+
+    root = Path(results_dir)
+    report = make_figures([root / s for s in RESULT_SWEEPS], root / "standard", dpi, True)
+    files = {f"standard/{name}": path for name, path in report.files.items()}
+    fig = plot_trajectory_panels([load_run(root / r) for r in TRAJECTORY_RUNS])
+    files["standard/trajectories"] = _save(fig, root / "standard" / "trajectories.png", 100)
+    checks = sorted((root / "learning_check").glob("seed*"))
+    if checks:
+        files["learning_check/curves"] = plot_checks(checks, root / "learning_check" / "curves.png")
+
+    bench = root / "generalisation"
+    layouts = [
+        *_bench_entries(bench, "SAC-TLA, one layout", "sac_tla_fixed"),
+        *_bench_entries(bench, "SAC-TLA flat, across layouts", "flat_resample"),
+        *_bench_entries(bench, "SAC-TLA set, across layouts", "set_resample"),
+        *(f"{m}={bench / 'heuristics_paper.json'}:{m}" for m in ("greedy", "static")),
+        f"mppi (privileged)={bench / 'heuristics_paper.json'}:mppi",
+    ]
+    figures = {"layouts": layouts}
+    for n_sn in (30, 100):
+        sizes = _bench_entries(bench, "SAC-TLA set, zero-shot", "set_resample", f"_nsn{n_sn}")
+        if sizes:
+            heuristics = bench / f"heuristics_paper_nsn{n_sn}.json"
+            sizes += [f"{m}={heuristics}:{m}" for m in ("greedy", "static")]
+            sizes.append(f"mppi (privileged)={bench / f'mppi_paper_nsn{n_sn}.json'}:mppi")
+            figures[f"sizes_nsn{n_sn}"] = sizes
+    if (bench / "heuristics_paper.json").exists():
+        for name, entries in figures.items():
+            table = bench / f"{name}_table.txt"
+            with open(table, "w") as out, redirect_stdout(out):
+                generalisation_plot.main([str(bench / f"{name}.png"), *entries])
+            files[f"generalisation/{name}"] = bench / f"{name}.png"
+            files[f"generalisation/{name}_table"] = table
+    return files
+
+
 # --- Command line ---------------------------------------------------------------------
 
 
@@ -550,8 +649,13 @@ def _parse_args(argv: Sequence[str]) -> argparse.Namespace:
         "--sweep_dir",
         "--sweep-dir",
         action="append",
-        required=True,
         help="multirun folder or run directory (repeat for several)",
+    )
+    parser.add_argument(
+        "--results",
+        type=Path,
+        default=None,
+        help="redraw every committed figure and table of this docs/results folder",
     )
     parser.add_argument(
         "--out_dir",
@@ -566,7 +670,10 @@ def _parse_args(argv: Sequence[str]) -> argparse.Namespace:
     )  # fmt: skip
     # key=value (Hydra style) becomes --key=value
     argv = [f"--{a}" if re.match(r"^[a-z_-]+=", a) else a for a in argv]
-    return parser.parse_args(argv)
+    args = parser.parse_args(argv)
+    if not args.sweep_dir and args.results is None:
+        parser.error("give sweep_dir=PATH (repeatable) or results=docs/results")
+    return args
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -575,6 +682,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     matplotlib.use("Agg")
     logging.basicConfig(level=logging.WARNING, format="note: %(message)s")
     args = _parse_args(sys.argv[1:] if argv is None else argv)
+    if args.results is not None:
+        for name, path in make_result_figures(args.results, dpi=args.dpi).items():
+            print(f"{name}: {path}")
+        return 0
     report = make_figures(
         args.sweep_dir, args.out_dir, dpi=args.dpi, finished_only=args.finished_only
     )

@@ -2,7 +2,7 @@ hydra:
   run:
     dir: outputs/${now:%Y-%m-%d}/${now:%H-%M-%S}_${algorithm.name}_${scenario.name}
   sweep:
-    dir: /work/sweeps/ppo
+    dir: $SWEEPS/ppo
     subdir: ${algorithm.name}_seed${seed}
   launcher:
     _target_: hydra_plugins.hydra_joblib_launcher.joblib_launcher.JoblibLauncher
@@ -124,7 +124,7 @@ hydra:
   overrides:
     hydra:
     - hydra/launcher=joblib_2
-    - hydra.sweep.dir=/work/sweeps/ppo
+    - hydra.sweep.dir=$SWEEPS/ppo
     - hydra.mode=MULTIRUN
     task:
     - experiment=paper_figs
@@ -148,12 +148,12 @@ hydra:
   runtime:
     version: 1.3.8
     version_base: '1.3'
-    cwd: /work/sweep_ppo
+    cwd: $WORKTREE
     config_sources:
     - path: hydra.conf
       schema: pkg
       provider: hydra
-    - path: /work/sweep_ppo/conf
+    - path: $WORKTREE/conf
       schema: file
       provider: main
     - path: ''

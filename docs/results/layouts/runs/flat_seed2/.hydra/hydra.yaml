@@ -2,7 +2,7 @@ hydra:
   run:
     dir: outputs/${now:%Y-%m-%d}/${now:%H-%M-%S}_${algorithm.name}_${scenario.name}
   sweep:
-    dir: /work/sweeps/layouts
+    dir: $SWEEPS/layouts
     subdir: ${hydra:runtime.choices.experiment/layouts}_seed${seed}
   launcher:
     _target_: hydra_plugins.hydra_joblib_launcher.joblib_launcher.JoblibLauncher
@@ -123,7 +123,7 @@ hydra:
   output_subdir: .hydra
   overrides:
     hydra:
-    - hydra.sweep.dir=/work/sweeps/layouts
+    - hydra.sweep.dir=$SWEEPS/layouts
     - hydra.mode=MULTIRUN
     task:
     - +experiment/layouts=flat
@@ -149,18 +149,18 @@ hydra:
   runtime:
     version: 1.3.8
     version_base: '1.3'
-    cwd: /work/sweep_layouts
+    cwd: $WORKTREE
     config_sources:
     - path: hydra.conf
       schema: pkg
       provider: hydra
-    - path: /work/sweep_layouts/conf
+    - path: $WORKTREE/conf
       schema: file
       provider: main
     - path: ''
       schema: structured
       provider: schema
-    output_dir: /work/sweeps/layouts/flat_seed2
+    output_dir: $SWEEPS/layouts/flat_seed2
     choices:
       experiment/layouts: flat
       experiment: layouts

@@ -149,12 +149,12 @@ hydra:
   runtime:
     version: 1.3.8
     version_base: '1.3'
-    cwd: /work/sweep
+    cwd: $WORKTREE
     config_sources:
     - path: hydra.conf
       schema: pkg
       provider: hydra
-    - path: /work/sweep/conf
+    - path: $WORKTREE/conf
       schema: file
       provider: main
     - path: ''

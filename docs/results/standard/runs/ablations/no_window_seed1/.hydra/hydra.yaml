@@ -2,7 +2,7 @@ hydra:
   run:
     dir: outputs/${now:%Y-%m-%d}/${now:%H-%M-%S}_${algorithm.name}_${scenario.name}
   sweep:
-    dir: /work/sweeps/ablations
+    dir: $SWEEPS/ablations
     subdir: ${hydra:runtime.choices.experiment/ablation}_seed${seed}
   launcher:
     _target_: hydra_plugins.hydra_joblib_launcher.joblib_launcher.JoblibLauncher
@@ -123,7 +123,7 @@ hydra:
   output_subdir: .hydra
   overrides:
     hydra:
-    - hydra.sweep.dir=/work/sweeps/ablations
+    - hydra.sweep.dir=$SWEEPS/ablations
     - hydra.mode=MULTIRUN
     task:
     - +experiment/ablation=no_window
@@ -148,18 +148,18 @@ hydra:
   runtime:
     version: 1.3.8
     version_base: '1.3'
-    cwd: /work/sweep
+    cwd: $WORKTREE
     config_sources:
     - path: hydra.conf
       schema: pkg
       provider: hydra
-    - path: /work/sweep/conf
+    - path: $WORKTREE/conf
       schema: file
       provider: main
     - path: ''
       schema: structured
       provider: schema
-    output_dir: /work/sweeps/ablations/no_window_seed1
+    output_dir: $SWEEPS/ablations/no_window_seed1
     choices:
       experiment/ablation: no_window
       experiment: ablations

@@ -2,7 +2,7 @@ hydra:
   run:
     dir: outputs/${now:%Y-%m-%d}/${now:%H-%M-%S}_${algorithm.name}_${scenario.name}
   sweep:
-    dir: /work/sweeps/paper_figs
+    dir: $SWEEPS/paper_figs
     subdir: ${algorithm.name}_seed${seed}
   launcher:
     _target_: hydra_plugins.hydra_joblib_launcher.joblib_launcher.JoblibLauncher
@@ -123,7 +123,7 @@ hydra:
   output_subdir: .hydra
   overrides:
     hydra:
-    - hydra.sweep.dir=/work/sweeps/paper_figs
+    - hydra.sweep.dir=$SWEEPS/paper_figs
     - hydra.mode=MULTIRUN
     task:
     - algorithm=greedy
@@ -148,18 +148,18 @@ hydra:
   runtime:
     version: 1.3.8
     version_base: '1.3'
-    cwd: /work/sweep
+    cwd: $WORKTREE
     config_sources:
     - path: hydra.conf
       schema: pkg
       provider: hydra
-    - path: /work/sweep/conf
+    - path: $WORKTREE/conf
       schema: file
       provider: main
     - path: ''
       schema: structured
       provider: schema
-    output_dir: /work/sweeps/paper_figs/greedy_seed2
+    output_dir: $SWEEPS/paper_figs/greedy_seed2
     choices:
       experiment: paper_figs
       budget: standard
