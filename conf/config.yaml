@@ -3,10 +3,11 @@
 defaults:
   - base_config
   - scenario: paper
-  - algorithm: sac_tla
   - env: default
   - trainer: default
   - logger: csv
+  # after env and trainer: an algorithm may override their groups (mappo: env=batched)
+  - algorithm: sac_tla
   # a training budget: budget=quick|full (conf/budget); none: the trainer group's values
   - optional budget: null
   - _self_

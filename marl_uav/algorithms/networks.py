@@ -48,6 +48,8 @@ from marl_uav.models import (
     WindowEncoder,
     WithAgentId,
 )
+from marl_uav.models.set_encoder import normalised_comm_radius
+from marl_uav.models.set_value import CentralisedSetValueNet
 
 ACTION_DIM = 2
 
@@ -108,6 +110,15 @@ def make_encoder(model: ModelConfig, scenario: ScenarioConfig) -> nn.Module:
     return WithAgentId(encoder, scenario.n_uav) if model.agent_id else encoder
 
 
+def shared_encoder(model: ModelConfig, scenario: ScenarioConfig) -> TensorDictModule | None:
+    """The encoder trunk the actor and the critics (or PPO's value) share with
+    ``model.shared_encoder``, writing ``EMBEDDING``; ``None`` when each has its own."""
+    if not model.uses_shared_encoder:
+        return None
+    encoder = make_encoder(model, scenario)
+    return TensorDictModule(encoder, in_keys=observation_keys(model), out_keys=[EMBEDDING])
+
+
 def tanh_normal_actor(module: TensorDictModule, action_spec: object) -> ProbabilisticActor:
     """A ``TanhNormal`` policy on ``module``'s ``LOC`` / ``SCALE``, with log-probs."""
     return ProbabilisticActor(
@@ -141,13 +152,11 @@ def build_networks(
         device: parameter device.
     """
     keys = observation_keys(model)
-    shared = model.uses_shared_encoder
-    encoder_module = None
+    encoder_module = shared_encoder(model, scenario)
+    shared = encoder_module is not None
     if shared:
-        encoder = make_encoder(model, scenario)
-        encoder_module = TensorDictModule(encoder, in_keys=keys, out_keys=[EMBEDDING])
         actor_keys: list[NestedKey] = [EMBEDDING]
-        actor_encoder: nn.Module = Identity(encoder.out_dim)
+        actor_encoder: nn.Module = Identity(encoder_module.module.out_dim)
     else:
         actor_keys = keys
         actor_encoder = make_encoder(model, scenario)
@@ -207,6 +216,23 @@ def build_networks(
     return nets
 
 
+def make_centralised_value(model: ModelConfig, scenario: ScenarioConfig) -> nn.Module:
+    """MAPPO's value: every UAV's from the global state, read once. A flat MLP on the state
+    vector (sized by ``n_sn``), or with ``model.obs_encoder=set`` the state as an SN set and a
+    UAV set (``CentralisedSetValueNet``: any layout and size, like the set actor)."""
+    if model.obs_encoder == "set":
+        return CentralisedSetValueNet(
+            scenario.n_uav,
+            normalised_comm_radius(scenario),
+            embed_dim=model.set_embed_dim,
+            hidden_sizes=model.critic_hidden,
+            activation=model.activation,
+        )
+    return CentralisedValueNet(
+        scenario.state_dim, scenario.n_uav, model.critic_hidden, model.activation
+    )
+
+
 @dataclass
 class ActorCritic:
     """PPO's networks. ``encoder`` is set when the actor and the value share one trunk."""
@@ -222,6 +248,7 @@ def build_actor_critic(
     scenario: ScenarioConfig,
     action_spec: object,
     device: str | torch.device = "cpu",
+    value_key: NestedKey = STATE_VALUE,
 ) -> ActorCritic:
     """A ``TanhNormal`` policy returning its log-prob and a state-value network, for PPO.
 
@@ -236,13 +263,13 @@ def build_actor_critic(
         scenario: observation and state sizes.
         action_spec: the env's ``ACTION`` spec.
         device: parameter device.
+        value_key: where the value network writes (``NORMALISED_VALUE`` under value
+            normalisation, which then maps it to ``STATE_VALUE``).
     """
     keys = observation_keys(model)
-    shared = model.uses_shared_encoder
-    encoder_module = None
-    if shared:
-        encoder = make_encoder(model, scenario)
-        encoder_module = TensorDictModule(encoder, in_keys=keys, out_keys=[EMBEDDING])
+    encoder_module = shared_encoder(model, scenario)
+    if encoder_module is not None:
+        encoder = encoder_module.module
         actor_net = ActorNet(Identity(encoder.out_dim), ACTION_DIM, model.actor_hidden,
                              model.activation)  # fmt: skip
         head = TensorDictModule(actor_net, in_keys=[EMBEDDING], out_keys=[LOC, SCALE])
@@ -250,7 +277,7 @@ def build_actor_critic(
         value_head = TensorDictModule(
             ValueNet(Identity(encoder.out_dim), model.critic_hidden, model.activation),
             in_keys=[EMBEDDING],
-            out_keys=[STATE_VALUE],
+            out_keys=[value_key],
         )
         value: TensorDictModule = TensorDictSequential(encoder_module, value_head)
     else:
@@ -258,15 +285,13 @@ def build_actor_critic(
                              model.activation)  # fmt: skip
         actor_module = TensorDictModule(actor_net, in_keys=keys, out_keys=[LOC, SCALE])
         if model.centralised_critic:
-            value_net: nn.Module = CentralisedValueNet(
-                scenario.state_dim, scenario.n_uav, model.critic_hidden, model.activation
-            )
-            value = TensorDictModule(value_net, in_keys=[STATE], out_keys=[STATE_VALUE])
+            value_net: nn.Module = make_centralised_value(model, scenario)
+            value = TensorDictModule(value_net, in_keys=[STATE], out_keys=[value_key])
         else:
             value_net = ValueNet(
                 make_encoder(model, scenario), model.critic_hidden, model.activation
             )
-            value = TensorDictModule(value_net, in_keys=keys, out_keys=[STATE_VALUE])
+            value = TensorDictModule(value_net, in_keys=keys, out_keys=[value_key])
     policy = tanh_normal_actor(actor_module, action_spec)
     policy.to(device)
     value.to(device)

@@ -28,7 +28,7 @@ from typing import Any, ClassVar
 
 import torch
 from tensordict import TensorDictBase
-from tensordict.nn import TensorDictModule
+from tensordict.nn import TensorDictModule, TensorDictSequential
 from torchrl.envs import EnvBase
 from torchrl.objectives import ClipPPOLoss
 from torchrl.objectives.value import GAE
@@ -43,11 +43,14 @@ from marl_uav.envs.keys import (
     ACTION,
     ADVANTAGE,
     LOG_PROB,
+    NORMALISED_VALUE,
+    NORMALISED_VALUE_TARGET,
     REWARD,
     SCALE,
     STATE_VALUE,
     VALUE_TARGET,
 )
+from marl_uav.models.value_norm import ValueNorm
 
 
 @dataclass
@@ -75,13 +78,26 @@ class PPOConfig(AlgorithmConfig):
     # rewards are multiplied by this before GAE (value scale, as the off-policy
     # algorithms' reward_scale); metrics keep the env's
     reward_scale: float = 0.1
+    # normalise the value targets by their running mean and std (MAPPO's ValueNorm): the
+    # value network learns targets of unit scale, GAE reads it in the reward's units
+    value_norm: bool = False
+    # decay of ValueNorm's running moments per collected batch (debiased, as MAPPO's)
+    value_norm_decay: float = 0.99
+
+    # ppo runs eager (its tuned runs did); mappo and ippo compile the gradient step
+    compilable: ClassVar[bool] = False
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        if self.compile:
+        if self.compile and not self.compilable:
             raise ValueError(
-                "algorithm.compile=true compiles the off-policy gradient step (sac, sac_tla, "
-                "sac_critic_ln, td3, tqc, masac); PPO runs eager: leave it null or false"
+                "algorithm.compile=true compiles the gradient step of sac, sac_tla, "
+                "sac_critic_ln, td3, tqc, masac, mappo and ippo; PPO runs eager: leave it "
+                "null or false"
+            )
+        if not 0.0 < self.value_norm_decay < 1.0:
+            raise ValueError(
+                f"algorithm.value_norm_decay must be in (0, 1), got {self.value_norm_decay!r}"
             )
         if not 0.0 <= self.gae_lambda <= 1.0:
             raise ValueError(f"algorithm.gae_lambda must be in [0, 1], got {self.gae_lambda!r}")
@@ -113,10 +129,22 @@ class PPO(Algorithm):
         device: str | torch.device,
     ) -> None:
         super().__init__(cfg, model, scenario, env, device)
+        self.check_model(model)
         action_spec = env.full_action_spec[ACTION]
-        self.nets: ActorCritic = build_actor_critic(model, scenario, action_spec, device)
+        value_key, target_key = STATE_VALUE, VALUE_TARGET
+        if cfg.value_norm:
+            # The value network writes NORMALISED_VALUE, ValueNorm turns it into STATE_VALUE
+            # for GAE; the loss compares the network's own output with normalised targets.
+            value_key, target_key = NORMALISED_VALUE, NORMALISED_VALUE_TARGET
+        self.nets: ActorCritic = build_actor_critic(
+            model, scenario, action_spec, device, value_key=value_key
+        )
         if model.compile:
             self.nets.encoder.module.compile()  # the shared trunk (the config checks it exists)
+        self.value_norm: ValueNorm | None = None
+        if cfg.value_norm:
+            self.value_norm = ValueNorm(decay=cfg.value_norm_decay).to(self.device)
+            self.nets.value = normalised_value(self.nets.value, self.value_norm)
         # functional=False: the modules are used as they are, so a trunk shared by the
         # policy and the value is one set of parameters trained by both losses.
         self.loss = ClipPPOLoss(
@@ -134,9 +162,9 @@ class PPO(Algorithm):
         self.loss.set_keys(
             action=ACTION,
             sample_log_prob=LOG_PROB,
-            value=STATE_VALUE,
+            value=value_key,
             advantage=ADVANTAGE,
-            value_target=VALUE_TARGET,
+            value_target=target_key,
             **group,
         )
         self.gae = GAE(
@@ -155,6 +183,9 @@ class PPO(Algorithm):
     @property
     def policy(self) -> TensorDictModule:
         return self.nets.policy
+
+    def check_model(self, model: ModelConfig) -> None:
+        """Refuse a model this variant cannot train (``mappo`` and ``ippo`` fix the critic)."""
 
     # ----------------------------------------------------------------- hooks
     @staticmethod
@@ -188,7 +219,13 @@ class PPO(Algorithm):
             batch.set(key, batch.get(key) * cfg.reward_scale)
         with torch.no_grad():
             self.gae(batch)  # in place: advantage, value_target, state_value
-        frames = batch.reshape(-1).select(*self.loss.in_keys, ADVANTAGE, VALUE_TARGET, strict=False)
+            if self.value_norm is not None:
+                # The moments first take this batch's targets (MAPPO's order), then normalise.
+                target = batch.get(VALUE_TARGET)
+                self.value_norm.update(target)
+                batch.set(NORMALISED_VALUE_TARGET, self.value_norm.normalize(target))
+        keys = (ADVANTAGE, VALUE_TARGET, NORMALISED_VALUE_TARGET)
+        frames = batch.reshape(-1).select(*self.loss.in_keys, *keys, strict=False)
         n = frames.shape[0]
         for _ in range(cfg.ppo_epochs):
             for index in torch.randperm(n, device=self.device).split(cfg.minibatch_size):
@@ -214,6 +251,14 @@ class PPO(Algorithm):
         }
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
-        self.loss.load_state_dict(state["loss"])
+        self.loss.load_state_dict(state["loss"])  # ValueNorm's moments are the value's buffers
         super().load_state_dict(state)
         self.skipped_frames = state["skipped_frames"]
+
+
+def normalised_value(value: TensorDictModule, value_norm: ValueNorm) -> TensorDictSequential:
+    """``value`` (writing ``NORMALISED_VALUE``), then ``value_norm`` mapping it to the
+    reward's units as ``STATE_VALUE`` (what GAE reads)."""
+    return TensorDictSequential(
+        value, TensorDictModule(value_norm, in_keys=[NORMALISED_VALUE], out_keys=[STATE_VALUE])
+    )

@@ -54,3 +54,7 @@ STATE_ACTION_VALUE = (GROUP, "state_action_value")
 STATE_VALUE = (GROUP, "state_value")
 ADVANTAGE = (GROUP, "advantage")
 VALUE_TARGET = (GROUP, "value_target")
+# With value normalisation (MAPPO's ValueNorm): the value network's own output and the
+# target in its units; STATE_VALUE and VALUE_TARGET stay in the reward's units.
+NORMALISED_VALUE = (GROUP, "state_value_normalised")
+NORMALISED_VALUE_TARGET = (GROUP, "value_target_normalised")
