@@ -215,7 +215,7 @@ def test_batched_env_sizes_rollouts_that_divide_the_batch():
     tiny = validate_config(compose_config(["algorithm=ippo", "trainer=tiny"]))
     assert (tiny.env.num_envs, tiny.trainer.frames_per_batch) == (5, 200)
     budget = validate_config(compose_config(["algorithm=mappo", "budget=onpolicy_10m"]))
-    assert budget.trainer.total_frames == 10_000_000 and budget.env.num_envs == 1024
+    assert budget.trainer.total_frames == 306 * 32768 and budget.env.num_envs == 1024
     # An off-policy algorithm keeps the default groups.
     assert validate_config(compose_config(["algorithm=sac"])).env.num_envs == 16
 

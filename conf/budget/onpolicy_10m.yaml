@@ -1,6 +1,6 @@
 # @package _global_
-# On-policy MARL at scale (issue: mappo / ippo): 10,000,000 frames per run, 1,024 envs x 32
-# slots a batch (305 batches), no wall-clock cap. Two threads per job (one job at a time:
+# On-policy MARL at scale (mappo / ippo): 10M frames per run (306 batches of 1,024 envs x 32
+# slots: 10,027,008, so no batch is cut), no wall-clock cap. Two threads per job (one job at a time:
 # the update is matmul-bound and uses both cores).
 #   python -m marl_uav.train algorithm=mappo budget=onpolicy_10m seed=0 \
 #       hydra.run.dir=runs/onpolicy/mappo_seed0
@@ -8,8 +8,8 @@ env:
   # 1,024 environments stepped together (32 slots each per batch)
   num_envs: 1024
 trainer:
-  # env steps of all environments together
-  total_frames: 10000000
+  # env steps of all environments together (306 x 32,768: a whole number of batches)
+  total_frames: 10027008
   # env steps collected between updates (1,024 envs x 32 slots)
   frames_per_batch: 32768
   # on-policy: no random warm-up
