@@ -167,9 +167,14 @@ def plot_learning_curves(
         ax.plot(curve.x / scale, curve.mean, color=c, marker=marker, markersize=3, label=name)
         band = np.isfinite(curve.ci_low)  # points with two or more seeds
         ax.fill_between(
-            curve.x / scale, curve.ci_low, curve.ci_high, where=band, color=c, alpha=0.2,
+            curve.x / scale,
+            curve.ci_low,
+            curve.ci_high,
+            where=band,
+            color=c,
+            alpha=0.2,
             linewidth=0,
-        )  # fmt: skip
+        )
     for method in flat:
         # the periodic evaluation's episodes (metrics.csv), the ones the curves are on
         values = [
@@ -665,9 +670,12 @@ def _parse_args(argv: Sequence[str]) -> argparse.Namespace:
     )
     parser.add_argument("--dpi", type=int, default=120, help="PNG resolution")
     parser.add_argument(
-        "--finished_only", "--finished-only", type=_boolean, default=False,
+        "--finished_only",
+        "--finished-only",
+        type=_boolean,
+        default=False,
         help="leave out runs short of their frame budget (true/false)",
-    )  # fmt: skip
+    )
     # key=value (Hydra style) becomes --key=value
     argv = [f"--{a}" if re.match(r"^[a-z_-]+=", a) else a for a in argv]
     args = parser.parse_args(argv)

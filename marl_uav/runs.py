@@ -44,8 +44,13 @@ SINGLE_BF = "_single_bf"
 # bootstrap interval of the mean over seeds) columns: the final evaluation's, then how fast
 # the AoI came down (Run.aoi_over_training).
 METRICS = (
-    "time_avg_aoi", "energy_kj", "q_fraction", "coverage", "return_mean", "aoi_over_training",
-)  # fmt: skip
+    "time_avg_aoi",
+    "energy_kj",
+    "q_fraction",
+    "coverage",
+    "return_mean",
+    "aoi_over_training",
+)
 CONFIDENCE = 0.95
 RUN_FILES = ("metrics.csv", "evaluation.json")
 _SKIP_DIRS = {"checkpoints", "logs", "figures"}
@@ -258,9 +263,13 @@ def mean_ci(values: Sequence[float], confidence: float = CONFIDENCE) -> tuple[fl
     if np.ptp(x) == 0:
         return mean, mean, mean
     res = bootstrap(
-        (x,), np.mean, confidence_level=confidence, n_resamples=10_000, method="percentile",
+        (x,),
+        np.mean,
+        confidence_level=confidence,
+        n_resamples=10_000,
+        method="percentile",
         rng=np.random.default_rng(0),
-    )  # fmt: skip
+    )
     return mean, float(res.confidence_interval.low), float(res.confidence_interval.high)
 
 

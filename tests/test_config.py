@@ -65,3 +65,22 @@ def test_config_object_and_dict_inputs():
     assert make_scenario(cfg).n_sn == 5
     assert make_scenario({"n_sn": 7}).n_sn == 7
     assert cfg.obs_dim == 2 * 2 + 3 * 5
+
+
+def test_every_model_yaml_sets_critic_layer_norm():
+    """The yaml files are where a run's ``model.critic_layer_norm`` comes from; the
+    dataclass default (off) only fills configs saved before the key existed."""
+    from pathlib import Path
+
+    import yaml
+
+    from marl_uav.training.config import compose_config
+
+    models = sorted((Path(__file__).resolve().parents[1] / "conf" / "model").glob("*.yaml"))
+    assert models
+    for path in models:
+        assert "critic_layer_norm" in (yaml.safe_load(path.read_text()) or {}), path.name
+    expected = {"sac_tla": True, "sac_critic_ln": True, "sac": False, "td3": False}
+    for algorithm, on in expected.items():
+        cfg = compose_config([f"algorithm={algorithm}"])
+        assert cfg.model.critic_layer_norm is on, algorithm

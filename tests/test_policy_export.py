@@ -29,12 +29,21 @@ from marl_uav.training.config import compose_config
 from marl_uav.training.trainer import evaluate_policy, train
 
 TINY_TRAIN = [
-    "scenario=small", "trainer=tiny", "scenario.episode_length=20", "env.num_envs=4",
-    "trainer.total_frames=160", "trainer.frames_per_batch=80", "trainer.init_random_frames=80",
-    "trainer.eval_every_frames=160", "trainer.checkpoint_every_frames=160",
-    "trainer.eval_episodes=2", "trainer.final_eval_episodes=2", "algorithm.batch_size=32",
-    "model.window=2", "device=cpu",
-]  # fmt: skip
+    "scenario=small",
+    "trainer=tiny",
+    "scenario.episode_length=20",
+    "env.num_envs=4",
+    "trainer.total_frames=160",
+    "trainer.frames_per_batch=80",
+    "trainer.init_random_frames=80",
+    "trainer.eval_every_frames=160",
+    "trainer.checkpoint_every_frames=160",
+    "trainer.eval_episodes=2",
+    "trainer.final_eval_episodes=2",
+    "algorithm.batch_size=32",
+    "model.window=2",
+    "device=cpu",
+]
 # The export the test of the committed results scores (SAC-TLA, paper_figs seed 0).
 HEADLINE = "sac_tla_paper"
 KEYS = ("time_avg_aoi", "energy_kj")
@@ -104,9 +113,12 @@ def test_headline_export_evaluates_to_its_stored_check(tmp_path):
     """``python -m marl_uav.evaluate policy=sac_tla_paper`` on the check's episodes."""
     check = load_policy_export(HEADLINE)["check"]
     overrides = [
-        f"policy={HEADLINE}", f"episodes={check['episodes']}", f"seed={check['seed']}",
-        "gif=false", "device=cpu",
-    ]  # fmt: skip
+        f"policy={HEADLINE}",
+        f"episodes={check['episodes']}",
+        f"seed={check['seed']}",
+        "gif=false",
+        "device=cpu",
+    ]
     result = run_evaluation(compose_config(overrides, "evaluate"), tmp_path, overrides)
     for key in KEYS:  # rel 1e-5: thread counts reorder sums; a wrong policy is far off
         assert result[key] == pytest.approx(check[key], rel=1e-5), key

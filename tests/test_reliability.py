@@ -78,10 +78,19 @@ def test_convert_prints_one_line_for_a_broken_checkpoint(broken):
 
 def test_bench_prints_one_line_for_a_broken_checkpoint(broken):
     result = subprocess.run(
-        [sys.executable, "-m", "marl_uav.bench.generalisation", "--checkpoint",
-         str(broken["cut"]), "--no-progress"],
-        capture_output=True, text=True, cwd=REPO, timeout=300,
-    )  # fmt: skip
+        [
+            sys.executable,
+            "-m",
+            "marl_uav.bench.generalisation",
+            "--checkpoint",
+            str(broken["cut"]),
+            "--no-progress",
+        ],
+        capture_output=True,
+        text=True,
+        cwd=REPO,
+        timeout=300,
+    )
     assert result.returncode == 1
     lines = [line for line in result.stderr.splitlines() if line.startswith("error")]
     assert lines and "corrupt or truncated" in lines[0] and str(broken["cut"]) in lines[0]
@@ -93,13 +102,19 @@ def test_a_second_process_on_a_run_directory_is_refused(tmp_path):
     run_dir = tmp_path / "run"
     run_dir.mkdir()
     holder = subprocess.Popen(
-        [sys.executable, "-c",
-         "import sys; from pathlib import Path; "
-         "from marl_uav.training.checkpoint import lock_run_dir\n"
-         f"with lock_run_dir(Path({str(run_dir)!r})):\n"
-         "    print('locked', flush=True); sys.stdin.read()"],
-        stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, cwd=REPO,
-    )  # fmt: skip
+        [
+            sys.executable,
+            "-c",
+            "import sys; from pathlib import Path; "
+            "from marl_uav.training.checkpoint import lock_run_dir\n"
+            f"with lock_run_dir(Path({str(run_dir)!r})):\n"
+            "    print('locked', flush=True); sys.stdin.read()",
+        ],
+        stdin=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        text=True,
+        cwd=REPO,
+    )
     try:
         assert holder.stdout.readline().strip() == "locked"  # waits on the holder, no sleep
         cfg = compose_config([*TINY, "resume=true"])

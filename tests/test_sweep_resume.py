@@ -68,9 +68,8 @@ def test_killed_sweep_resumes_and_skips_finished_jobs(tmp_path, launcher):
     # Kill once the heuristic job is done and the learner has a checkpoint mid-run.
     while time.time() < deadline and proc.poll() is None:
         if (greedy / "evaluation.json").exists() and ckpt.exists():
-            time.sleep(0.5)
             break
-        time.sleep(0.2)
+        time.sleep(0.05)  # polling the files' state, not waiting for a time
     assert proc.poll() is None, proc.communicate()[0].decode()[-3000:]
     os.killpg(proc.pid, signal.SIGKILL)
     proc.wait()

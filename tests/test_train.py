@@ -85,20 +85,31 @@ def test_hydra_entry_point_trains_sac_tla(tmp_path):
     assert (tmp_path / "logs").is_dir()  # the TorchRL csv logger
 
 
+@pytest.mark.slow  # minutes: a training run, killed and resumed in subprocesses
 def test_sigkill_then_resume_continues_frames_without_duplicate_rows(tmp_path):
     args = [
         *TINY,
         "trainer.total_frames=2400",
         "trainer.eval_every_frames=400",
+        # a checkpoint every other row: the row after one stands for a whole interval
+        "trainer.checkpoint_every_frames=800",
         f"hydra.run.dir={tmp_path}",
     ]
     proc = run_train(args)
     ckpt = tmp_path / "checkpoints" / "last.pt"
+    metrics = tmp_path / "metrics.csv"
+
+    def past_the_checkpoint() -> bool:
+        """A row written after the last checkpoint: the one a resume must drop."""
+        if not ckpt.exists() or not metrics.exists():
+            return False
+        rows = [int(float(r["frames"])) for r in read_rows(metrics)]
+        return bool(rows) and rows[-1] > torch.load(ckpt, weights_only=True)["frames"]
+
     deadline = time.time() + 300
-    while not ckpt.exists() and time.time() < deadline and proc.poll() is None:
-        time.sleep(0.2)
-    assert ckpt.exists(), "no checkpoint before the deadline"
-    time.sleep(1.0)  # let it get past the checkpoint, maybe write another row
+    while not past_the_checkpoint() and time.time() < deadline and proc.poll() is None:
+        time.sleep(0.05)  # polling the files' state, not waiting for a time
+    assert past_the_checkpoint(), "no row past a checkpoint before the deadline"
     proc.send_signal(signal.SIGKILL)
     proc.wait()
     saved = torch.load(ckpt, weights_only=False)

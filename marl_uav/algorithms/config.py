@@ -33,8 +33,9 @@ class ModelConfig:
     actor_hidden: list[int] = field(default_factory=lambda: [256, 256])
     critic_hidden: list[int] = field(default_factory=lambda: [256, 256])
     # LayerNorm before each hidden activation of the Q heads (RLPD, BRO); not PPO's value.
-    # conf/model/tla.yaml turns it on (it took SAC-TLA past greedy, README); off here so a
-    # config saved before the key existed rebuilds the plain heads its checkpoint holds.
+    # Every conf/model/*.yaml sets it (tla, mlp_ln: on; the others off): that is where a
+    # run's value comes from (tests/test_config.py). This default only fills configs saved
+    # before the key existed, whose checkpoints hold the plain heads.
     critic_layer_norm: bool = False
     activation: str = "relu"
     centralised_critic: bool = False

@@ -381,13 +381,18 @@ def main(argv: Sequence[str] | None = None) -> dict[str, dict[str, Any]]:
         "--layouts", type=int, default=len(UNSEEN_LAYOUT_SEEDS), help="first N unseen layouts"
     )
     parser.add_argument(
-        "--seed", type=int, default=None,
+        "--seed",
+        type=int,
+        default=None,
         help=f"seed of the starts (default: the run's final_eval_seed, else {DEFAULT_SEED})",
-    )  # fmt: skip
+    )
     parser.add_argument(
-        "--override", action="append", default=[], metavar="scenario.KEY=VALUE",
+        "--override",
+        action="append",
+        default=[],
+        metavar="scenario.KEY=VALUE",
         help="scenario field for every method's evaluation (repeatable)",
-    )  # fmt: skip
+    )
     parser.add_argument("--scenario", default="paper", help="preset without --checkpoint")
     parser.add_argument("--mppi-samples", type=int, default=None)
     parser.add_argument("--mppi-horizon", type=int, default=None)
@@ -462,9 +467,14 @@ def main(argv: Sequence[str] | None = None) -> dict[str, dict[str, Any]]:
             file=sys.stderr,
         )
     results = generalisation(
-        factories, scenario, args.episodes, seed, args.layouts, device,
+        factories,
+        scenario,
+        args.episodes,
+        seed,
+        args.layouts,
+        device,
         progress=not args.no_progress,
-    )  # fmt: skip
+    )
     print(format_table(results))
     bad = [
         f"{name}.{part}.{key}"

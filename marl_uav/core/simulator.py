@@ -37,12 +37,14 @@ _MAX_START_DRAWS = 10_000
 
 
 @contextmanager
-def _one_thread(active: bool) -> Iterator[None]:
-    if not active:
+def torch_threads(n: int | None) -> Iterator[None]:
+    """Run the block on ``n`` intra-op torch threads, then restore the count (``None``: as
+    it is). The simulator's small batches and the MPPI planner use it."""
+    if n is None:
         yield
         return
     previous = torch.get_num_threads()
-    torch.set_num_threads(1)
+    torch.set_num_threads(n)
     try:
         yield
     finally:
@@ -52,7 +54,7 @@ def _one_thread(active: bool) -> Iterator[None]:
 def _small_batch_single_thread(method: _F) -> _F:
     @wraps(method)
     def wrapper(self: Simulator, *args, **kwargs):
-        with _one_thread(self._single_thread):
+        with torch_threads(1 if self._single_thread else None):
             return method(self, *args, **kwargs)
 
     return wrapper  # type: ignore[return-value]

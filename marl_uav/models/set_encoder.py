@@ -492,14 +492,9 @@ class SetTLAEncoder(nn.Module):
         layer_norm: layer-normalised GRU (``False``: plain GRU).
         attention: attention over the window's hidden states (``False``: the last one).
         set_dim: output size of the per-step set encoder (the GRU input); ``None``: ``H``.
-        embed_dim: as ``SetEncoder``'s.
-        embed_hidden: as ``SetEncoder``'s.
-        pooling: as ``SetEncoder``'s.
-        keys: as ``SetEncoder``'s.
-        num_heads: as ``SetEncoder``'s.
-        activation: as ``SetEncoder``'s.
-        chunk_size: as ``SetEncoder``'s (it counts window steps: observations).
-        n_sn: SNs of the scenario the encoder is built for (sets ``obs_dim``).
+        **set_options: the per-step ``SetEncoder``'s keyword arguments (``embed_dim``,
+            ``embed_hidden``, ``pooling``, ``keys``, ``num_heads``, ``activation``, ``n_sn``,
+            ``chunk_size``, which counts window steps: observations), with its defaults.
     """
 
     def __init__(
@@ -511,25 +506,15 @@ class SetTLAEncoder(nn.Module):
         layer_norm: bool = True,
         attention: bool = True,
         set_dim: int | None = None,
-        embed_dim: int = 32,
-        embed_hidden: Sequence[int] = (),
-        pooling: str = "attention",
-        keys: str = "features",
-        num_heads: int = 4,
-        activation: Activation = "relu",
-        n_sn: int = 1,
-        chunk_size: int | None = 512,
+        **set_options: Any,
     ) -> None:
         super().__init__()
         if window < 1:
             raise ValueError(f"window must be >= 1, got {window}")
         self.window = window
         self.out_dim = hidden_size
-        self.set_encoder = SetEncoder(
-            n_uav, comm_radius, out_dim=hidden_size if set_dim is None else set_dim,
-            embed_dim=embed_dim, embed_hidden=embed_hidden, pooling=pooling, keys=keys,
-            num_heads=num_heads, activation=activation, n_sn=n_sn, chunk_size=chunk_size,
-        )  # fmt: skip
+        out_dim = hidden_size if set_dim is None else set_dim
+        self.set_encoder = SetEncoder(n_uav, comm_radius, out_dim=out_dim, **set_options)
         self.gru = LNGRU(self.set_encoder.out_dim, hidden_size, layer_norm=layer_norm)
         self.attention = TemporalAttention(hidden_size) if attention else None
 

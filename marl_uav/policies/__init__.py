@@ -1,4 +1,6 @@
-"""Policies that act from observations: heuristic baselines (learned policies join later)."""
+"""Policies that act from observations without training: the heuristic baselines (random,
+static, greedy) here and the MPPI planner (``marl_uav.policies.mppi``). Learned policies are
+the algorithms' TorchRL modules (``marl_uav.algorithms``)."""
 
 from marl_uav.policies.heuristics import (
     HEURISTICS,

@@ -32,15 +32,14 @@ and, where there is no previous plan, the first round's warm centre in place of 
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Callable, Iterator
-from contextlib import contextmanager
+from collections.abc import Callable
 from typing import NamedTuple
 
 import torch
 from torch import Tensor
 
 from marl_uav.core.config import ScenarioConfig
-from marl_uav.core.simulator import Simulator, SimulatorState
+from marl_uav.core.simulator import Simulator, SimulatorState, torch_threads
 from marl_uav.policies.heuristics import GreedyPolicy, parse_observation
 
 METHODS = ("mppi", "cem")
@@ -118,19 +117,6 @@ def project_to_disc(actions: Tensor) -> Tensor:
     """Scale actions of norm above 1 back to norm 1 (what the simulator flies anyway)."""
     norm = torch.linalg.vector_norm(actions, dim=-1, keepdim=True)
     return actions / norm.clamp(min=1.0)
-
-
-@contextmanager
-def _intra_op_threads(n: int | None) -> Iterator[None]:
-    if n is None:
-        yield
-        return
-    previous = torch.get_num_threads()
-    torch.set_num_threads(n)
-    try:
-        yield
-    finally:
-        torch.set_num_threads(previous)
 
 
 class MPPIPlanner:
@@ -238,7 +224,7 @@ class MPPIPlanner:
         Args:
             state: the present, e.g. ``Simulator.snapshot()`` or ``state_from_observations``.
         """
-        with _intra_op_threads(self.num_threads):
+        with torch_threads(self.num_threads):
             return self._plan(state)
 
     def _simulator(self, num_envs: int, device: torch.device) -> Simulator:

@@ -96,8 +96,10 @@ def plain_rng_state(state: dict[str, Any]) -> dict[str, Any]:
         numpy_state = {
             "bit_generator": str(name),
             "key": torch.from_numpy(np.asarray(key, dtype=np.int64)),
-            "pos": int(pos), "has_gauss": int(has_gauss), "gauss": float(gauss),
-        }  # fmt: skip
+            "pos": int(pos),
+            "has_gauss": int(has_gauss),
+            "gauss": float(gauss),
+        }
     if not isinstance(python_state, dict):
         version, internal, gauss_next = python_state
         python_state = {"version": version, "internal": list(internal), "gauss_next": gauss_next}
@@ -530,10 +532,11 @@ def main(argv: list[str] | None = None) -> None:
     convert.add_argument("path", type=Path, help="a checkpoint file or a run directory")
     convert.add_argument("--output", type=Path, default=None, help="default: over PATH")
     convert.add_argument(
-        "--unsafe", action="store_true",
+        "--unsafe",
+        action="store_true",
         help="load with weights_only=False, running any code the file holds: only for a "
         "checkpoint you saved yourself that the numpy-only load refused",
-    )  # fmt: skip
+    )
     export = commands.add_parser(
         "export", help="write a policy-only export (weights + config) of a trained run"
     )
