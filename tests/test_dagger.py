@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import shutil
 from pathlib import Path
 
 import pytest
@@ -15,11 +16,11 @@ from marl_uav.core.simulator import Simulator
 from marl_uav.envs.keys import OBSERVATION
 from marl_uav.evaluate import run_evaluation
 from marl_uav.policies.heuristics import GreedyPolicy
-from marl_uav.policies.labeller import LABEL_ACTION
+from marl_uav.policies.labeller import LABEL_ACTION, load_labels, shard_paths
 from marl_uav.policies.mppi import MPPIPlanner
 from marl_uav.training.checkpoint import load_checkpoint
 from marl_uav.training.config import compose_config, validate_config
-from marl_uav.training.trainer import build_algorithm, train
+from marl_uav.training.trainer import build_algorithm, make_train_env, train
 
 # A tiny planner and budget: 4 rounds of 40 states, 20-slot episodes.
 TINY = [
@@ -110,3 +111,29 @@ def test_tiny_train_writes_metrics_and_a_checkpoint_that_evaluates(
         tmp_path / "eval",
     )
     assert result["time_avg_aoi"] > 0
+
+
+def _collected(algo: DAgger, overrides: list[str], seed: int) -> TensorDict:
+    """A batch as the collector gathers it: (2 envs, 5 slots) of the algorithm's policy."""
+    env = make_train_env(validate_config(compose_config([*TINY, *overrides])), num_envs=2)
+    env.set_seed(seed)
+    return env.rollout(5, algo.policy, break_when_any_done=False)
+
+
+def test_a_killed_round_labels_the_states_it_saved(tmp_path: Path) -> None:
+    overrides = ["algorithm.beta=0", "algorithm.chunk=4", f"algorithm.label_dir={tmp_path}"]
+    algo = _algorithm(*overrides)
+    list(algo.samples(_collected(algo, overrides, seed=0)))
+    shards = tmp_path / "round_00000" / "labels"
+    whole = load_labels(shards)
+    assert whole.shape == (10,) and len(shard_paths(shards)) == 3
+    # Killed after the first shard: the next process (from the same checkpoint) collects
+    # another batch, but labels the states the killed one saved, from shard 1 on.
+    for path in shard_paths(shards)[1:]:
+        shutil.rmtree(path)
+    other = _algorithm(*overrides)
+    list(other.samples(_collected(other, overrides, seed=1)))
+    resumed = load_labels(shards)
+    assert torch.equal(resumed["uav_pos"], whole["uav_pos"])
+    assert torch.equal(resumed[LABEL_ACTION], whole[LABEL_ACTION])
+    assert len(other._dataset()) == 10 and other.rounds == 1

@@ -74,6 +74,7 @@ LOSSES = ("nll", "mse")
 LABELLED = "labelled"
 # The planner noise of the collection's calls is seeded apart from the shards' seeds.
 _COLLECTION_SEED_OFFSET = 1_000_000_007
+_ROUND_SEED_STRIDE = 100_003
 # Labels are clamped inside the tanh's open interval before their log-likelihood.
 _ACTION_EPS = 1e-3
 
@@ -345,6 +346,8 @@ class DAgger(Algorithm):
             save_states(
                 rows[~done].exclude(LABEL_ACTION, LABEL_VALUE, GREEDY_VALUE), rdir / "states"
             )
+        # Each round's shards draw their own planner noise (seeds apart from other rounds').
+        self.labeller.seed = self.cfg.seed + _ROUND_SEED_STRIDE * self.rounds
         labels = label_states(load_states(rdir / "states"), rdir / "labels", self.labeller)
         return self._load_online(rdir), labels
 
