@@ -29,10 +29,11 @@ from dataclasses import dataclass
 
 import pandas as pd
 
+from marl_uav.algorithms.methods import methods_of
 from marl_uav.runs import LEARNERS, SINGLE_BF
 
 VERDICTS = ("holds", "holds on the means", "not on the means", "does not hold", "not measured")
-ABLATED = ("sac_tla_no_window", "sac_tla_no_layer_norm", "sac_tla_no_attention")
+ABLATED = methods_of("ablation")  # the method records' ablations of SAC-TLA
 BEAMFORMING_BASES = ("sac_tla", "greedy", "static")
 UNITS = {
     "time_avg_aoi": "AoI",

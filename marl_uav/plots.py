@@ -42,6 +42,7 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.ticker import FuncFormatter
 
+from marl_uav.algorithms.methods import METHOD_RECORDS
 from marl_uav.claims import check_claims, check_rivals, claims_markdown
 from marl_uav.runs import (
     ABLATIONS,
@@ -63,21 +64,8 @@ from marl_uav.runs import (
 log = logging.getLogger(__name__)
 
 
-LABELS = {
-    "sac_tla": "SAC-TLA",
-    "sac_critic_ln": "SAC + critic LN",
-    "sac": "SAC",
-    "td3": "TD3",
-    "tqc": "TQC",
-    "ppo": "PPO",
-    "static": "Static",
-    "greedy": "Greedy",
-    "random": "Random",
-    "masac": "MASAC",
-    "sac_tla_no_window": "w/o window",
-    "sac_tla_no_layer_norm": "w/o layer norm",
-    "sac_tla_no_attention": "w/o attention",
-}
+# Legend names and colours: the method records' (marl_uav.algorithms.methods).
+LABELS = {m.name: m.label for m in METHOD_RECORDS}
 
 
 AXIS_LABELS = {
@@ -89,20 +77,7 @@ AXIS_LABELS = {
 }
 
 
-_COLORS = {
-    "sac_tla": "tab:red",
-    "sac_critic_ln": "teal",
-    "sac": "tab:blue",
-    "td3": "tab:green",
-    "tqc": "tab:purple",
-    "ppo": "tab:orange",
-    "static": "0.55",
-    "greedy": "tab:brown",
-    "random": "0.8",
-    "sac_tla_no_window": "tab:cyan",
-    "sac_tla_no_layer_norm": "tab:olive",
-    "sac_tla_no_attention": "tab:pink",
-}
+_COLORS = {m.name: m.color for m in METHOD_RECORDS}
 
 
 _LABEL_BOX = {"facecolor": "white", "alpha": 0.75, "linewidth": 0, "pad": 1.0}

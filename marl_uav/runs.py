@@ -30,15 +30,16 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from marl_uav.policies import HEURISTICS as RULES
+from marl_uav.algorithms.methods import methods_of
 
 log = logging.getLogger(__name__)
 
-LEARNERS = ("sac_tla", "sac_critic_ln", "sac", "td3", "tqc", "ppo")
-# Evaluation-only methods in display order (is_heuristic asks the registry for any other).
-HEURISTICS = (*RULES, "mppi")
+# From the method records (marl_uav.algorithms.methods), in display order.
+LEARNERS = methods_of("learner")
+# Evaluation-only methods (is_heuristic asks the algorithm registry for any other).
+HEURISTICS = methods_of("heuristic", "planner")
 METHODS = LEARNERS + HEURISTICS
-ABLATIONS = ("sac_tla", "sac_tla_no_window", "sac_tla_no_layer_norm", "sac_tla_no_attention")
+ABLATIONS = ("sac_tla", *methods_of("ablation"))
 SINGLE_BF = "_single_bf"
 # Metrics of summary.csv, each with "_std" (over seeds) and "_ci_low" / "_ci_high" (95 %
 # bootstrap interval of the mean over seeds) columns: the final evaluation's, then how fast

@@ -1,0 +1,89 @@
+"""The methods the results compare: one record each, read by ``marl_uav.runs`` (which methods
+are learners, heuristics, ablations), ``marl_uav.claims`` (through ``runs``),
+``marl_uav.plots`` (labels, colours, order) and the tests.
+
+A *method* is an algorithm name plus ablation suffixes (``marl_uav.runs.method_name``):
+``sac_tla_no_window`` is a method of its own, trained with ``+experiment/ablation=no_window``.
+``scenario.beamforming=single`` adds ``_single_bf`` to any method; it needs no record.
+The order of ``METHOD_RECORDS`` within a kind is the display order of tables and figures.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+Kind = Literal["learner", "heuristic", "planner", "ablation"]
+
+
+@dataclass(frozen=True)
+class Method:
+    """One method of the comparison.
+
+    Attributes:
+        name: the method (``summary.csv``'s ``algorithm`` column).
+        label: its name in legends.
+        color: its matplotlib colour, the same in every figure.
+        kind: ``learner`` (trained), ``heuristic`` / ``planner`` (evaluation only) or
+            ``ablation`` (a trained variant of SAC-TLA).
+        config: the overrides that make it from ``conf/`` (``python -m marl_uav.train ...``).
+        compared: a row of the paper's comparison (``runs.LEARNERS``); ``masac`` is the
+            registry's worked example, drawn if present but not compared.
+    """
+
+    name: str
+    label: str
+    color: str
+    kind: Kind
+    config: str
+    compared: bool = True
+
+    @property
+    def needs_checkpoint(self) -> bool:
+        """Whether evaluating it needs trained weights (a checkpoint or a policy export)."""
+        return self.kind in ("learner", "ablation")
+
+
+METHOD_RECORDS: tuple[Method, ...] = (
+    Method("sac_tla", "SAC-TLA", "tab:red", "learner", "algorithm=sac_tla"),
+    Method("sac_critic_ln", "SAC + critic LN", "teal", "learner", "algorithm=sac_critic_ln"),
+    Method("sac", "SAC", "tab:blue", "learner", "algorithm=sac"),
+    Method("td3", "TD3", "tab:green", "learner", "algorithm=td3"),
+    Method("tqc", "TQC", "tab:purple", "learner", "algorithm=tqc"),
+    Method("ppo", "PPO", "tab:orange", "learner", "algorithm=ppo"),
+    Method("masac", "MASAC", "C7", "learner", "algorithm=masac", compared=False),
+    Method("static", "Static", "0.55", "heuristic", "algorithm=static"),
+    Method("greedy", "Greedy", "tab:brown", "heuristic", "algorithm=greedy"),
+    Method("random", "Random", "0.8", "heuristic", "algorithm=random"),
+    Method("mppi", "mppi", "C8", "planner", "algorithm=mppi"),
+    Method(
+        "sac_tla_no_window",
+        "w/o window",
+        "tab:cyan",
+        "ablation",
+        "experiment=ablations +experiment/ablation=no_window",
+    ),
+    Method(
+        "sac_tla_no_layer_norm",
+        "w/o layer norm",
+        "tab:olive",
+        "ablation",
+        "experiment=ablations +experiment/ablation=no_layer_norm",
+    ),
+    Method(
+        "sac_tla_no_attention",
+        "w/o attention",
+        "tab:pink",
+        "ablation",
+        "experiment=ablations +experiment/ablation=no_attention",
+    ),
+)
+METHODS_BY_NAME: dict[str, Method] = {m.name: m for m in METHOD_RECORDS}
+
+
+def methods_of(*kinds: Kind, compared_only: bool = True) -> tuple[str, ...]:
+    """The names of the methods of ``kinds``, in display order (``compared_only``: leave
+    out the ones not in the paper's comparison)."""
+    return tuple(
+        m.name for m in METHOD_RECORDS if m.kind in kinds and (m.compared or not compared_only)
+    )
