@@ -17,6 +17,7 @@ from torch import Tensor
 from marl_uav.core.config import ScenarioConfig, make_scenario
 from marl_uav.core.simulator import Simulator, SlotResult
 from marl_uav.policies.heuristics import make_heuristic
+from marl_uav.progress import progress_bar
 
 PolicyLike = Callable[[Tensor], Tensor]
 
@@ -125,7 +126,7 @@ def run_episodes(
         policy: maps ``(B, U, obs_dim)`` observations to ``(B, U, 2)`` actions.
         simulator: its ``num_envs`` is the number of episodes ``K``; its seed fixes the starts.
         max_steps: slots to run; default the scenario's ``episode_length``.
-        progress: show a tqdm progress bar over the slots.
+        progress: a tqdm bar over the slots (on a terminal only, ``marl_uav.progress``).
     """
     c = simulator.config
     steps = c.episode_length if max_steps is None else int(max_steps)
@@ -134,10 +135,9 @@ def run_episodes(
     slots = play(policy, simulator, steps)
     next(slots)  # the start
     trajectory = [simulator.uav_pos.clone()]
-    if progress:
-        from tqdm.auto import tqdm
-
-        slots = tqdm(slots, total=steps, desc="evaluate", unit="slot")
+    desc = f"{simulator.num_envs} episodes"
+    # leave=False: the bar gives way to the caller's own line (or its outer bar) when done.
+    slots = progress_bar(slots, enabled=progress, total=steps, desc=desc, unit="slot", leave=False)
     rewards, energy, aoi, q, served, rate_bs, speed, collision, oob = ([] for _ in range(9))
     for result in slots:
         trajectory.append(simulator.uav_pos.clone())
@@ -224,7 +224,7 @@ def evaluate(
         episodes: number of episodes ``K`` (the simulator's batch size).
         seed: seed of the simulator (UAV starts, resampled layouts).
         device: torch device of the simulator.
-        progress: show a tqdm progress bar over the slots.
+        progress: a tqdm bar over the slots (on a terminal only).
         max_steps: slots per episode; default the scenario's ``episode_length``.
         **overrides: scenario fields by name, e.g. ``n_sn=30``.
 

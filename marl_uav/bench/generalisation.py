@@ -50,6 +50,7 @@ from marl_uav.core.config import ScenarioConfig, make_scenario
 from marl_uav.core.simulator import Simulator
 from marl_uav.evaluate import SIZE_KEYS, check_sizes
 from marl_uav.evaluation import PolicyLike, evaluate
+from marl_uav.progress import progress_bar
 
 # Layout seeds no training config uses (tests/test_generalisation.py checks conf/).
 UNSEEN_LAYOUT_SEEDS = tuple(range(1000, 1016))
@@ -107,20 +108,21 @@ def score_layouts(
         episodes: episodes per layout (the simulator's batch size).
         seed: simulator seed of every layout (the UAV starts).
         device: torch device of the simulator.
-        progress: a tqdm bar over the layouts.
+        progress: a tqdm bar over the layouts, and one over each layout's slots (on a
+            terminal only, ``marl_uav.progress``).
         desc: the bar's label.
 
     Returns:
         ``{layout_seed: metrics}``, the metrics of ``marl_uav.evaluation.summarize``.
     """
-    from tqdm.auto import tqdm
-
     scores: dict[int, dict[str, float]] = {}
-    for layout_seed in tqdm(list(layout_seeds), desc=desc, unit="layout", disable=not progress):
+    for layout_seed in progress_bar(list(layout_seeds), enabled=progress, desc=desc, unit="layout"):
         cfg = layout_scenario(scenario, layout_seed)
+        # A slot bar under the layouts' one: a planner's layout takes minutes.
         scores[int(layout_seed)] = evaluate(
-            policy_factory(cfg), cfg, episodes=episodes, seed=seed, device=device
-        )
+            policy_factory(cfg), cfg, episodes=episodes, seed=seed, device=device,
+            progress=progress,
+        )  # fmt: skip
     return scores
 
 

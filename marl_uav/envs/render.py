@@ -32,6 +32,7 @@ from torch import Tensor
 from marl_uav.core.config import ScenarioConfig, make_scenario
 from marl_uav.core.simulator import Simulator, SlotResult
 from marl_uav.evaluation import PolicyLike, as_policy, play
+from marl_uav.progress import progress_bar
 
 DEFAULT_FIG_SIZE = (7.2, 6.4)
 DEFAULT_DPI = 100
@@ -417,6 +418,7 @@ def record_episode(
     seed: int = 0,
     max_steps: int | None = None,
     device: str | torch.device = "cpu",
+    progress: bool = False,
 ) -> tuple[list[FrameData], np.ndarray]:
     """Run one episode in ``Simulator(cfg, 1, seed=seed)`` and snapshot every slot.
 
@@ -428,6 +430,7 @@ def record_episode(
         seed: simulator seed.
         max_steps: slots to run; default (and at most) the whole episode.
         device: torch device of the simulator (the policy's device).
+        progress: a tqdm bar over the slots (on a terminal only, ``marl_uav.progress``).
 
     Returns:
         ``steps + 1`` frames (the start, then after each slot) and the trajectory
@@ -438,7 +441,9 @@ def record_episode(
         raise ValueError(f"max_steps must be >= 0, got {max_steps}")
     sim = Simulator(cfg, 1, device=device, seed=seed)
     frames, positions = [], []
-    for result in play(policy, sim, steps):  # None at the start
+    slots = play(policy, sim, steps)  # None at the start
+    bar = dict(total=steps + 1, desc="GIF episode", unit="slot", leave=False)
+    for result in progress_bar(slots, enabled=progress, **bar):
         frames.append(frame_data(sim, 0, result))
         positions.append(sim.uav_pos[0].cpu().numpy().copy())
     return frames, np.stack(positions)
@@ -455,6 +460,7 @@ def save_episode_gif(
     dpi: int = DEFAULT_DPI,
     trail_length: int | None = None,
     device: str | torch.device = "cpu",
+    progress: bool = False,
     **overrides: Any,
 ) -> Path:
     """Run one episode and write it as a GIF with ``matplotlib.animation`` and Pillow.
@@ -474,13 +480,15 @@ def save_episode_gif(
         dpi: dots per inch.
         trail_length: slots of trail to draw; default the whole history.
         device: torch device of the simulator (where a learned policy's networks are).
+        progress: tqdm bars over the episode's slots and the frames drawn (on a terminal
+            only, ``marl_uav.progress``).
         **overrides: scenario fields by name.
 
     Returns:
         The path written.
     """
     cfg, policy = _resolve(scenario, policy, seed, overrides)
-    frames, trajectory = record_episode(cfg, policy, seed, max_steps, device)
+    frames, trajectory = record_episode(cfg, policy, seed, max_steps, device, progress)
     renderer = FrameRenderer(cfg, fig_size, dpi)
     # The animation plays the blitted frames through one pixel-exact image on a bare figure:
     # saving that figure is cheap, while saving the scene figure would redraw its axes.
@@ -492,9 +500,13 @@ def save_episode_gif(
     screen.set_axis_off()
     image = screen.imshow(first, interpolation="none")
 
+    drawn = progress_bar(enabled=progress, total=len(frames), desc="GIF frames", unit="frame")
+
     def update(i: int) -> list:
         start = 0 if trail_length is None else max(0, i - trail_length)
         image.set_data(renderer.draw(frames[i], trajectory[start : i + 1]))
+        if drawn.n < len(frames):  # FuncAnimation draws the first frame twice (its init)
+            drawn.update(1)
         return [image]
 
     path = Path(path)
@@ -504,6 +516,7 @@ def save_episode_gif(
         cache_frame_data=False,
     )  # fmt: skip
     anim.save(path, writer=animation.PillowWriter(fps=fps), dpi=dpi)
+    drawn.close()
     return path
 
 

@@ -10,7 +10,11 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import random
+import signal
+import sys
+import threading
 import time
 import warnings
 from dataclasses import dataclass
@@ -33,6 +37,7 @@ from marl_uav.envs import make_torchrl_env
 from marl_uav.envs.keys import EPISODE_REWARD, REWARD, ROOT_DONE
 from marl_uav.envs.window import window_transform
 from marl_uav.evaluation import run_episodes, summarize
+from marl_uav.progress import plain_torchrl_log, progress_bar
 from marl_uav.training.checkpoint import (
     CHECKPOINT_DIR,
     LAST,
@@ -85,11 +90,13 @@ def build_algorithm(settings: Settings, env: EnvBase | None = None) -> Algorithm
 
 
 def evaluate_policy(
-    algo: Algorithm, settings: Settings, episodes: int, seed: int
+    algo: Algorithm, settings: Settings, episodes: int, seed: int, progress: bool = False
 ) -> dict[str, float]:
-    """Deterministic episodes on fixed seeds, with the metrics of ``marl_uav.evaluation``."""
+    """Deterministic episodes on fixed seeds, with the metrics of ``marl_uav.evaluation``
+    (``progress``: a bar over the slots, on a terminal)."""
     sim = Simulator(settings.scenario, num_envs=episodes, device=settings.device, seed=seed)
-    return summarize(run_episodes(algo.evaluation_policy(deterministic=True), sim))
+    policy = algo.evaluation_policy(deterministic=True)
+    return summarize(run_episodes(policy, sim, progress=progress))
 
 
 def _seed_everything(seed: int) -> None:
@@ -204,8 +211,9 @@ def train(
         RunDirLockedError: another process is training in ``run_dir``.
     """
     run_dir = Path(run_dir)
-    with lock_run_dir(run_dir):  # one process per run directory (two resumes: the second stops)
-        return _train(cfg, run_dir, overrides, start_if_missing)
+    # One process per run directory (two resumes: the second stops); a line if stopped early.
+    with lock_run_dir(run_dir), StopNotice() as notice:
+        return _train(cfg, run_dir, overrides, start_if_missing, notice)
 
 
 def _train(
@@ -213,6 +221,7 @@ def _train(
     run_dir: Path,
     overrides: list[str] | None,
     start_if_missing: bool,
+    notice: StopNotice,
 ) -> dict[str, float]:
     # Config: the saved one on resume, validated before anything is written.
     run_dir.mkdir(parents=True, exist_ok=True)
@@ -250,17 +259,23 @@ def _train(
     # Collector, logger, progress bar.
     collector = _make_collector(env, algo, settings, run.frames, refill)
     logger = _make_logger(settings, run_dir)
-    progress = _progress_bar(trainer_cfg.total_frames, run.frames) if trainer_cfg.progress else None
+    progress = (
+        _progress_bar(trainer_cfg.total_frames, run.frames, run.last_eval)
+        if trainer_cfg.progress
+        else None
+    )
 
     # The loop: learn from each batch; evaluate and checkpoint on their cadence.
     clock = WallClock(run.wall_seconds)
     update_metrics, train_returns = [], []
+    notice.start(run.frames, trainer_cfg.total_frames)
     for batch in collector:
         if refill > 0:
             algo.store(batch)
             refill -= batch.numel()
             continue
         run.frames += batch.numel()
+        notice.frames = run.frames
         update_metrics.append(algo.update(batch))
         train_returns += finished_episode_returns(batch)
         out_of_time = trainer_cfg.max_wall_seconds is not None and (
@@ -282,16 +297,75 @@ def _train(
                 progress.set_postfix(aoi=f"{aoi:.2f}", ret=f"{ret:.1f}")
         if run.checkpointing.due(run.frames, last):
             _save_checkpoint(run, algo, cfg, run_dir, wall_seconds=clock.total())
+            notice.checkpoint_frames = run.frames
         if progress is not None:
+            if not run.last_eval:  # until the first evaluation's AoI replaces it
+                progress.set_postfix_str("AoI at the first evaluation", refresh=False)
             progress.update(batch.numel())
         if out_of_time:
+            notice.reason = (
+                f"the wall-clock cap, trainer.max_wall_seconds={trainer_cfg.max_wall_seconds:g}"
+            )
             break
     collector.shutdown()
     if progress is not None:
         progress.close()
+    notice.report()
     # Also after the wall cap: resume=true continues such a run (its checkpoint's frames
     # are short of the budget) and rewrites evaluation.json at the end.
     return _finish(algo, settings, run_dir)
+
+
+class StopNotice:
+    """One line on stderr when training stops short of its budget, with the frames reached:
+    the wall-clock cap (``reason``, said by ``report``), Ctrl-C (SIGINT) or SIGTERM.
+
+    As a context manager it handles SIGTERM while training (where nothing else does, in the
+    main thread): the line, then the default action, so the process still ends by the
+    signal. Ctrl-C's ``KeyboardInterrupt`` gets its line on the way out.
+    """
+
+    def __init__(self) -> None:
+        self.frames: int | None = None  # None until the loop starts: nothing to say before
+        self.total = 0
+        self.checkpoint_frames: int | None = None
+        self.reason: str | None = None
+        self._previous: Any = None
+
+    def start(self, frames: int, total: int) -> None:
+        self.frames, self.total = frames, total
+
+    def say(self, reason: str) -> None:
+        from tqdm import tqdm
+
+        saved = "" if self.checkpoint_frames is None else (
+            f"; last checkpoint at {self.checkpoint_frames:,} frames (resume=true continues)"
+        )  # fmt: skip
+        line = f"[train] stopped by {reason} at {self.frames:,} of {self.total:,} frames{saved}"
+        tqdm.write(line, file=sys.stderr)  # above a bar still drawn
+
+    def report(self) -> None:
+        """Say ``reason`` if one was set (the wall-clock cap)."""
+        if self.reason is not None:
+            self.say(self.reason)
+
+    def _on_sigterm(self, signum: int, frame: Any) -> None:
+        if self.frames is not None:
+            self.say("SIGTERM")
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
+        os.kill(os.getpid(), signal.SIGTERM)
+
+    def __enter__(self) -> StopNotice:
+        main = threading.current_thread() is threading.main_thread()
+        if main and signal.getsignal(signal.SIGTERM) == signal.SIG_DFL:
+            self._previous = signal.signal(signal.SIGTERM, self._on_sigterm)
+        return self
+
+    def __exit__(self, exc_type: Any, exc: Any, tb: Any) -> None:
+        if self._previous is not None:
+            signal.signal(signal.SIGTERM, self._previous)
+        if exc_type is KeyboardInterrupt and self.frames is not None:
+            self.say("Ctrl-C (SIGINT)")
 
 
 class WallClock:
@@ -375,6 +449,7 @@ def _start_run(
         torch.set_num_threads(settings.trainer.num_threads)
     _seed_everything(settings.seed)
     warnings.filterwarnings("ignore", message=".*PettingZoo in TorchRL is tested.*")
+    plain_torchrl_log()  # no ANSI codes in logs
 
 
 def _restore(
@@ -447,10 +522,16 @@ def _make_logger(settings: Settings, run_dir: Path) -> Logger:
     )
 
 
-def _progress_bar(total_frames: int, frames: int) -> Any:
-    from tqdm.auto import tqdm
-
-    return tqdm(total=total_frames, initial=frames, unit="frame", dynamic_ncols=True)
+def _progress_bar(total_frames: int, frames: int, last_eval: dict[str, float]) -> Any:
+    """The frames bar (on a terminal only); its rate, frames/s, shows from the first batch."""
+    bar = progress_bar(total=total_frames, initial=frames, desc="train", unit="frame")
+    if last_eval:  # resumed
+        bar.set_postfix(
+            aoi=f"{last_eval['time_avg_aoi']:.2f}", ret=f"{last_eval['return_mean']:.1f}"
+        )
+    else:
+        bar.set_postfix_str("collecting the first batch")
+    return bar
 
 
 def _log_row(row: dict[str, float], metrics_csv: MetricsCSV, logger: Logger, frames: int) -> None:
@@ -464,22 +545,24 @@ def _finish(algo: Algorithm, settings: Settings, run_dir: Path) -> dict[str, flo
     """The final evaluation on held-out episodes into ``evaluation.json`` (and the GIF)."""
     trainer_cfg = settings.trainer
     result = evaluate_policy(
-        algo, settings, trainer_cfg.final_eval_episodes, trainer_cfg.final_eval_seed
-    )
+        algo, settings, trainer_cfg.final_eval_episodes, trainer_cfg.final_eval_seed,
+        progress=trainer_cfg.progress,
+    )  # fmt: skip
     result = {**result, "seed": trainer_cfg.final_eval_seed}
     (run_dir / EVALUATION).write_text(json.dumps(result, indent=2))
     if trainer_cfg.gif:
-        _write_gif(algo, settings, run_dir)
+        _write_gif(algo, settings, run_dir, trainer_cfg.progress)
     return result
 
 
-def _write_gif(algo: Algorithm, settings: Settings, run_dir: Path) -> Path:
+def _write_gif(algo: Algorithm, settings: Settings, run_dir: Path, progress: bool) -> Path:
     """One deterministic evaluation episode (the first evaluation seed) as ``episode.gif``."""
     from marl_uav.envs.render import save_episode_gif
 
     return save_episode_gif(
         run_dir / "episode.gif", scenario=settings.scenario,
         policy=algo.evaluation_policy(deterministic=True), seed=settings.trainer.eval_seed,
+        progress=progress,
     )  # fmt: skip
 
 
