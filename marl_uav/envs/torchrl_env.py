@@ -25,7 +25,6 @@ from torchrl.envs import EnvBase, PettingZooWrapper, SerialEnv
 from marl_uav.core.config import ScenarioConfig, make_scenario
 from marl_uav.core.simulator import INFO_KEYS, Simulator
 from marl_uav.envs.keys import GROUP, GROUP_RESET, RESET
-from marl_uav.envs.pettingzoo_env import UAVForwardingEnv
 
 BACKENDS = ("native", "pettingzoo")
 
@@ -177,6 +176,8 @@ def make_torchrl_env(
     if backend == "native":
         env: EnvBase = NativeUAVEnv(config, num_envs=num_envs, device=device)
     else:
+        # PettingZoo and gymnasium only for this backend (start-up time of the native one).
+        from marl_uav.envs.pettingzoo_env import UAVForwardingEnv
 
         def factory() -> PettingZooWrapper:
             return PettingZooWrapper(
