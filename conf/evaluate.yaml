@@ -7,6 +7,8 @@ defaults:
   # null: taken from the checkpoint; set it (random, static, greedy) to evaluate a heuristic
   - algorithm: null
   - _self_
+  # the curated --help page (conf/hydra/help/evaluate.yaml)
+  - override hydra/help: evaluate
 
 # a checkpoint file (.pt) or the run directory that holds checkpoints/last.pt
 checkpoint: null
@@ -26,8 +28,8 @@ gif_fps: 8
 gif_dpi: 100
 # auto: CUDA when present, else CPU
 device: auto
-# tqdm progress bar over the evaluation's slots
-progress: false
+# tqdm bars over the evaluation's slots and the GIF's frames (on a terminal only)
+progress: true
 
 hydra:
   run:

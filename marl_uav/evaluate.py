@@ -37,6 +37,8 @@ from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
 from marl_uav.algorithms.config import ModelConfig
+from marl_uav.checks import ConfigError
+from marl_uav.cli import handle_command_line, one_line_errors
 from marl_uav.core.config import ScenarioConfig, conf_dir, make_scenario
 from marl_uav.training.config import register_configs, resolve_device
 
@@ -62,7 +64,7 @@ class EvaluateConfig:
     gif_fps: int = 8
     gif_dpi: int = 100
     device: str = "auto"
-    progress: bool = False
+    progress: bool = True
     scenario: ScenarioConfig = field(default_factory=ScenarioConfig)
     # The algorithm group (a heuristic's yaml), or None to take it from the checkpoint.
     algorithm: Any = None
@@ -254,13 +256,20 @@ def run_evaluation(
     """
     from marl_uav.envs.render import save_episode_gif
     from marl_uav.evaluation import evaluate
+    from marl_uav.progress import plain_torchrl_log
 
+    plain_torchrl_log()  # TorchRL is imported: no ANSI codes in logs
     cfg = OmegaConf.create(cfg) if isinstance(cfg, dict) else cfg
     run_dir = Path(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
-    options = _options(cfg)
-    device = resolve_device(options.device)
-    algo, scenario, source = algorithm_to_evaluate(cfg, options, device, overrides)
+    try:  # a bad option or source: ConfigError, one line on the command line (marl_uav.cli)
+        options = _options(cfg)
+        device = resolve_device(options.device)
+        algo, scenario, source = algorithm_to_evaluate(cfg, options, device, overrides)
+    except (ValueError, KeyError) as err:
+        if isinstance(err, ConfigError):
+            raise
+        raise ConfigError(err.args[0] if err.args else str(err)) from err
 
     log.info(
         "evaluating %s (%s) on scenario '%s': %d episodes, seed %d",
@@ -285,7 +294,7 @@ def run_evaluation(
         path = save_episode_gif(
             run_dir / GIF, scenario, algo.evaluation_policy(deterministic=True),
             seed=options.seed, fps=options.gif_fps, max_steps=options.gif_steps,
-            dpi=options.gif_dpi, device=device,
+            dpi=options.gif_dpi, device=device, progress=options.progress,
         )  # fmt: skip
         result["gif"] = str(path)
     (run_dir / EVALUATION).write_text(json.dumps(result, indent=2))
@@ -309,11 +318,19 @@ if not OmegaConf.has_resolver("marl_uav_eval_name"):
 
 # An absolute path: the console script imports this module instead of running it as a file.
 @hydra.main(config_path=str(conf_dir()), config_name="evaluate", version_base="1.3")
-def main(cfg: DictConfig) -> float:
+def app(cfg: DictConfig) -> float:
+    """The Hydra app: evaluate what ``cfg`` names into Hydra's run directory."""
     hydra_cfg = HydraConfig.get()
-    result = run_evaluation(cfg, Path(hydra_cfg.runtime.output_dir), hydra_cfg.overrides.task)
+    with one_line_errors("evaluate"):
+        result = run_evaluation(cfg, Path(hydra_cfg.runtime.output_dir), hydra_cfg.overrides.task)
     # The returned value is what Hydra sweepers optimise.
     return float(result.get("time_avg_aoi", math.nan))
+
+
+def main() -> None:
+    """``python -m marl_uav.evaluate``: the curated ``--help``, the checks, then the app."""
+    if not handle_command_line("evaluate"):
+        app()
 
 
 if __name__ == "__main__":

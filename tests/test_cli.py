@@ -51,22 +51,30 @@ def test_help_is_the_curated_page_without_importing_torch():
     assert "_schema" not in page and "base_" not in page
 
 
-def test_hydra_renders_the_same_page():
-    """The template is what Hydra's own --help renders (conf/config.yaml picks it)."""
+APPS = [("train", "config"), ("evaluate", "evaluate")]
+
+
+@pytest.mark.parametrize(("app", "config_name"), APPS)
+def test_hydra_renders_the_same_page(app, config_name):
+    """The template is what Hydra's own --help renders (the app's config picks it)."""
+    import marl_uav.evaluate  # noqa: F401  registers the evaluate schema
     from marl_uav.training.config import compose_config
 
-    cfg = compose_config(return_hydra_config=True)
+    cfg = compose_config(config_name=config_name, return_hydra_config=True)
     hydras = string.Template(cfg.hydra.help.template).substitute()
-    assert hydras == render_help("train")
+    assert hydras == render_help(app)
+    assert "docs/guide.md" in hydras and "_schema" not in hydras
 
 
-def test_help_shows_the_configs_defaults():
+@pytest.mark.parametrize(("app", "config_name"), APPS)
+def test_help_shows_the_configs_defaults(app, config_name):
+    import marl_uav.evaluate  # noqa: F401
     from marl_uav.training.config import compose_config
 
-    cfg = compose_config()
-    section = render_help("train").split("Common keys")[1].split("Examples")[0]
+    cfg = compose_config(config_name=config_name)
+    section = render_help(app).split("Common keys")[1].split("Examples")[0]
     shown = re.findall(r"^  ([a-z_.]+)=(\S+)", section, re.M)
-    assert len(shown) >= 10
+    assert len(shown) >= 6
     for key, value in shown:
         expected = OmegaConf.select(cfg, key, throw_on_missing=True)
         assert value == yaml.safe_dump(expected).removesuffix("\n...\n").strip(), key
@@ -124,6 +132,16 @@ def test_a_bad_value_is_one_line_without_a_traceback(tmp_path):
     errors = [line for line in proc.stderr.splitlines() if "error" in line.lower()]
     assert errors == ["marl_uav.train: error: scenario.n_uav must be an integer >= 1, got 0"]
     assert not (tmp_path / "metrics.csv").exists()
+
+
+def test_a_bad_evaluate_option_is_one_line(tmp_path):
+    proc = run_module(
+        "marl_uav.evaluate", "algorithm=greedy", "episodes=0", f"hydra.run.dir={tmp_path}"
+    )
+    assert proc.returncode == 1, proc.stderr[-2000:]
+    assert "Traceback" not in proc.stderr
+    errors = [line for line in proc.stderr.splitlines() if "error" in line.lower()]
+    assert errors == ["marl_uav.evaluate: error: episodes must be an integer >= 1, got 0"]
 
 
 def test_one_line_errors_and_hydra_full_error(capsys, monkeypatch):
