@@ -131,19 +131,19 @@ def check_claims(summary: pd.DataFrame) -> list[Claim]:
             others,
             "return_mean",
             lower=False,
-        ),  # fmt: skip
+        ),
         claim(
             "SAC-TLA converges fastest (lowest AoI averaged over training)",
             "sac_tla",
             others,
             "aoi_over_training",
-        ),  # fmt: skip
+        ),
         claim(
             "SAC-TLA's lead is its temporal encoder, not the Q heads' layer norm",
             "sac_tla",
             ["sac_critic_ln"],
             "time_avg_aoi",
-        ),  # fmt: skip
+        ),
         claim("TD3 uses the least energy of the learners", "td3", not_td3, "energy_kj"),
         claim(
             "TD3 has the highest AoI of the learners",
@@ -151,7 +151,7 @@ def check_claims(summary: pd.DataFrame) -> list[Claim]:
             not_td3,
             "time_avg_aoi",
             lower=False,
-        ),  # fmt: skip
+        ),
     ]
     for ablated in ABLATED:
         name = f"removing {ablated.removeprefix('sac_tla_no_').replace('_', ' ')} costs AoI"

@@ -125,7 +125,7 @@ def test_headline_export_evaluates_to_its_stored_check(tmp_path):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name", [HEADLINE])
+@pytest.mark.parametrize("name", exported_policies() or [HEADLINE])
 def test_export_evaluates_to_its_runs_final_evaluation(name, tmp_path):
     """All 64 held-out episodes: the export reproduces its run's ``evaluation.json``."""
     export = load_policy_export(name)

@@ -73,9 +73,16 @@ class MPPIConfig(AlgorithmConfig):
     def __post_init__(self) -> None:
         super().__post_init__()
         check_planner_settings(
-            self.samples, self.horizon, self.iterations, self.temperature, self.noise_std,
-            self.gamma, self.method, self.elites, section="algorithm",
-        )  # fmt: skip
+            self.samples,
+            self.horizon,
+            self.iterations,
+            self.temperature,
+            self.noise_std,
+            self.gamma,
+            self.method,
+            self.elites,
+            section="algorithm",
+        )
         if self.num_threads is not None and self.num_threads < 1:
             raise ValueError(f"algorithm.num_threads must be >= 1 or null, got {self.num_threads}")
 
@@ -89,7 +96,15 @@ class MPPIReference(HeuristicAlgorithm):
     def evaluation_policy(self, deterministic: bool = True) -> MPPIPlanner:
         c: MPPIConfig = self.cfg
         return MPPIPlanner(
-            self.scenario, samples=c.samples, horizon=c.horizon, iterations=c.iterations,
-            temperature=c.temperature, noise_std=c.noise_std, discount=c.gamma,
-            method=c.method, elites=c.elites, seed=c.seed, num_threads=c.num_threads,
-        )  # fmt: skip
+            self.scenario,
+            samples=c.samples,
+            horizon=c.horizon,
+            iterations=c.iterations,
+            temperature=c.temperature,
+            noise_std=c.noise_std,
+            discount=c.gamma,
+            method=c.method,
+            elites=c.elites,
+            seed=c.seed,
+            num_threads=c.num_threads,
+        )

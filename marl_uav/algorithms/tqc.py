@@ -53,9 +53,11 @@ class TQCConfig(OffPolicyConfig):
         check_positive("algorithm", "num_qvalue_nets", self.num_qvalue_nets)
         check_positive("algorithm", "n_quantiles", self.n_quantiles)
         check_positive(
-            "algorithm", "top_quantiles_to_drop_per_net", self.top_quantiles_to_drop_per_net,
+            "algorithm",
+            "top_quantiles_to_drop_per_net",
+            self.top_quantiles_to_drop_per_net,
             allow_zero=True,
-        )  # fmt: skip
+        )
         if self.top_quantiles_to_drop_per_net >= self.n_quantiles:
             raise ValueError(
                 "algorithm.top_quantiles_to_drop_per_net must be < algorithm.n_quantiles, got "

@@ -49,10 +49,14 @@ def _collect(env, policy, frames: int, random_actions: bool):
     from torchrl.envs.utils import ExplorationType
 
     collector = Collector(
-        env, policy, frames_per_batch=frames, total_frames=frames,
+        env,
+        policy,
+        frames_per_batch=frames,
+        total_frames=frames,
         init_random_frames=frames if random_actions else 0,
-        exploration_type=ExplorationType.RANDOM, auto_register_policy_transforms=False,
-    )  # fmt: skip
+        exploration_type=ExplorationType.RANDOM,
+        auto_register_policy_transforms=False,
+    )
     batch = next(iter(collector))
     collector.shutdown()
     return batch
@@ -61,9 +65,11 @@ def _collect(env, policy, frames: int, random_actions: bool):
 def bench_one(overrides: list[str], batch_size: int, steps: int, device: str) -> dict[str, float]:
     """Gradient steps/s and samples/s of one algorithm (see the module docstring)."""
     name = overrides[0].split("=")[1]
-    size = f"algorithm.minibatch_size={batch_size}" if name == "ppo" else (
-        f"algorithm.batch_size={batch_size}"
-    )  # fmt: skip
+    size = (
+        f"algorithm.minibatch_size={batch_size}"
+        if name == "ppo"
+        else (f"algorithm.batch_size={batch_size}")
+    )
     settings = validate_config(compose_config([*overrides, f"device={device}", size]))
     env = make_train_env(settings)
     env.set_seed(0)
@@ -131,23 +137,30 @@ def main(argv: list[str] | None = None) -> None:
     device = resolve_device(args.device)
     torch.manual_seed(0)
     configs = [
-        (label, overrides) for label, overrides in CONFIGS
+        (label, overrides)
+        for label, overrides in CONFIGS
         if args.only is None or any(label.startswith(o) for o in args.only)
-    ]  # fmt: skip
-    print(f"# marl_uav.bench.algorithms  scenario={args.scenario}  batch_size={args.batch_size} "
-          f"frames  device={device}")  # fmt: skip
+    ]
+    print(
+        f"# marl_uav.bench.algorithms  scenario={args.scenario}  batch_size={args.batch_size} "
+        f"frames  device={device}"
+    )
     print(f"# {machine_info(device)}")
-    print("| algorithm | model | parameters | gradient steps/s | samples/s (frames) "
-          "| agent transitions/s |")  # fmt: skip
+    print(
+        "| algorithm | model | parameters | gradient steps/s | samples/s (frames) "
+        "| agent transitions/s |"
+    )
     print("|---|---|---:|---:|---:|---:|")
     for label, overrides in configs:
         r = bench_one(
             [*overrides, f"scenario={args.scenario}"], args.batch_size, args.steps, device
         )
         model = r["encoder"] + (f" (window {r['window']})" if r["window"] > 1 else "")
-        print(f"| {label} | {model} | {r['params']:,} | {r['steps_per_s']:,.1f} "
-              f"| {r['samples_per_s']:,.0f} | {r['agent_transitions_per_s']:,.0f} |",
-              flush=True)  # fmt: skip
+        print(
+            f"| {label} | {model} | {r['params']:,} | {r['steps_per_s']:,.1f} "
+            f"| {r['samples_per_s']:,.0f} | {r['agent_transitions_per_s']:,.0f} |",
+            flush=True,
+        )
 
 
 if __name__ == "__main__":

@@ -103,8 +103,10 @@ def main(argv: list[str] | None = None) -> None:
         return json.loads(out.strip().splitlines()[-1])
 
     print(f"# marl_uav.bench.env  scenario={args.scenario}  device={args.device}")
-    print(f"# {platform.processor() or platform.machine()}, {torch.get_num_threads()} threads, "
-          f"torch {torch.__version__}")  # fmt: skip
+    print(
+        f"# {platform.processor() or platform.machine()}, {torch.get_num_threads()} threads, "
+        f"torch {torch.__version__}"
+    )
     pz = run("pettingzoo")
     print("| path | num_envs | env-steps/s | x PettingZoo | peak RSS (MB) |")
     print("|---|---:|---:|---:|---:|")
@@ -112,8 +114,10 @@ def main(argv: list[str] | None = None) -> None:
     for n in args.num_envs:
         r = run(str(n))
         ratio = r["env_steps_per_s"] / pz["env_steps_per_s"]
-        print(f"| native | {n} | {r['env_steps_per_s']:,.0f} | {ratio:,.1f} | "
-              f"{r['peak_rss_mb']:,.0f} |")  # fmt: skip
+        print(
+            f"| native | {n} | {r['env_steps_per_s']:,.0f} | {ratio:,.1f} | "
+            f"{r['peak_rss_mb']:,.0f} |"
+        )
 
 
 if __name__ == "__main__":

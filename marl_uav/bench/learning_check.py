@@ -125,16 +125,34 @@ def plot_checks(run_dirs: list[Path], out: Path) -> Path:
         m = run.metrics.dropna(subset=["time_avg_aoi"])
         minutes = m["wall_seconds"].to_numpy() / 60
         seed = run.config.get("seed", "?")
-        (line,) = ax.plot(minutes, m["time_avg_aoi"], marker="o", markersize=3,
-                          label=f"{learner}, seed {seed} (trainer's evaluation)")  # fmt: skip
-        ax.plot(minutes[-1], check_file[learner]["time_avg_aoi"], marker="*", markersize=12,
-                color=line.get_color(), linestyle="none")  # fmt: skip
+        (line,) = ax.plot(
+            minutes,
+            m["time_avg_aoi"],
+            marker="o",
+            markersize=3,
+            label=f"{learner}, seed {seed} (trainer's evaluation)",
+        )
+        ax.plot(
+            minutes[-1],
+            check_file[learner]["time_avg_aoi"],
+            marker="*",
+            markersize=12,
+            color=line.get_color(),
+            linestyle="none",
+        )
         for h in TARGETS:
             heuristics.setdefault(h, check_file[h]["time_avg_aoi"])
     for h, aoi in heuristics.items():
         ax.axhline(aoi, color=color(h), linestyle="--", linewidth=1.2, label=f"{h} (held-out)")
-    ax.plot([], [], marker="*", color="grey", linestyle="none", markersize=10,
-            label="final policy, held-out")  # fmt: skip
+    ax.plot(
+        [],
+        [],
+        marker="*",
+        color="grey",
+        linestyle="none",
+        markersize=10,
+        label="final policy, held-out",
+    )
     ax.set_xlabel("training wall time (minutes)")
     ax.set_ylabel(AXIS_LABELS["time_avg_aoi"])
     ax.set_yscale("log")
@@ -174,9 +192,12 @@ def main() -> None:
     warnings.filterwarnings("ignore")
     run_dir = args.run_dir or Path(tempfile.mkdtemp(prefix="learning_check_"))
     overrides = [
-        f"seed={args.seed}", f"trainer.num_threads={args.threads}", "trainer.progress=false",
-        "device=cpu", *args.overrides,
-    ]  # fmt: skip
+        f"seed={args.seed}",
+        f"trainer.num_threads={args.threads}",
+        "trainer.progress=false",
+        "device=cpu",
+        *args.overrides,
+    ]
     results = check(overrides, args.minutes, run_dir, args.episodes, args.eval_seed, args.scenario)
     learner = next(iter(results))
     print(

@@ -132,9 +132,12 @@ def measure(overrides: list[str], seconds: float) -> dict[str, Any]:
     algo = build_algorithm(settings, env)
     frames_per_batch = 100 * settings.env.num_envs
     collector = Collector(
-        env, algo.policy, frames_per_batch=frames_per_batch, total_frames=-1,
+        env,
+        algo.policy,
+        frames_per_batch=frames_per_batch,
+        total_frames=-1,
         auto_register_policy_transforms=False,
-    )  # fmt: skip
+    )
     it = iter(collector)
     algo.buffer.extend(next(it))  # warm-up and a filled buffer
     start, frames = time.perf_counter(), 0
@@ -200,16 +203,22 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     warnings.filterwarnings("ignore")
     torch.set_num_threads(args.threads)
     common = [
-        f"scenario={args.scenario}", f"algorithm.batch_size={args.batch_size}",
-        f"env.num_envs={args.num_envs}", f"device={args.device}",
-    ]  # fmt: skip
+        f"scenario={args.scenario}",
+        f"algorithm.batch_size={args.batch_size}",
+        f"env.num_envs={args.num_envs}",
+        f"device={args.device}",
+    ]
     peak = matmul_gflops()
     print(f"# marl_uav.bench.train  scenario={args.scenario}  batch={args.batch_size} env frames")
-    print(f"# {platform.processor() or platform.machine()}, {args.threads} threads, torch "
-          f"{torch.__version__}; dense float32 matmul: {peak:.0f} GFLOP/s")  # fmt: skip
-    print("| algorithm | mode | update (ms) | x SAC | GFLOP/update | GFLOP/s | of matmul rate "
-          "| its matmuls alone (ms) | their rate, of matmul rate | compile (s) "
-          "| train frames/s |")  # fmt: skip
+    print(
+        f"# {platform.processor() or platform.machine()}, {args.threads} threads, torch "
+        f"{torch.__version__}; dense float32 matmul: {peak:.0f} GFLOP/s"
+    )
+    print(
+        "| algorithm | mode | update (ms) | x SAC | GFLOP/update | GFLOP/s | of matmul rate "
+        "| its matmuls alone (ms) | their rate, of matmul rate | compile (s) "
+        "| train frames/s |"
+    )
     print("|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
     results: dict[str, Any] = {"eager": {}}
     rows = []
@@ -223,14 +232,19 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
             r["gemm_peak_fraction"] = r["gemm_gflops_per_s"] / peak
             rows.append(r)
             ratio = r["update_ms"] / out["sac"]["update_ms"] if "sac" in out else float("nan")
-            print(f"| {name} | {mode} | {r['update_ms']:.1f} | {ratio:.2f} | {r['gflops']:.3f} | "
-                  f"{r['achieved_gflops_per_s']:.1f} | {100 * r['peak_fraction']:.1f} % | "
-                  f"{r['gemm_ms']:.1f} | {100 * r['gemm_peak_fraction']:.1f} % | "
-                  f"{r['warmup_s']:.0f} | {r['train_fps']:,.0f} |", flush=True)  # fmt: skip
+            print(
+                f"| {name} | {mode} | {r['update_ms']:.1f} | {ratio:.2f} | {r['gflops']:.3f} | "
+                f"{r['achieved_gflops_per_s']:.1f} | {100 * r['peak_fraction']:.1f} % | "
+                f"{r['gemm_ms']:.1f} | {100 * r['gemm_peak_fraction']:.1f} % | "
+                f"{r['warmup_s']:.0f} | {r['train_fps']:,.0f} |",
+                flush=True,
+            )
     results.update(matmul_gflops=peak, threads=args.threads, batch=args.batch_size)
     per = rows[0]["bytes_per_agent_transition"]
-    print(f"\nreplay buffer: {per:,.0f} bytes per agent-transition (windows rebuilt at sampling); "
-          f"1,000,000 agent-transitions = {per * 1e6 / 2**30:.2f} GiB")  # fmt: skip
+    print(
+        f"\nreplay buffer: {per:,.0f} bytes per agent-transition (windows rebuilt at sampling); "
+        f"1,000,000 agent-transitions = {per * 1e6 / 2**30:.2f} GiB"
+    )
     if args.json is not None:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps(results, indent=2))

@@ -76,20 +76,42 @@ class ScenarioConfig:
             if isinstance(value, bool) or not isinstance(value, int) or value < 1:
                 raise ValueError(f"scenario.{key} must be an integer >= 1, got {value!r}")
         positive = (
-            "area_size", "altitude", "slot_length", "v_max", "comm_radius", "data_bits",
-            "carrier_hz", "bandwidth_sn", "bandwidth_uav", "bandwidth_bs", "power_sn",
-            "power_uav", "path_loss_exponent", "tip_speed", "rotor_induced_velocity",
-            "air_density", "rotor_disc_area",
-        )  # fmt: skip
+            "area_size",
+            "altitude",
+            "slot_length",
+            "v_max",
+            "comm_radius",
+            "data_bits",
+            "carrier_hz",
+            "bandwidth_sn",
+            "bandwidth_uav",
+            "bandwidth_bs",
+            "power_sn",
+            "power_uav",
+            "path_loss_exponent",
+            "tip_speed",
+            "rotor_induced_velocity",
+            "air_density",
+            "rotor_disc_area",
+        )
         for key in positive:
             value = float(getattr(self, key))
             if not math.isfinite(value) or value <= 0:
                 raise ValueError(f"scenario.{key} must be a finite number > 0, got {value!r}")
         non_negative = (
-            "move_time", "d_min", "w_aoi", "w_coverage", "penalty_oob", "penalty_collision",
-            "blade_power", "induced_power", "fuselage_drag_ratio", "rotor_solidity", "los_a",
+            "move_time",
+            "d_min",
+            "w_aoi",
+            "w_coverage",
+            "penalty_oob",
+            "penalty_collision",
+            "blade_power",
+            "induced_power",
+            "fuselage_drag_ratio",
+            "rotor_solidity",
+            "los_a",
             "los_b",
-        )  # fmt: skip
+        )
         for key in non_negative:
             value = float(getattr(self, key))
             if not math.isfinite(value) or value < 0:

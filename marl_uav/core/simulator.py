@@ -22,9 +22,16 @@ from marl_uav.core.config import ScenarioConfig
 
 # Info keys reported for every agent; the global ones repeat the same value for each agent.
 GLOBAL_INFO_KEYS = (
-    "aoi_mean", "q_fraction", "coverage", "delta_g2a", "delta_a2a", "delta_a2g", "rate_bs",
-    "s_g2a", "s_a2g",
-)  # fmt: skip
+    "aoi_mean",
+    "q_fraction",
+    "coverage",
+    "delta_g2a",
+    "delta_a2a",
+    "delta_a2g",
+    "rate_bs",
+    "s_g2a",
+    "s_a2g",
+)
 AGENT_INFO_KEYS = ("energy", "speed", "served", "out_of_bounds", "collision")
 INFO_KEYS = GLOBAL_INFO_KEYS + AGENT_INFO_KEYS
 
@@ -325,9 +332,16 @@ class Simulator:
         """``P(v)`` with this scenario's rotor constants (see ``physics.propulsion_power``)."""
         c = self.config
         return physics.propulsion_power(
-            speed, c.blade_power, c.induced_power, c.tip_speed, c.rotor_induced_velocity,
-            c.fuselage_drag_ratio, c.air_density, c.rotor_solidity, c.rotor_disc_area,
-        )  # fmt: skip
+            speed,
+            c.blade_power,
+            c.induced_power,
+            c.tip_speed,
+            c.rotor_induced_velocity,
+            c.fuselage_drag_ratio,
+            c.air_density,
+            c.rotor_solidity,
+            c.rotor_disc_area,
+        )
 
     def associate(self, sn_pos: Tensor, uav_pos: Tensor) -> tuple[Tensor, Tensor, Tensor]:
         """DPAM: each SN to its nearest UAV within ``r_c`` (horizontal), ties to the lower index.
@@ -410,21 +424,43 @@ class Simulator:
 
         # 8.-9. Energy and reward.
         energy = physics.slot_energy(
-            self.propulsion_power(speed), self.hover_power, c.move_time,
+            self.propulsion_power(speed),
+            self.hover_power,
+            c.move_time,
             delta_g2a + delta_a2a + delta_a2g,
-        )  # fmt: skip
+        )
         reward = physics.agent_reward(
-            aoi_mean, energy, served, out_of_bounds, collision, c.w_aoi, self.w_energy,
-            c.w_coverage, c.penalty_oob, c.penalty_collision,
-        )  # fmt: skip
+            aoi_mean,
+            energy,
+            served,
+            out_of_bounds,
+            collision,
+            c.w_aoi,
+            self.w_energy,
+            c.w_coverage,
+            c.penalty_oob,
+            c.penalty_collision,
+        )
         self.t += 1
         self.last = SlotResult(
-            reward=reward, aoi_mean=aoi_mean, q_fraction=q,
-            coverage=sn_served.to(torch.float32).mean(-1), delta_g2a=delta_g2a,
-            delta_a2a=delta_a2a, delta_a2g=delta_a2g, rate_bs=rate_bs, s_g2a=s_g2a, s_a2g=s_a2g,
-            energy=energy, speed=speed, served=served.to(torch.long), out_of_bounds=out_of_bounds,
-            collision=collision, sn_served=sn_served, truncated=self.t >= c.episode_length,
-        )  # fmt: skip
+            reward=reward,
+            aoi_mean=aoi_mean,
+            q_fraction=q,
+            coverage=sn_served.to(torch.float32).mean(-1),
+            delta_g2a=delta_g2a,
+            delta_a2a=delta_a2a,
+            delta_a2g=delta_a2g,
+            rate_bs=rate_bs,
+            s_g2a=s_g2a,
+            s_a2g=s_a2g,
+            energy=energy,
+            speed=speed,
+            served=served.to(torch.long),
+            out_of_bounds=out_of_bounds,
+            collision=collision,
+            sn_served=sn_served,
+            truncated=self.t >= c.episode_length,
+        )
         return self.last
 
     # ------------------------------------------------------------------ branching

@@ -28,13 +28,18 @@ def window_transform(window: int) -> Compose:
     """The transforms that write ``WINDOW`` from ``OBSERVATION`` and ``WINDOW_MASK`` from
     ``STEP_COUNT`` in the collector's env (after a ``StepCounter``)."""
     frames = CatFrames(
-        N=window, dim=-1, in_keys=[OBSERVATION], out_keys=[WINDOW], padding="constant",
+        N=window,
+        dim=-1,
+        in_keys=[OBSERVATION],
+        out_keys=[WINDOW],
+        padding="constant",
         reset_key=RESET,
-    )  # fmt: skip
+    )
     mask = UnaryTransform(
-        in_keys=[STEP_COUNT], out_keys=[WINDOW_MASK],
+        in_keys=[STEP_COUNT],
+        out_keys=[WINDOW_MASK],
         fn=functools.partial(window_mask, window=window),
-    )  # fmt: skip
+    )
     return Compose(frames, mask)
 
 

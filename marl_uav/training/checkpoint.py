@@ -201,7 +201,8 @@ def _torch_load(path: Path, **kwargs: Any) -> Any:
         corrupt = error  # not a zip and not a pickle: garbage
     except Exception as error:  # noqa: BLE001  EOFError, a zip without its central directory,
         corrupt = error  # the legacy loader's KeyError on garbage, ...: all a broken file
-    first = (str(corrupt).strip().splitlines() or [""])[0]
+    # torch's first sentence ("... failed finding central directory."), not its advice
+    first = (str(corrupt).strip().splitlines() or [""])[0].split(". ")[0]
     raise CorruptCheckpointError(
         f"checkpoint {path} is corrupt or truncated ({path.stat().st_size:,} bytes; torch: "
         f"{type(corrupt).__name__} {first}): use another checkpoint or start the run again"

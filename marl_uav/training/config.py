@@ -70,9 +70,12 @@ class TrainerConfig:
 
     def __post_init__(self) -> None:
         for key in (
-            "total_frames", "frames_per_batch", "eval_every_frames", "eval_episodes",
+            "total_frames",
+            "frames_per_batch",
+            "eval_every_frames",
+            "eval_episodes",
             "final_eval_episodes",
-        ):  # fmt: skip
+        ):
             check_positive("trainer", key, getattr(self, key))
         check_positive("trainer", "init_random_frames", self.init_random_frames, allow_zero=True)
         check_positive("trainer", "checkpoint_every_frames", self.checkpoint_every_frames)
