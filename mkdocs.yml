@@ -29,6 +29,8 @@ nav:
       - Scenarios and the environment: scenarios.md
       - Adding an algorithm: adding_an_algorithm.md
       - Policies for any sensor field: generalisation.md
+      - Distilling the planner (DAgger): distillation.md
+      - On-policy at scale (MAPPO, IPPO): onpolicy.md
   - Model:
       - System model: MODEL.md
       - Modelling decisions: decisions.md

@@ -313,3 +313,25 @@ def test_throughput_bench_runs_at_a_tiny_size(tmp_path, capsys):
         assert r["steps_per_batch"] == 5 * 2  # 5 epochs of 2 minibatches of 128
     assert json.loads(out.read_text())["matmul_gflops"]["1"] > 0
     assert "| mappo | 1 |" in capsys.readouterr().out
+
+
+def test_onpolicy_figure_and_summary_come_from_the_run_folders(tmp_path):
+    from test_plots import write_run
+
+    from marl_uav.bench.onpolicy_plot import make_onpolicy_results
+
+    runs, baselines = tmp_path / "onpolicy", tmp_path / "standard"
+    for seed in (0, 1):
+        write_run(runs, "mappo", seed, [(300_000, 9.0, -50.0), (10_000_000, 3.0 + seed, -20.0)])
+        write_run(baselines, "sac_tla", seed, [(10_000, 12.0, -80.0), (200_000, 5.0, -40.0)])
+    write_run(baselines, "greedy", 0, [(0, 4.0, -30.0)])
+    write_run(baselines, "td3", 0, [(200_000, 20.0, -90.0)])  # not a baseline of this figure
+    planner = tmp_path / "heuristics.json"
+    planner.write_text(json.dumps({"mppi": {"training_layout": {"time_avg_aoi": 2.1, "episodes": 8}}}))
+    files = make_onpolicy_results(runs, baselines, tmp_path / "out", planner)
+    assert files["curves"].stat().st_size > 10_000
+    with open(files["summary"], newline="") as f:
+        rows = {r["algorithm"]: r for r in csv.DictReader(f)}
+    assert set(rows) == {"mappo", "sac_tla", "greedy"}
+    assert rows["mappo"]["seeds"] == "2" and float(rows["mappo"]["frames"]) == 10_000_000
+    assert float(rows["mappo"]["time_avg_aoi_ci_low"]) <= float(rows["mappo"]["time_avg_aoi"])
