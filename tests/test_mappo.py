@@ -11,7 +11,6 @@ import signal
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 import pytest
 import torch
@@ -120,12 +119,11 @@ def test_gae_on_the_group_keys_matches_a_hand_computed_case_with_a_truncation():
         )  # fmt: skip
         got = td.get(ADVANTAGE)[0, :, j, 0]
         torch.testing.assert_close(got, torch.tensor(expected), rtol=1e-5, atol=1e-6)
-        torch.testing.assert_close(
-            td.get(VALUE_TARGET)[0, :, j, 0], got + v, rtol=1e-5, atol=1e-6
-        )
+        torch.testing.assert_close(td.get(VALUE_TARGET)[0, :, j, 0], got + v, rtol=1e-5, atol=1e-6)
     # The truncated step bootstraps from the next state's value; the terminated one does not.
-    assert math.isclose(float(td.get(ADVANTAGE)[0, 1, 0, 0]), -1.0 + gamma * 0.5 - 0.5, rel_tol=1e-5)
-    assert math.isclose(float(td.get(ADVANTAGE)[0, 3, 0, 0]), 0.25 - 0.5, rel_tol=1e-5)
+    advantage = td.get(ADVANTAGE)[0, :, 0, 0]
+    assert math.isclose(float(advantage[1]), -1.0 + gamma * 0.5 - 0.5, rel_tol=1e-5)
+    assert math.isclose(float(advantage[3]), 0.25 - 0.5, rel_tol=1e-5)
 
 
 @pytest.mark.parametrize("obs_encoder", ["flat", "set"])
@@ -135,9 +133,7 @@ def test_the_centralised_value_reads_the_global_state_once(obs_encoder):
     net_class = CentralisedSetValueNet if obs_encoder == "set" else CentralisedValueNet
     (net,) = [m for m in algo.nets.value.modules() if isinstance(m, net_class)]
     seen: list[tuple[int, ...]] = []
-    handle = net.register_forward_hook(
-        lambda _m, args, _out: seen.append(tuple(args[0].shape))
-    )
+    handle = net.register_forward_hook(lambda _m, args, _out: seen.append(tuple(args[0].shape)))
     assert algo.nets.value.in_keys == [STATE]
     env = make_train_env(settings, num_envs=6)
     td = env.reset()
@@ -327,7 +323,8 @@ def test_onpolicy_figure_and_summary_come_from_the_run_folders(tmp_path):
     write_run(baselines, "greedy", 0, [(0, 4.0, -30.0)])
     write_run(baselines, "td3", 0, [(200_000, 20.0, -90.0)])  # not a baseline of this figure
     planner = tmp_path / "heuristics.json"
-    planner.write_text(json.dumps({"mppi": {"training_layout": {"time_avg_aoi": 2.1, "episodes": 8}}}))
+    reference = {"mppi": {"training_layout": {"time_avg_aoi": 2.1, "episodes": 8}}}
+    planner.write_text(json.dumps(reference))
     files = make_onpolicy_results(runs, baselines, tmp_path / "out", planner)
     assert files["curves"].stat().st_size > 10_000
     with open(files["summary"], newline="") as f:

@@ -33,8 +33,10 @@ critic_loss: smooth_l1
 normalize_advantage: true
 # passes over each collected batch
 ppo_epochs: 5
-# env frames (each holds every UAV) per minibatch: 4 per batch of 32,768
-minibatch_size: 8192
+# env frames (each holds every UAV) per minibatch: 16 per batch of 32,768, so a batch makes
+# 80 gradient steps as the tuned PPO's does (a step's FLOPs per frame do not depend on it;
+# at 8,192, 20 steps a batch, MAPPO learned per frame 4x slower: AoI 14.0 at 1.3M frames)
+minibatch_size: 2048
 # rewards are multiplied by this before GAE (1: ValueNorm standardises the targets)
 reward_scale: 1.0
 # standardise the value targets by running moments (MAPPO's ValueNorm)

@@ -35,7 +35,7 @@ class MAPPOConfig(PPOConfig):
     gamma: float = 0.95
     lr: float = 5e-4
     ppo_epochs: int = 5
-    minibatch_size: int = 8192
+    minibatch_size: int = 2048
     # ValueNorm standardises the targets, so the rewards keep their own scale
     reward_scale: float = 1.0
     value_norm: bool = True

@@ -48,9 +48,7 @@ def make_onpolicy_results(
     out.mkdir(parents=True, exist_ok=True)
     notes: list[str] = []
     onpolicy = find_runs(runs_dir, notes)
-    baselines = [
-        r for r in find_runs(baselines_dir, notes) if r.method in (*BASELINES, HEURISTIC)
-    ]
+    baselines = [r for r in find_runs(baselines_dir, notes) if r.method in (*BASELINES, HEURISTIC)]
     runs = [*onpolicy, *baselines]
     summary = summarize_runs(runs, notes)
     summary.to_csv(out / "summary.csv", index=False)
@@ -98,9 +96,7 @@ def main(argv: list[str] | None = None) -> dict[str, Path]:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", default="docs/results/onpolicy/runs")
     parser.add_argument("--baselines", default="docs/results/standard/runs/paper_figs")
-    parser.add_argument(
-        "--planner", default="docs/results/generalisation/heuristics_paper.json"
-    )
+    parser.add_argument("--planner", default="docs/results/generalisation/heuristics_paper.json")
     parser.add_argument("--out", default="docs/results/onpolicy")
     args = parser.parse_args(argv)
     files = make_onpolicy_results(args.runs, args.baselines, args.out, args.planner)
