@@ -129,3 +129,27 @@ def test_a_killed_job_resumes_without_duplicate_or_lost_labels(tmp_path: Path) -
     )  # fmt: skip
     assert torch.equal(labels[LABEL_ACTION], whole[LABEL_ACTION])
     assert torch.equal(labels["uav_pos"], whole["uav_pos"])
+
+
+def test_a_proposal_is_a_candidate_beside_greedy() -> None:
+    """With K=3 and one iteration the candidates are greedy's and the proposal's sequences
+    only (no noise), so the plan is the better of the two."""
+    sim = visited_states(num_envs=1)
+    state = sim.snapshot()
+
+    def proposal() -> MPPIPlanner:  # a policy better than greedy (its noise seeded alike)
+        return MPPIPlanner(sim.config, samples=32, horizon=4, iterations=2, elites=4, seed=7)
+
+    # The proposal's own closed-loop return over the horizon.
+    policy, value = proposal(), torch.zeros(1)
+    for _ in range(4):
+        value += sim.step(policy(sim.observations())).reward.sum(-1)
+    sim.restore(state)
+    planner = MPPIPlanner(
+        sim.config, samples=3, horizon=4, iterations=1, elites=3, proposal=proposal()
+    )
+    plan = planner.plan(state)
+    assert value > plan.greedy_value  # this state: the proposal beats greedy
+    assert torch.allclose(plan.value, value)
+    without = MPPIPlanner(sim.config, samples=2, horizon=4, iterations=1, elites=2).plan(state)
+    assert torch.equal(without.value, without.greedy_value)  # K=2 without it: greedy twice
