@@ -30,7 +30,6 @@ nav:
       - Adding an algorithm: adding_an_algorithm.md
       - Policies for any sensor field: generalisation.md
       - Distilling the planner (DAgger): distillation.md
-      - Distilling the planner (DAgger): distillation.md
       - On-policy at scale (MAPPO, IPPO): onpolicy.md
   - Model:
       - System model: MODEL.md
