@@ -1,7 +1,8 @@
 """The on-policy runs at scale beside the off-policy learners, greedy and the planner.
 
     python -m marl_uav.bench.onpolicy_plot [--runs docs/results/onpolicy/runs]
-        [--baselines docs/results/standard/runs/paper_figs] [--out docs/results/onpolicy]
+        [--baselines docs/results/standard/runs/paper_figs docs/results/ppo/runs]
+        [--out docs/results/onpolicy]
 
 Writes into ``--out``: ``summary.csv`` (``marl_uav.runs.summarize_runs`` over the on-policy
 runs and the baselines' runs: each method's final evaluation on the 64 held-out episodes,
@@ -29,7 +30,7 @@ HEURISTIC = "greedy"
 
 def make_onpolicy_results(
     runs_dir: str | Path,
-    baselines_dir: str | Path,
+    baselines_dirs: str | Path | list[str | Path],
     out_dir: str | Path,
     planner_json: str | Path | None = None,
 ) -> dict[str, Path]:
@@ -37,7 +38,8 @@ def make_onpolicy_results(
 
     Args:
         runs_dir: the on-policy run folders (``mappo_seed0``, ...).
-        baselines_dir: the comparison's run folders (SAC-TLA, SAC + critic LN, PPO, greedy).
+        baselines_dirs: folders of the comparison's runs (SAC-TLA, SAC + critic LN, PPO,
+            greedy); other methods in them are left out.
         out_dir: where the two files go.
         planner_json: the generalisation bench's heuristics JSON (``mppi`` ->
             ``training_layout`` -> ``time_avg_aoi``); none: no planner line.
@@ -48,7 +50,14 @@ def make_onpolicy_results(
     out.mkdir(parents=True, exist_ok=True)
     notes: list[str] = []
     onpolicy = find_runs(runs_dir, notes)
-    baselines = [r for r in find_runs(baselines_dir, notes) if r.method in (*BASELINES, HEURISTIC)]
+    if isinstance(baselines_dirs, str | Path):
+        baselines_dirs = [baselines_dirs]
+    baselines = [
+        r
+        for folder in baselines_dirs
+        for r in find_runs(folder, notes)
+        if r.method in (*BASELINES, HEURISTIC)
+    ]
     runs = [*onpolicy, *baselines]
     summary = summarize_runs(runs, notes)
     summary.to_csv(out / "summary.csv", index=False)
@@ -95,7 +104,11 @@ def _frames_formatter():
 def main(argv: list[str] | None = None) -> dict[str, Path]:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", default="docs/results/onpolicy/runs")
-    parser.add_argument("--baselines", default="docs/results/standard/runs/paper_figs")
+    parser.add_argument(
+        "--baselines",
+        nargs="+",
+        default=["docs/results/standard/runs/paper_figs", "docs/results/ppo/runs"],
+    )
     parser.add_argument("--planner", default="docs/results/generalisation/heuristics_paper.json")
     parser.add_argument("--out", default="docs/results/onpolicy")
     args = parser.parse_args(argv)
