@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import math
 import shutil
 from pathlib import Path
 
@@ -15,6 +16,7 @@ from marl_uav.core import make_scenario
 from marl_uav.core.simulator import Simulator
 from marl_uav.envs.keys import OBSERVATION
 from marl_uav.evaluate import run_evaluation
+from marl_uav.evaluation import evaluate
 from marl_uav.policies.heuristics import GreedyPolicy
 from marl_uav.policies.labeller import LABEL_ACTION, load_labels, shard_paths
 from marl_uav.policies.mppi import MPPIPlanner
@@ -111,6 +113,27 @@ def test_tiny_train_writes_metrics_and_a_checkpoint_that_evaluates(
         tmp_path / "eval",
     )
     assert result["time_avg_aoi"] > 0
+    # The student as the planner's proposal (algorithm=mppi algorithm.proposal=RUN_DIR).
+    planner = build_algorithm(
+        validate_config(
+            compose_config(
+                [
+                    "algorithm=mppi",
+                    "scenario=small",
+                    "scenario.episode_length=20",
+                    f"model.obs_encoder={obs_encoder}",
+                    f"algorithm.proposal={tmp_path}",
+                    "algorithm.samples=4",
+                    "algorithm.horizon=3",
+                    "algorithm.iterations=1",
+                    "algorithm.elites=2",
+                    "device=cpu",
+                ]
+            )  # fmt: skip
+        )
+    ).evaluation_policy()
+    assert planner.proposal is not None
+    assert math.isfinite(evaluate(planner, planner.config, episodes=1, seed=0)["return_mean"])
 
 
 def _collected(algo: DAgger, overrides: list[str], seed: int) -> TensorDict:

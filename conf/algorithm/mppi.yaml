@@ -28,3 +28,5 @@ elites: 16
 seed: 0
 # intra-op threads while planning (null: torch's setting); 1 is fastest on a small shared CPU
 num_threads: 1
+# a trained run dir or checkpoint (e.g. dagger's): its policy's sequence joins greedy's (null: none)
+proposal: null

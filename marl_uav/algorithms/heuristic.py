@@ -69,6 +69,9 @@ class MPPIConfig(AlgorithmConfig):
     elites: int = 16
     seed: int = 0
     num_threads: int | None = 1
+    # A trained checkpoint or run directory (e.g. algorithm=dagger's) whose policy's
+    # closed-loop sequence is a candidate beside greedy's; None: greedy only.
+    proposal: str | None = None
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -95,6 +98,12 @@ class MPPIReference(HeuristicAlgorithm):
 
     def evaluation_policy(self, deterministic: bool = True) -> MPPIPlanner:
         c: MPPIConfig = self.cfg
+        proposal = None
+        if c.proposal is not None:
+            from marl_uav.runs import load_algorithm
+
+            trained, _ = load_algorithm(c.proposal, str(self.device), scenario=self.scenario)
+            proposal = trained.evaluation_policy(deterministic=True)
         return MPPIPlanner(
             self.scenario,
             samples=c.samples,
@@ -107,4 +116,5 @@ class MPPIReference(HeuristicAlgorithm):
             elites=c.elites,
             seed=c.seed,
             num_threads=c.num_threads,
+            proposal=proposal,
         )
