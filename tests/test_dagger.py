@@ -94,11 +94,14 @@ def test_the_first_round_is_the_planners_rollout() -> None:
     assert torch.equal(out["uav", "action"], out[LABEL_ACTION])
 
 
-@pytest.mark.parametrize("obs_encoder", ["flat", "set"])
+@pytest.mark.parametrize(
+    "model",
+    [["model.obs_encoder=flat"], ["model.obs_encoder=set"], ["model=tla", "model.window=2"]],
+)
 def test_tiny_train_writes_metrics_and_a_checkpoint_that_evaluates(
-    tmp_path: Path, obs_encoder: str
+    tmp_path: Path, model: list[str]
 ) -> None:
-    train(compose_config([*TINY, f"model.obs_encoder={obs_encoder}"]), tmp_path)
+    train(compose_config([*TINY, *model]), tmp_path)
     with open(tmp_path / "metrics.csv") as f:
         rows = list(csv.DictReader(f))
     assert [float(r["frames"]) for r in rows] == [80.0, 160.0]
@@ -121,7 +124,6 @@ def test_tiny_train_writes_metrics_and_a_checkpoint_that_evaluates(
                     "algorithm=mppi",
                     "scenario=small",
                     "scenario.episode_length=20",
-                    f"model.obs_encoder={obs_encoder}",
                     f"algorithm.proposal={tmp_path}",
                     "algorithm.samples=4",
                     "algorithm.horizon=3",
@@ -129,7 +131,7 @@ def test_tiny_train_writes_metrics_and_a_checkpoint_that_evaluates(
                     "algorithm.elites=2",
                     "device=cpu",
                 ]
-            )  # fmt: skip
+            )
         )
     ).evaluation_policy()
     assert planner.proposal is not None
