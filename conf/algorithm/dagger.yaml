@@ -35,12 +35,12 @@ beta_decay: 0.5
 dataset_size: 200000
 # where the rounds' states and label shards go (null: <run directory>/labels)
 label_dir: null
-# planner: candidate joint action sequences K per state and iteration
-samples: 256
+# planner: candidates K per state and iteration (mppi's 256 x 3 labels 12x slower, same AoI)
+samples: 64
 # planner: slots H each candidate covers
 horizon: 30
-# planner: refinement rounds per state
-iterations: 3
+# planner: refinement rounds per state (algorithm=mppi: 3)
+iterations: 1
 # planner: MPPI softmax temperature, in units of the candidates' return standard deviation
 temperature: 0.5
 # planner: standard deviation of the Gaussian action noise

@@ -96,9 +96,11 @@ class DAggerConfig(AlgorithmConfig):
     beta_decay: float = 0.5
     dataset_size: int = 200_000
     label_dir: str | None = None
-    samples: int = 256
+    # The cheap teacher (64 x 1 iteration): 12x the labels/s of algorithm=mppi's 256 x 3,
+    # at the same closed-loop AoI (docs/distillation.md).
+    samples: int = 64
     horizon: int = 30
-    iterations: int = 3
+    iterations: int = 1
     temperature: float = 0.5
     noise_std: float = 0.3
     method: str = "mppi"
