@@ -3,29 +3,39 @@
 PYTHON ?= $(shell command -v python3.11 || command -v python3)
 VENV ?= .venv
 BIN := $(VENV)/bin
+# Installed once: again only when pyproject.toml changes (make clean, or rm this, to force).
+INSTALLED := $(VENV)/.installed
 
-.PHONY: run test install lint bench clean
+.PHONY: run test test-slow install lint bench clean
 
 $(BIN)/activate:
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install --upgrade pip
 
-install: $(BIN)/activate
+$(INSTALLED): pyproject.toml | $(BIN)/activate
 	$(BIN)/pip install -e ".[dev]"
+	touch $@
+
+install: $(INSTALLED)
 
 # The main job: a short run on the default (paper) scenario.
-run: install
+run: $(INSTALLED)
 	$(BIN)/python -m marl_uav.quickstart
 
-test: install
+# The default suite leaves out the tests marked slow (pyproject.toml's addopts); test-slow
+# runs only those (the end-to-end sweeps, packaging, long training runs).
+test: $(INSTALLED)
 	$(BIN)/ruff check .
 	$(BIN)/python -m pytest -n 2 tests
 	$(BIN)/mkdocs build --strict --site-dir $(VENV)/site
 
-bench: install
+test-slow: $(INSTALLED)
+	$(BIN)/python -m pytest -n 2 -m slow tests
+
+bench: $(INSTALLED)
 	$(BIN)/python -m marl_uav.bench.env
 
-lint: install
+lint: $(INSTALLED)
 	$(BIN)/ruff check . && $(BIN)/ruff format --check .
 
 clean:

@@ -3,8 +3,8 @@
 The README's main job (``make run``) until training is fast enough for a full run:
 
 1. trains SAC-TLA on the default (paper) scenario through ``marl_uav.training.trainer.train``
-   with a small budget (by default 3000 env frames, capped at 4 minutes of training, which
-   takes about 3-5 minutes in all on a 2-core CPU);
+   with a small budget (by default 2000 env frames on one thread, capped at 4 minutes of
+   training; README.md gives the time it took on the 2-core development machine);
 2. evaluates the trained policy and the ``greedy`` heuristic on the same deterministic
    episodes with ``marl_uav.evaluate`` and writes a GIF of the trained policy;
 3. prints where the files are and a small table.
@@ -36,21 +36,28 @@ COLUMNS = ("time_avg_aoi", "energy_kj", "q_fraction", "coverage", "return_mean")
 
 
 def budget_overrides(frames: int, num_envs: int, max_train_seconds: float | None) -> list[str]:
-    """Trainer overrides for a run of ``frames`` env frames over ``num_envs`` environments.
+    """Trainer overrides for a run of about ``frames`` env frames over ``num_envs`` environments.
 
-    Batches are a multiple of ``num_envs`` (up to 50 slots each), the first quarter of the
-    budget (at most 1000 frames) acts randomly, and there is an evaluation and a checkpoint
-    halfway and at the end.
+    Everything divides evenly, so TorchRL's collector has nothing to round (and nothing to
+    warn about): the budget is a whole number of slots per environment (``frames`` rounded
+    up to a multiple of ``num_envs``), a batch is the largest whole share of those slots up
+    to 50 per environment and a quarter of the budget, the random warm-up is whole batches
+    (the first quarter of the budget, at most 1000 frames), and there is an evaluation and a
+    checkpoint after half of the batches and at the end.
     """
     if frames < 1 or num_envs < 1:
         raise ValueError(f"--frames and --num-envs must be >= 1, got {frames} and {num_envs}")
-    per_batch = num_envs * max(1, min(50, frames // (4 * num_envs)))
-    half = max(per_batch, frames // 2)
+    slots = math.ceil(frames / num_envs)  # per environment
+    cap = max(1, min(50, slots // 4))
+    per_batch = num_envs * max(d for d in range(1, cap + 1) if slots % d == 0)
+    total = num_envs * slots
+    batches = total // per_batch
+    half = per_batch * max(1, batches // 2)
     out = [
         f"env.num_envs={num_envs}",
-        f"trainer.total_frames={frames}",
+        f"trainer.total_frames={total}",
         f"trainer.frames_per_batch={per_batch}",
-        f"trainer.init_random_frames={min(frames // 4, 1000)}",
+        f"trainer.init_random_frames={per_batch * min(batches // 4, 1000 // per_batch)}",
         f"trainer.eval_every_frames={half}",
         f"trainer.checkpoint_every_frames={half}",
         "trainer.eval_episodes=4",
@@ -75,7 +82,7 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
         prog="python -m marl_uav.quickstart",
         description="Short SAC-TLA training, then its evaluation against the greedy heuristic.",
     )
-    parser.add_argument("--frames", type=int, default=3000, help="env frames to train on")
+    parser.add_argument("--frames", type=int, default=2000, help="env frames to train on")
     parser.add_argument(
         "--out", type=Path, default=None,
         help="output folder (default outputs/quickstart/<date>_<time>)",
@@ -92,6 +99,11 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
         "--gif-steps", type=int, default=None, help="slots in the GIF (default: whole episode)"
     )
     parser.add_argument("--device", default="auto", help="auto, cpu or cuda[:N]")
+    parser.add_argument(
+        "--threads", type=int, default=1,
+        help="torch intra-op threads (1: as fast for these small networks on a 2-core CPU, "
+        "and not slowed 10x when the machine is busy)",
+    )  # fmt: skip
     parser.add_argument(
         "overrides", nargs="*", help="Hydra overrides of the training config (key=value)"
     )
@@ -116,6 +128,7 @@ def main(argv: Sequence[str] | None = None) -> dict[str, dict[str, Any]]:
         f"scenario={args.scenario}",
         f"algorithm={ALGORITHM}",
         f"device={args.device}",
+        f"trainer.num_threads={args.threads}",
         *budget_overrides(args.frames, args.num_envs, limit),
         *args.overrides,
     ]

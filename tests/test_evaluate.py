@@ -192,3 +192,32 @@ def test_quickstart_budget_overrides() -> None:
 
     settings = validate_config(compose_config([*budget_overrides(3000, 8, None), "device=cpu"]))
     assert settings.trainer.total_frames == 3000 and settings.env.num_envs == 8
+
+
+@pytest.mark.parametrize(
+    ("frames", "num_envs"), [(2000, 8), (3000, 8), (3000, 16), (96, 4), (7, 3)]
+)
+def test_quickstart_budget_divides_evenly(frames: int, num_envs: int) -> None:
+    import warnings
+
+    from torchrl.collectors import Collector
+
+    from marl_uav.envs import make_torchrl_env
+    from marl_uav.quickstart import budget_overrides
+
+    given = dict(o.split("=") for o in budget_overrides(frames, num_envs, None))
+    total, per_batch, warm_up = (
+        int(given[f"trainer.{key}"])
+        for key in ("total_frames", "frames_per_batch", "init_random_frames")
+    )
+    assert 0 <= total - frames < num_envs  # whole slots per environment
+    assert per_batch % num_envs == 0 and total % per_batch == 0 and warm_up % per_batch == 0
+    assert warm_up <= min(1000, total // 4)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        Collector(
+            make_torchrl_env("small", num_envs=num_envs), None, frames_per_batch=per_batch,
+            total_frames=total, init_random_frames=warm_up,
+        ).shutdown()  # fmt: skip
+    said = [str(w.message) for w in caught]
+    assert not [m for m in said if "divisible" in m or "multiple" in m], said
