@@ -127,7 +127,7 @@ def test_trains_end_to_end_with_the_documented_outputs(overrides, losses, tmp_pa
         assert math.isfinite(float(rows[0][column])), column
     assert math.isfinite(result["time_avg_aoi"])
     assert json.loads((tmp_path / "evaluation.json").read_text())["episodes"] == 2
-    state = torch.load(tmp_path / "checkpoints" / "last.pt", weights_only=False)["algorithm"]
+    state = torch.load(tmp_path / "checkpoints" / "last.pt", weights_only=True)["algorithm"]
     assert state["updates"] > 0
     # Resuming restores every piece of state the algorithm saved.
     algo = build_algorithm(validate_config(cfg))
@@ -249,7 +249,7 @@ def test_ppo_updates_on_whole_on_policy_batches_with_gae(tmp_path, monkeypatch):
         advantage = minibatch.get(ADVANTAGE)
         assert advantage.shape == (64, 2, 1)
         assert advantage.std() > 0 and minibatch.get(VALUE_TARGET).std() > 0
-    state = torch.load(tmp_path / "checkpoints" / "last.pt", weights_only=False)["algorithm"]
+    state = torch.load(tmp_path / "checkpoints" / "last.pt", weights_only=True)["algorithm"]
     assert state["skipped_frames"] == 0  # nothing random reached PPO
 
 

@@ -113,3 +113,17 @@ def test_docs_site_leaves_raw_run_folders_out():
         relative = run.relative_to(docs).as_posix()
         assert spec.match_file(f"{relative}/metrics.csv"), f"docs/{relative} is not excluded"
         assert spec.match_file(f"{relative}/config.yaml"), f"docs/{relative} is not excluded"
+
+
+def test_only_the_convert_path_loads_with_weights_only_false():
+    """``python -m marl_uav.training.checkpoint convert --unsafe`` is the one opt-out."""
+    opt_out = "weights_only=" + "False"  # built from pieces: this file is scanned too
+    found = [
+        str(p.relative_to(REPO))
+        for p in tracked_files()
+        if p.suffix == ".py" and opt_out in p.read_text()
+    ]
+    assert found == ["marl_uav/training/checkpoint.py"], found
+    source = (REPO / "marl_uav" / "training" / "checkpoint.py").read_text()
+    calls = [line for line in source.splitlines() if f"load(path, {opt_out})" in line]
+    assert len(calls) == 1 and "_torch_load" in calls[0]  # convert_checkpoint's --unsafe

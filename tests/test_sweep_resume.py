@@ -73,7 +73,7 @@ def test_killed_sweep_resumes_and_skips_finished_jobs(tmp_path, launcher):
     assert proc.poll() is None, proc.communicate()[0].decode()[-3000:]
     os.killpg(proc.pid, signal.SIGKILL)
     proc.wait()
-    killed = torch.load(ckpt, weights_only=False)
+    killed = torch.load(ckpt, weights_only=True)
     assert 0 < killed["frames"] < 6000
     assert not (sac / "evaluation.json").exists()
     before = snapshot(greedy)
@@ -84,7 +84,7 @@ def test_killed_sweep_resumes_and_skips_finished_jobs(tmp_path, launcher):
     assert snapshot(greedy) == before  # the finished job: not run again, files untouched
     relaunches = sorted((greedy / ".hydra").glob("relaunch-*/overrides.yaml"))
     assert len(relaunches) == 1 and "resume=true" in relaunches[0].read_text().lower()
-    final = torch.load(ckpt, weights_only=False)
+    final = torch.load(ckpt, weights_only=True)
     assert final["frames"] >= 6000
     assert final["algorithm"]["updates"] > killed["algorithm"]["updates"]
     frames = frames_column(sac / "metrics.csv")
@@ -100,5 +100,5 @@ def test_killed_sweep_resumes_and_skips_finished_jobs(tmp_path, launcher):
     out, _ = raised.communicate(timeout=600)
     assert raised.returncode == 0, out.decode()[-3000:]
     assert snapshot(greedy) == before
-    assert torch.load(ckpt, weights_only=False)["frames"] >= 6400
+    assert torch.load(ckpt, weights_only=True)["frames"] >= 6400
     assert frames_column(sac / "metrics.csv")[-1] >= 6400

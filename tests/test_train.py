@@ -112,7 +112,7 @@ def test_sigkill_then_resume_continues_frames_without_duplicate_rows(tmp_path):
     assert past_the_checkpoint(), "no row past a checkpoint before the deadline"
     proc.send_signal(signal.SIGKILL)
     proc.wait()
-    saved = torch.load(ckpt, weights_only=False)
+    saved = torch.load(ckpt, weights_only=True)
     assert 0 < saved["frames"] < 2400
     resumed = run_train(["resume=true", "trainer.total_frames=2400", f"hydra.run.dir={tmp_path}"])
     out, _ = resumed.communicate(timeout=600)
@@ -120,7 +120,7 @@ def test_sigkill_then_resume_continues_frames_without_duplicate_rows(tmp_path):
     frames = [int(float(r["frames"])) for r in read_rows(tmp_path / "metrics.csv")]
     assert frames == sorted(set(frames)), frames  # increasing, no duplicated rows
     assert frames[-1] >= 2400 and frames[0] == 400
-    final = torch.load(ckpt, weights_only=False)
+    final = torch.load(ckpt, weights_only=True)
     assert final["frames"] >= 2400
     assert final["algorithm"]["updates"] > saved["algorithm"]["updates"]
 
@@ -515,7 +515,7 @@ def test_resume_takes_only_the_budget_keys_given_on_the_command_line(tmp_path):
         compose_config([*TINY, "resume=true", "trainer.total_frames=800"]), tmp_path,
         overrides=["resume=true", "trainer.total_frames=800"],
     )  # fmt: skip
-    assert torch.load(tmp_path / "checkpoints" / "last.pt", weights_only=False)["frames"] == 800
+    assert torch.load(tmp_path / "checkpoints" / "last.pt", weights_only=True)["frames"] == 800
     assert [int(float(r["frames"])) for r in read_rows(tmp_path / "metrics.csv")] == [400, 800]
     git = json.loads((tmp_path / "git.json").read_text())
     assert [r["frames"] for r in git["resumes"]] == [400]
@@ -538,7 +538,7 @@ def test_a_resumed_off_policy_run_refills_its_buffer_before_updating(tmp_path, m
     settings = validate_config(cfg)
     # tiny: 200 random warm-up frames, refilled with the policy before the first update
     assert seen and seen[0] >= settings.trainer.init_random_frames
-    assert torch.load(tmp_path / "checkpoints" / "last.pt", weights_only=False)["frames"] == 800
+    assert torch.load(tmp_path / "checkpoints" / "last.pt", weights_only=True)["frames"] == 800
 
 
 def test_resume_in_a_sweep_starts_a_job_that_never_ran(tmp_path):
