@@ -255,6 +255,7 @@ def test_tiny_mappo_run_writes_metrics_and_a_checkpoint(tmp_path, obs_encoder):
     assert (tmp_path / "checkpoints" / "last.pt").exists()
 
 
+@pytest.mark.slow  # a minute or more: a training run, killed and resumed in subprocesses
 def test_a_killed_budget_run_resumes_with_the_same_frames_and_no_duplicate_rows(tmp_path):
     # budget=onpolicy_10m's own groups and cadence, at a tiny size.
     args = [
