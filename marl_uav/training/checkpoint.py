@@ -42,6 +42,8 @@ from typing import Any
 import numpy as np
 import torch
 
+from marl_uav.checks import ConfigError
+
 CHECKPOINT_DIR = "checkpoints"
 LAST = "last.pt"
 CONVERT_COMMAND = "python -m marl_uav.training.checkpoint convert"
@@ -58,12 +60,14 @@ class UnsafeCheckpointError(pickle.UnpicklingError):
     """A checkpoint holds objects that ``torch.load(weights_only=True)`` does not rebuild."""
 
 
-class CorruptCheckpointError(ValueError):
-    """A checkpoint file is empty, truncated or not a torch file (the message names it)."""
+class CorruptCheckpointError(ConfigError):
+    """A checkpoint file is empty, truncated or not a torch file (the message names it); an
+    input error, so the entry points print it as one line."""
 
 
-class RunDirLockedError(RuntimeError):
-    """Another process is training in the run directory."""
+class RunDirLockedError(FileExistsError):
+    """Another process is training in the run directory (it is occupied: the entry points
+    print it as one line)."""
 
 
 def atomic_torch_save(obj: Any, path: Path) -> None:
