@@ -52,6 +52,9 @@ METHOD_RECORDS: tuple[Method, ...] = (
     Method("tqc", "TQC", "tab:purple", "learner", "algorithm=tqc"),
     Method("ppo", "PPO", "tab:orange", "learner", "algorithm=ppo"),
     Method("masac", "MASAC", "C7", "learner", "algorithm=masac", compared=False),
+    # On-policy at scale (docs/onpolicy.md): results of their own, not the 200k comparison.
+    Method("mappo", "MAPPO", "darkgoldenrod", "learner", "algorithm=mappo", compared=False),
+    Method("ippo", "IPPO", "mediumvioletred", "learner", "algorithm=ippo", compared=False),
     Method("static", "Static", "0.55", "heuristic", "algorithm=static"),
     Method("greedy", "Greedy", "tab:brown", "heuristic", "algorithm=greedy"),
     Method("random", "Random", "0.8", "heuristic", "algorithm=random"),
