@@ -12,7 +12,9 @@ from urllib.parse import unquote, urlsplit
 
 REPO = Path(__file__).resolve().parents[1]
 README = REPO / "README.md"
-MAX_README_CHARS = 15_000
+# 15,000 until the newcomer's notes (install size and time, how long make run / make test /
+# make test-slow take, a shipped policy's one command) came in; the details live in docs/.
+MAX_README_CHARS = 15_500
 
 _FENCE = re.compile(r"^(```|~~~).*?^\1[ \t]*$", re.MULTILINE | re.DOTALL)
 _CODE_SPAN = re.compile(r"(`+)(?:(?!\1).)+?\1", re.DOTALL)
