@@ -442,6 +442,7 @@ def test_team_reward_gives_every_uav_the_mean_of_the_scaled_rewards():
     torch.testing.assert_close(team, expected)
 
 
+@pytest.mark.slow  # minutes: the bench script trains, then scores 3 heuristics
 def test_learning_check_script_trains_then_compares_with_the_heuristics(tmp_path):
     from marl_uav.bench.learning_check import PER_EPISODE, aoi_gap, check, verdict
     from marl_uav.policies import HEURISTICS
