@@ -27,6 +27,7 @@ uses the per-agent views.
 from __future__ import annotations
 
 import argparse
+import json
 import logging
 import math
 import re
@@ -46,6 +47,7 @@ from marl_uav.algorithms.methods import METHOD_RECORDS
 from marl_uav.claims import check_claims, check_rivals, claims_markdown
 from marl_uav.runs import (
     ABLATIONS,
+    AXIS_LABELS,
     LEARNERS,
     METHODS,
     SINGLE_BF,
@@ -66,15 +68,6 @@ log = logging.getLogger(__name__)
 
 # Legend names and colours: the method records' (marl_uav.algorithms.methods).
 LABELS = {m.name: m.label for m in METHOD_RECORDS}
-
-
-AXIS_LABELS = {
-    "time_avg_aoi": "time-averaged AoI (slots)",
-    "energy_kj": "UAV energy per episode (kJ)",
-    "q_fraction": "forwarded fraction Q",
-    "coverage": "coverage",
-    "return_mean": "episode reward",
-}
 
 
 _COLORS = {m.name: m.color for m in METHOD_RECORDS}
@@ -585,6 +578,17 @@ def make_result_figures(results_dir: str | Path, dpi: int = 120) -> dict[str, Pa
     if checks:
         files["learning_check/curves"] = plot_checks(checks, root / "learning_check" / "curves.png")
 
+    onpolicy = root / "onpolicy"
+    if (onpolicy / "runs").is_dir():
+        baselines = [root / "standard" / "runs" / "paper_figs", root / "ppo" / "runs"]
+        made = make_onpolicy_results(
+            onpolicy / "runs",
+            baselines,
+            onpolicy,
+            root / "generalisation" / "heuristics_paper.json",
+        )
+        files.update({f"onpolicy/{name}": path for name, path in made.items()})
+
     bench = root / "generalisation"
     layouts = [
         *_bench_entries(bench, "SAC-TLA, one layout", "sac_tla_fixed"),
@@ -609,6 +613,86 @@ def make_result_figures(results_dir: str | Path, dpi: int = 120) -> dict[str, Pa
             files[f"generalisation/{name}"] = bench / f"{name}.png"
             files[f"generalisation/{name}_table"] = table
     return files
+
+
+# --- On-policy at scale (docs/onpolicy.md) ------------------------------------------
+
+ONPOLICY_METHODS = ("mappo", "ippo")
+ONPOLICY_BASELINES = ("sac_tla", "sac_critic_ln", "ppo")
+ONPOLICY_HEURISTIC = "greedy"
+
+
+def make_onpolicy_results(
+    runs_dir: str | Path,
+    baselines_dirs: str | Path | list[str | Path],
+    out_dir: str | Path,
+    planner_json: str | Path | None = None,
+) -> dict[str, Path]:
+    """``summary.csv`` and ``curves.png`` of the on-policy runs (docs/onpolicy.md) beside
+    the baselines: the final evaluation's mean over seeds with its 95 % bootstrap interval
+    (``summarize_runs``), and the periodic evaluation's AoI against training frames and
+    against training wall time (log axes: the on-policy runs are 50x the baselines' frames),
+    greedy dashed and the planner's AoI on the training layout dotted.
+
+    Args:
+        runs_dir: the on-policy run folders (``mappo_seed0``, ...).
+        baselines_dirs: folders of the comparison's runs (SAC-TLA, SAC + critic LN, PPO,
+            greedy); other methods in them are left out.
+        out_dir: where the two files go.
+        planner_json: the generalisation bench's heuristics JSON (``mppi`` ->
+            ``training_layout`` -> ``time_avg_aoi``); none: no planner line.
+    """
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    notes: list[str] = []
+    onpolicy = find_runs(runs_dir, notes)
+    if isinstance(baselines_dirs, str | Path):
+        baselines_dirs = [baselines_dirs]
+    baselines = [
+        r
+        for folder in baselines_dirs
+        for r in find_runs(folder, notes)
+        if r.method in (*ONPOLICY_BASELINES, ONPOLICY_HEURISTIC)
+    ]
+    runs = [*onpolicy, *baselines]
+    summary = summarize_runs(runs, notes)
+    summary.to_csv(out / "summary.csv", index=False)
+    groups = group_runs(runs)
+    methods = [m for m in (*ONPOLICY_METHODS, *ONPOLICY_BASELINES) if m in groups]
+    fig = Figure(figsize=(11.5, 4.0), layout="constrained")
+    axes = fig.subplots(1, 2, sharey=True)
+    planner = None
+    if planner_json is not None and Path(planner_json).exists():
+        planner = json.loads(Path(planner_json).read_text())["mppi"]["training_layout"]
+    for ax, x in zip(axes, ("frames", "wall_seconds"), strict=True):
+        plot_learning_curves(
+            groups, methods, "time_avg_aoi", ax=ax, flat=[ONPOLICY_HEURISTIC], notes=notes,
+            legend_outside=x == "wall_seconds", x=x,
+        )  # fmt: skip
+        if planner is not None:
+            ax.axhline(
+                planner["time_avg_aoi"], color="C8", linestyle=":", linewidth=1.4,
+                label=f"MPPI planner ({planner['episodes']} episodes, privileged)",
+            )  # fmt: skip
+        ax.set_xscale("log")
+    axes[0].xaxis.set_major_formatter(_frames_formatter())
+    axes[1].legend(fontsize="small", loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    axes[0].set_title("AoI by training frames")
+    axes[1].set_title("AoI by training wall time")
+    path = out / "curves.png"
+    fig.savefig(path, dpi=110)
+    for note in notes:
+        print(f"note: {note}")
+    return {"summary": out / "summary.csv", "curves": path}
+
+
+def _frames_formatter() -> FuncFormatter:
+    def fmt(value: float, _pos: int) -> str:
+        if value >= 1e6:
+            return f"{value / 1e6:g}M"
+        return f"{value / 1e3:g}k" if value >= 1e3 else f"{value:g}"
+
+    return FuncFormatter(fmt)
 
 
 # --- Command line ---------------------------------------------------------------------

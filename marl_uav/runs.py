@@ -52,6 +52,14 @@ METRICS = (
     "return_mean",
     "aoi_over_training",
 )
+# Axis and table names of the metrics (marl_uav.plots, the bench figures).
+AXIS_LABELS = {
+    "time_avg_aoi": "time-averaged AoI (slots)",
+    "energy_kj": "UAV energy per episode (kJ)",
+    "q_fraction": "forwarded fraction Q",
+    "coverage": "coverage",
+    "return_mean": "episode reward",
+}
 CONFIDENCE = 0.95
 RUN_FILES = ("metrics.csv", "evaluation.json")
 _SKIP_DIRS = {"checkpoints", "logs", "figures"}

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import ClassVar
+from typing import Any, ClassVar
 
 import torch
 from tensordict import TensorDictBase
@@ -96,14 +96,18 @@ class MPPIReference(HeuristicAlgorithm):
 
     description: ClassVar[str] = "privileged reference: plans with the simulator itself"
 
+    # algorithm.proposal's trained policy, loaded by training.trainer.build_algorithm (the
+    # algorithms import no checkpoint loader: the layers stay layers)
+    proposal_policy: Any = None
+
     def evaluation_policy(self, deterministic: bool = True) -> MPPIPlanner:
         c: MPPIConfig = self.cfg
-        proposal = None
-        if c.proposal is not None:
-            from marl_uav.runs import load_algorithm
-
-            trained, _ = load_algorithm(c.proposal, str(self.device), scenario=self.scenario)
-            proposal = trained.evaluation_policy(deterministic=True)
+        if c.proposal is not None and self.proposal_policy is None:
+            raise ValueError(
+                f"algorithm.proposal={c.proposal!r} is loaded by build_algorithm "
+                "(marl_uav.training.trainer); build the planner through it"
+            )
+        proposal = self.proposal_policy if c.proposal is not None else None
         return MPPIPlanner(
             self.scenario,
             samples=c.samples,

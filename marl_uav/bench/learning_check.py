@@ -113,7 +113,11 @@ def plot_checks(run_dirs: list[Path], out: Path) -> Path:
     and each run's held-out AoI as a marker at its end."""
     from matplotlib.figure import Figure
 
-    from marl_uav.plots import AXIS_LABELS, color
+    from marl_uav.algorithms.methods import METHODS_BY_NAME
+    from marl_uav.runs import AXIS_LABELS
+
+    def color(method: str) -> str:
+        return METHODS_BY_NAME[method].color if method in METHODS_BY_NAME else "C0"
 
     fig = Figure(figsize=(7.0, 4.0), layout="constrained")
     ax = fig.subplots()

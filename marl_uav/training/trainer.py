@@ -86,6 +86,12 @@ def build_algorithm(settings: Settings, env: EnvBase | None = None) -> Algorithm
     spec = get_algorithm(settings.algorithm.name)
     algo = spec.builder(settings.algorithm, settings.model, settings.scenario, env, settings.device)
     algo.seed = settings.seed
+    proposal = getattr(settings.algorithm, "proposal", None)
+    if proposal is not None:  # algorithm=mppi: a trained policy's plan as one more candidate
+        from marl_uav.training.checkpoint import load_trained
+
+        trained, _ = load_trained(proposal, settings.device, scenario=settings.scenario)
+        algo.proposal_policy = trained.evaluation_policy(deterministic=True)
     return algo
 
 
