@@ -676,6 +676,8 @@ def make_onpolicy_results(
             )  # fmt: skip
         ax.set_xscale("log")
     axes[0].xaxis.set_major_formatter(_frames_formatter())
+    if axes[0].get_legend() is not None:  # one legend for both panels, beside the right one
+        axes[0].get_legend().remove()
     axes[1].legend(fontsize="small", loc="upper left", bbox_to_anchor=(1.01, 1.0))
     axes[0].set_title("AoI by training frames")
     axes[1].set_title("AoI by training wall time")
