@@ -20,7 +20,7 @@ install: $(INSTALLED)
 
 # The main job: a short run on the default (paper) scenario.
 run: $(INSTALLED)
-	$(BIN)/python -m marl_uav.quickstart
+	$(BIN)/python -m marl_uav.experiments.quickstart
 
 # The default suite leaves out the tests marked slow (pyproject.toml's addopts); test-slow
 # runs only those (the end-to-end sweeps, packaging, long training runs).

@@ -7,7 +7,7 @@ site_description: >-
   beamforming (PettingZoo + TorchRL + Hydra).
 docs_dir: docs
 # Raw run folders (config, metrics, logs of every run) and the policy exports are data for
-# the tooling (marl_uav.plots, the tests), not pages: the site leaves them out.
+# the tooling (marl_uav.results.plots, the tests), not pages: the site leaves them out.
 exclude_docs: |
   results/**/runs/
   results/ppo_tuning/*/
@@ -34,6 +34,7 @@ nav:
   - Model:
       - System model: MODEL.md
       - Modelling decisions: decisions.md
+      - Architecture: architecture.md
   - Evidence:
       - Results: results.md
       - "The paper's claims, checked": results/standard/claims.md

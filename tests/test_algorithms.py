@@ -28,7 +28,7 @@ from torchrl.modules import ProbabilisticActor
 from torchrl.objectives import DDPGLoss, LossModule
 
 from marl_uav.algorithms import register_algorithm
-from marl_uav.algorithms.networks import Networks
+from marl_uav.algorithms.actor_critic import Networks
 from marl_uav.algorithms.off_policy import OffPolicyAlgorithm, OffPolicyConfig
 from marl_uav.algorithms.ppo import PPO
 from marl_uav.envs.keys import ACTION, ADVANTAGE, LOG_PROB, VALUE_TARGET

@@ -7,7 +7,7 @@ import math
 import pandas as pd
 import pytest
 
-from marl_uav.claims import (
+from marl_uav.results.claims import (
     Comparison,
     check_claims,
     check_rivals,
@@ -15,7 +15,7 @@ from marl_uav.claims import (
     compare,
     verdict,
 )
-from marl_uav.runs import METRICS
+from marl_uav.results.runs import METRICS
 
 
 def _summary(rows: dict[str, dict[str, tuple[float, float, float]]]) -> pd.DataFrame:

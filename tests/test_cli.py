@@ -1,4 +1,4 @@
-"""The command line before Hydra runs (``marl_uav.cli``): the curated ``--help``, a mistyped
+"""The command line before Hydra runs (``marl_uav.console.cli``): the curated ``--help``, a mistyped
 group option with its suggestion, and input errors as one line without a traceback."""
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ from conftest import REPO
 from omegaconf import OmegaConf
 
 from marl_uav.checks import ConfigError
-from marl_uav.cli import (
+from marl_uav.console.cli import (
     check_group_overrides,
     handle_command_line,
     one_line_errors,

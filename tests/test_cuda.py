@@ -35,12 +35,12 @@ def test_native_env_steps_on_the_gpu():
     ids=["sac_tla", "td3", "tqc", "ppo"],
 )
 def test_training_and_evaluation_run_on_the_gpu(tmp_path, overrides):
-    from marl_uav.runs import load_algorithm
+    from marl_uav.training.checkpoint import load_trained
     from marl_uav.training.trainer import train
 
     result = train(compose([*TINY, *overrides]), tmp_path)
     assert math.isfinite(result["time_avg_aoi"])
-    algo, settings = load_algorithm(tmp_path, device="cuda")
+    algo, settings = load_trained(tmp_path, device="cuda")
     assert settings.device == "cuda"
     assert all(p.device.type == "cuda" for p in algo.policy.parameters())
 

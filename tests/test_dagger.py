@@ -15,13 +15,13 @@ from marl_uav.algorithms.dagger import DAgger
 from marl_uav.core import make_scenario
 from marl_uav.core.simulator import Simulator
 from marl_uav.envs.keys import OBSERVATION
-from marl_uav.evaluate import run_evaluation
-from marl_uav.evaluation import evaluate
+from marl_uav.experiments.evaluate import run_evaluation
 from marl_uav.policies.heuristics import GreedyPolicy
 from marl_uav.policies.labeller import LABEL_ACTION, load_labels, shard_paths
 from marl_uav.policies.mppi import MPPIPlanner
 from marl_uav.training.checkpoint import load_checkpoint
 from marl_uav.training.config import compose_config, validate_config
+from marl_uav.training.episodes import evaluate
 from marl_uav.training.trainer import build_algorithm, make_train_env, train
 
 # A tiny planner and budget: 4 rounds of 40 states, 20-slot episodes.

@@ -14,10 +14,10 @@ from hydra.errors import ConfigCompositionException
 from PIL import Image
 
 from marl_uav.core import make_scenario
-from marl_uav.evaluate import EVALUATION, GIF, checkpoint_scenario, run_evaluation
-from marl_uav.evaluation import evaluate
+from marl_uav.experiments.evaluate import EVALUATION, GIF, checkpoint_scenario, run_evaluation
 from marl_uav.training.checkpoint import load_checkpoint
 from marl_uav.training.config import compose_config
+from marl_uav.training.episodes import evaluate
 from marl_uav.training.trainer import train
 
 # A few seconds of SAC-TLA: 20-slot episodes, a 2-frame window, one update batch.
@@ -151,7 +151,7 @@ def test_command_line_app(tmp_path: Path) -> None:
 
 
 def test_quickstart_tiny(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    from marl_uav.quickstart import main
+    from marl_uav.experiments.quickstart import main
 
     out = tmp_path / "quickstart"
     argv = ["--frames", "96", "--scenario", "small", "--num-envs", "4", "--out", str(out)]
@@ -181,7 +181,7 @@ def test_quickstart_tiny(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> 
 
 
 def test_quickstart_budget_overrides() -> None:
-    from marl_uav.quickstart import budget_overrides
+    from marl_uav.experiments.quickstart import budget_overrides
 
     overrides = dict(o.split("=") for o in budget_overrides(3000, 8, 240.0))
     assert int(overrides["trainer.frames_per_batch"]) % 8 == 0
@@ -203,7 +203,7 @@ def test_quickstart_budget_divides_evenly(frames: int, num_envs: int) -> None:
     from torchrl.collectors import Collector
 
     from marl_uav.envs import make_torchrl_env
-    from marl_uav.quickstart import budget_overrides
+    from marl_uav.experiments.quickstart import budget_overrides
 
     given = dict(o.split("=") for o in budget_overrides(frames, num_envs, None))
     total, per_batch, warm_up = (

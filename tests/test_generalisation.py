@@ -21,10 +21,10 @@ from marl_uav.bench.generalisation import (
     score_layouts,
 )
 from marl_uav.core.config import ScenarioConfig, make_scenario
-from marl_uav.evaluation import evaluate
 from marl_uav.policies.heuristics import GreedyPolicy, parse_observation
-from marl_uav.runs import load_policy, load_run
+from marl_uav.results.runs import load_policy, load_run
 from marl_uav.training.config import compose_config as compose
+from marl_uav.training.episodes import evaluate
 from marl_uav.training.trainer import train
 
 TINY = ["scenario=small", "trainer=tiny", "device=cpu", "env.num_envs=4"]

@@ -7,7 +7,7 @@ import json
 import pytest
 from PIL import Image
 
-from marl_uav.bench.generalisation_plot import collect, main, parse_entry, plot_generalisation
+from marl_uav.results.generalisation_plot import collect, main, parse_entry, plot_generalisation
 
 
 def _result(aoi_train: float, aoi_unseen: float, energy: float = 60.0) -> dict:

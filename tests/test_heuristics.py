@@ -8,7 +8,6 @@ import pytest
 import torch
 
 from marl_uav.core import Simulator, make_scenario
-from marl_uav.evaluation import evaluate, run_episodes
 from marl_uav.policies import (
     GreedyPolicy,
     RandomPolicy,
@@ -16,6 +15,7 @@ from marl_uav.policies import (
     make_heuristic,
     parse_observation,
 )
+from marl_uav.training.episodes import evaluate, run_episodes
 
 NAMES = ("random", "static", "greedy")
 
@@ -213,7 +213,7 @@ def test_evaluate_rejects_what_is_not_a_policy() -> None:
 
 
 def test_per_agent_energy_and_coverage_add_up_to_the_fleet_totals():
-    from marl_uav.evaluation import evaluate
+    from marl_uav.training.episodes import evaluate
 
     out = evaluate("greedy", scenario="small", episodes=3, seed=1)
     n = 2

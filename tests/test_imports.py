@@ -1,10 +1,12 @@
-"""No import cycle between marl_uav's parts, counting imports inside functions.
+"""The layers of marl_uav stay layers, counting imports inside functions.
 
 A part is a subpackage (``core``, ``envs``, ``models``, ``algorithms``, ``policies``,
-``training``, ``bench``) or a top-level module (``evaluation``, ``plots``, ...). Every
-``import`` / ``from ... import`` in every module is read with ``ast`` (also those inside
-functions and ``TYPE_CHECKING`` blocks, which a run-time check would not see), and the graph
-of parts must have no cycle: the layers stay layers, and no function-level import hides one.
+``training``, ``experiments``, ``bench``, ``results``, ``console``) or a top-level module
+(``checks``, ``paths``, and the entry points ``train`` and ``evaluate``). Every ``import`` /
+``from ... import`` in every module is read with ``ast`` (also those inside functions and
+``TYPE_CHECKING`` blocks, which a run-time check would not see). The graph of parts must
+have no cycle, and each part imports only from its own layer or lower ones (``LAYERS``, the
+order ``docs/architecture.md`` draws): no function-level import climbs back up.
 """
 
 from __future__ import annotations
@@ -17,6 +19,33 @@ import pytest
 
 PACKAGE = Path(__file__).resolve().parents[1] / "marl_uav"
 
+# Each part's layer, lowest first (docs/architecture.md): a part imports only from parts
+# of its own layer or lower ones. A new part must be placed here.
+LAYERS = {
+    # leaves that import no torch: config checks, file locations, the terminal
+    "checks": 0,
+    "paths": 0,
+    "console": 0,
+    # the system model (pure torch)
+    "core": 1,
+    # the PettingZoo and TorchRL adapters over it
+    "envs": 2,
+    # networks, hand-written policies, and the algorithms that train networks
+    "models": 3,
+    "policies": 3,
+    "algorithms": 3,
+    # the config, the loop, checkpoints, evaluation episodes
+    "training": 4,
+    # the apps and benches that make runs (train and evaluate: their thin entry points)
+    "experiments": 5,
+    "bench": 5,
+    "train": 5,
+    "evaluate": 5,
+    # run folders read back: summaries, tables, figures
+    "results": 6,
+}
+MAX_LOOSE_MODULES = 4
+
 
 def module_name(path: Path, root: Path) -> str:
     parts = list(path.relative_to(root.parent).with_suffix("").parts)
@@ -26,7 +55,7 @@ def module_name(path: Path, root: Path) -> str:
 
 
 def part_of(module: str, root: Path) -> str:
-    """``marl_uav.algorithms.sac`` -> ``algorithms``; ``marl_uav.plots`` -> ``plots``; the
+    """``marl_uav.algorithms.sac`` -> ``algorithms``; ``marl_uav.checks`` -> ``checks``; the
     package's own ``__init__`` -> its name."""
     parts = module.split(".")
     return parts[1] if len(parts) > 1 else root.name
@@ -45,7 +74,7 @@ def imported_modules(path: Path, module: str, root: Path) -> list[tuple[str, int
                 names = [".".join([*base, node.module] if node.module else base)]
             else:
                 names = [node.module or ""]
-            # ``from marl_uav import plots`` imports the part ``plots``
+            # ``from marl_uav import checks`` imports the part ``checks``
             names += [f"{names[0]}.{alias.name}" for alias in node.names]
         else:
             continue
@@ -100,11 +129,37 @@ def describe(graph: dict[str, dict[str, str]], cycle: list[str]) -> str:
     return "; ".join(f"{a} -> {b} ({graph[a][b]})" for a, b in itertools.pairwise(cycle))
 
 
+def layer_violations(graph: dict[str, dict[str, str]], layers: dict[str, int]) -> list[str]:
+    """Every import of a part from a higher layer, as ``"a (layer) -> b (layer) at file:line"``."""
+    return [
+        f"{src} ({layers[src]}) -> {dst} ({layers[dst]}) at {where}"
+        for src, imports in sorted(graph.items())
+        for dst, where in sorted(imports.items())
+        if src in layers and dst in layers and layers[dst] > layers[src]
+    ]
+
+
 def test_no_import_cycle_between_parts():
     graph = part_graph(PACKAGE)
-    assert {"core", "envs", "models", "algorithms", "policies", "training", "bench"} <= set(graph)
+    assert set(LAYERS) <= set(graph)
     cycle = find_cycle(graph)
     assert cycle is None, f"import cycle: {describe(graph, cycle)}"
+
+
+def test_every_part_has_a_layer():
+    graph = part_graph(PACKAGE)
+    unplaced = sorted(set(graph) - set(LAYERS) - {PACKAGE.name})
+    assert not unplaced, f"parts without a layer in LAYERS: {unplaced}"
+
+
+def test_each_part_imports_only_its_own_or_lower_layers():
+    violations = layer_violations(part_graph(PACKAGE), LAYERS)
+    assert not violations, "imports that climb a layer: " + "; ".join(violations)
+
+
+def test_the_package_top_holds_few_loose_modules():
+    loose = sorted(p.stem for p in PACKAGE.glob("*.py") if p.name != "__init__.py")
+    assert len(loose) <= MAX_LOOSE_MODULES, loose
 
 
 def test_the_layers_point_one_way():
@@ -114,8 +169,23 @@ def test_the_layers_point_one_way():
     assert not set(graph["core"]) - {"checks", "paths"}
     assert not graph.get("checks") and not graph.get("paths")
     # The command line answers --help before anything heavy: only the leaves.
-    assert not set(graph["cli"]) - {"checks", "paths"}
-    assert "algorithms" not in graph["models"] and "training" not in graph["models"]
+    assert not set(graph["console"]) - {"checks", "paths"}
+    # The entry points are thin: the apps are in experiments.
+    assert set(graph["train"]) == {"experiments"} and set(graph["evaluate"]) == {"experiments"}
+
+
+def test_a_fake_import_up_a_layer_is_found(tmp_path):
+    files = {
+        "__init__.py": "",
+        "low/__init__.py": "",
+        "low/mod.py": "def f():\n    from fake.high import mod\n",  # hidden in a function
+        "high/__init__.py": "",
+        "high/mod.py": "",
+    }
+    graph = part_graph(write_package(tmp_path, files))
+    violations = layer_violations(graph, {"low": 0, "high": 1})
+    assert violations == ["low (0) -> high (1) at fake/low/mod.py:2"]
+    assert not layer_violations(graph, {"low": 1, "high": 1})  # the same layer: allowed
 
 
 def write_package(root: Path, files: dict[str, str]) -> Path:

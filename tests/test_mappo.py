@@ -315,7 +315,7 @@ def test_throughput_bench_runs_at_a_tiny_size(tmp_path, capsys):
 def test_onpolicy_figure_and_summary_come_from_the_run_folders(tmp_path):
     from test_plots import write_run
 
-    from marl_uav.plots import make_onpolicy_results
+    from marl_uav.results.plots import make_onpolicy_results
 
     runs, baselines = tmp_path / "onpolicy", tmp_path / "standard"
     for seed in (0, 1):

@@ -8,10 +8,10 @@ import pytest
 from omegaconf import OmegaConf
 from test_result_tables import LABELS as DOC_TABLE_LABELS
 
-from marl_uav import claims, plots, runs
 from marl_uav.algorithms import get_algorithm
 from marl_uav.algorithms.methods import METHOD_RECORDS, METHODS_BY_NAME, methods_of
 from marl_uav.policies import HEURISTICS
+from marl_uav.results import claims, plots, runs
 from marl_uav.training.config import compose_config
 
 

@@ -8,9 +8,9 @@ import pytest
 import torch
 
 from marl_uav.core import Simulator, make_scenario
-from marl_uav.evaluation import evaluate, run_episodes
 from marl_uav.policies.heuristics import GreedyPolicy
 from marl_uav.policies.mppi import MPPIPlanner, state_from_observations
+from marl_uav.training.episodes import evaluate, run_episodes
 
 # Small and quick: 12 SNs, 2 UAVs, 30-slot episodes.
 SMALL = {"episode_length": 30}
@@ -87,7 +87,7 @@ def test_bad_settings_name_the_key() -> None:
 
 
 def _evaluate_app(overrides: list[str], run_dir: Path) -> dict:
-    from marl_uav.evaluate import run_evaluation
+    from marl_uav.experiments.evaluate import run_evaluation
     from marl_uav.training.config import compose_config
 
     return run_evaluation(compose_config(overrides, "evaluate"), run_dir, overrides)

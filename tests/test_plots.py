@@ -14,8 +14,8 @@ import yaml
 from conftest import CONF
 from omegaconf import OmegaConf
 
-from marl_uav import plots
-from marl_uav import runs as run_lib
+from marl_uav.results import plots
+from marl_uav.results import runs as run_lib
 from marl_uav.training.config import compose_config, validate_config
 
 N_UAV = 2

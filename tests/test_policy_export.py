@@ -16,7 +16,7 @@ import pytest
 import torch
 from conftest import REPO
 
-from marl_uav.evaluate import run_evaluation
+from marl_uav.experiments.evaluate import run_evaluation
 from marl_uav.training.checkpoint import (
     EXPORT_DIR,
     EXPORT_FORMAT,

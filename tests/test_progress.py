@@ -13,11 +13,11 @@ import sys
 import pytest
 from conftest import REPO
 
+from marl_uav.console.progress import plain_torchrl_log, progress_bar
 from marl_uav.core.config import make_scenario
-from marl_uav.envs.render import save_episode_gif
-from marl_uav.evaluation import evaluate
-from marl_uav.progress import plain_torchrl_log, progress_bar
 from marl_uav.training.config import compose_config
+from marl_uav.training.episodes import evaluate
+from marl_uav.training.gif import save_episode_gif
 from marl_uav.training.trainer import StopNotice, train
 
 TINY = ["scenario=small", "trainer=tiny", "device=cpu", "env.num_envs=4"]

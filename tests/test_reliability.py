@@ -15,7 +15,7 @@ import pytest
 from conftest import REPO
 
 from marl_uav.envs import parallel_env
-from marl_uav.evaluate import run_evaluation
+from marl_uav.experiments.evaluate import run_evaluation
 from marl_uav.training.checkpoint import (
     LOCK_FILE,
     CorruptCheckpointError,

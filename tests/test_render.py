@@ -8,14 +8,9 @@ import torch
 from PIL import Image
 
 from marl_uav.core import Simulator, make_scenario
-from marl_uav.envs.render import (
-    FrameRenderer,
-    frame_data,
-    render_frame,
-    save_episode_gif,
-    save_frame_png,
-)
+from marl_uav.envs.render import FrameRenderer, frame_data, render_frame
 from marl_uav.policies import GreedyPolicy
+from marl_uav.training.gif import save_episode_gif, save_frame_png
 
 
 @pytest.fixture()

@@ -12,12 +12,12 @@ import torch
 from torchrl.collectors import Collector
 from torchrl.envs.utils import ExplorationType
 
-from marl_uav.algorithms.networks import make_encoder
+from marl_uav.algorithms.actor_critic import make_encoder
 from marl_uav.bench.generalisation import main as bench_main
 from marl_uav.core import make_scenario
-from marl_uav.evaluate import EVALUATION, run_evaluation
+from marl_uav.experiments.evaluate import EVALUATION, run_evaluation
 from marl_uav.models import SetEncoder, SetTLAEncoder, WindowEncoder
-from marl_uav.runs import load_algorithm
+from marl_uav.training.checkpoint import load_trained
 from marl_uav.training.config import compose_config, validate_config
 from marl_uav.training.trainer import build_algorithm, make_train_env, train
 
@@ -110,8 +110,8 @@ def test_the_checkpoint_evaluates_at_other_sizes(set_run: Path, tmp_path: Path):
             f"return_uav_{j}" for j in range(n_uav)
         }
     # The same weights: loaded at 30 SNs, every parameter equals the checkpoint's.
-    algo, _ = load_algorithm(set_run)
-    other, _ = load_algorithm(set_run, scenario=make_scenario("small", n_sn=30))
+    algo, _ = load_trained(set_run)
+    other, _ = load_trained(set_run, scenario=make_scenario("small", n_sn=30))
     for (name, a), (_, b) in zip(
         algo.nets.policy.named_parameters(), other.nets.policy.named_parameters(), strict=True
     ):

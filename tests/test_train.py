@@ -488,7 +488,7 @@ def test_learning_check_aoi_gap_is_paired_over_the_same_episodes():
 
 
 def test_learning_check_plot_draws_the_committed_runs(tmp_path):
-    from marl_uav.bench.learning_check import plot_checks
+    from marl_uav.results.plots import plot_checks
 
     runs = sorted((REPO / "docs" / "results" / "learning_check").glob("seed*"))
     assert runs, "the committed learning-check runs are missing"

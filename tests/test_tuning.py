@@ -9,8 +9,8 @@ import pandas as pd
 import pytest
 import yaml
 
-from marl_uav.runs import find_runs
-from marl_uav.tuning import main, rank_settings, varied_keys
+from marl_uav.results.runs import find_runs
+from marl_uav.results.tuning import main, rank_settings, varied_keys
 
 
 def _run(root: Path, lr: float, seed: int, aoi: list[float], held_out: float) -> None:

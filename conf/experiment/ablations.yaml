@@ -7,7 +7,7 @@
 # conf/experiment/ablation/ (each sets one key; the heuristic ones also pick the algorithm).
 #   python -m marl_uav.train -m experiment=ablations budget=standard \
 #       hydra.sweep.dir=multirun/ablations/standard
-#   python -m marl_uav.plots sweep_dir=multirun/ablations/standard
+#   python -m marl_uav.results.plots sweep_dir=multirun/ablations/standard
 # A killed sweep: the same command with resume=true skips finished jobs and resumes the
 # others from their last checkpoint.
 defaults:

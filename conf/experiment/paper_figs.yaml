@@ -6,7 +6,7 @@
 #       hydra.sweep.dir=multirun/paper_figs/standard        # the comparison (hours)
 #   python -m marl_uav.train -m experiment=paper_figs budget=quick   # a smoke test
 #   python -m marl_uav.train -m experiment=paper_figs budget=full hydra/launcher=slurm
-#   python -m marl_uav.plots sweep_dir=multirun/paper_figs/standard
+#   python -m marl_uav.results.plots sweep_dir=multirun/paper_figs/standard
 # A killed sweep: the same command with resume=true skips finished jobs and resumes the
 # others from their last checkpoint. More seeds: add seed=0,1,2,3,4 (the command line wins
 # over the grid below).

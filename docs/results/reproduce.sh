@@ -103,7 +103,7 @@ snapshot() {  # finished and unfinished run folders, without checkpoints and log
 }
 
 figures() {
-  "$PY" -m marl_uav.plots results="$RESULTS"
+  "$PY" -m marl_uav.results.plots results="$RESULTS"
 }
 
 case "${1:-all}" in

@@ -26,7 +26,7 @@ from torchrl.envs import EnvBase
 from torchrl.objectives import SoftUpdate
 
 from marl_uav.algorithms.config import AlgorithmConfig, ModelConfig
-from marl_uav.algorithms.policy import LearnedPolicy
+from marl_uav.algorithms.policy_callable import LearnedPolicy
 from marl_uav.core.config import ScenarioConfig
 from marl_uav.envs.keys import ACTION, DONE, REWARD, STATE_ACTION_VALUE, TERMINATED
 
@@ -92,7 +92,8 @@ class Algorithm(ABC):
     def evaluation_policy(
         self, deterministic: bool = True
     ) -> Callable[[torch.Tensor], torch.Tensor]:
-        """``obs (B, U, D) -> actions (B, U, 2)`` for ``marl_uav.evaluation`` (with ``reset``)."""
+        """``obs (B, U, D) -> actions (B, U, 2)`` (with ``reset``) for
+        ``marl_uav.training.episodes``."""
         return LearnedPolicy(self.policy, self.model.window, deterministic=deterministic)
 
     def update(self, batch: TensorDictBase) -> dict[str, float]:

@@ -46,10 +46,10 @@ from tensordict.nn import TensorDictModule, TensorDictModuleBase, TensorDictSequ
 from torchrl.data import LazyMemmapStorage, TensorDictReplayBuffer
 from torchrl.data.replay_buffers import RandomSampler
 
+from marl_uav.algorithms.actor_critic import ACTION_DIM, make_encoder, tanh_normal_actor
 from marl_uav.algorithms.base import Algorithm, Losses
 from marl_uav.algorithms.config import AlgorithmConfig, ModelConfig
-from marl_uav.algorithms.networks import ACTION_DIM, make_encoder, tanh_normal_actor
-from marl_uav.algorithms.policy import LearnedPolicy
+from marl_uav.algorithms.policy_callable import LearnedPolicy
 from marl_uav.algorithms.registry import register_algorithm
 from marl_uav.checks import check_choice, check_positive
 from marl_uav.core.config import ScenarioConfig

@@ -1,8 +1,8 @@
-"""The methods the results compare: one record each, read by ``marl_uav.runs`` (which methods
-are learners, heuristics, ablations), ``marl_uav.claims`` (through ``runs``),
-``marl_uav.plots`` (labels, colours, order) and the tests.
+"""The methods the results compare: one record each, read by ``marl_uav.results.runs``
+(which methods are learners, heuristics, ablations), ``marl_uav.results.claims`` (through
+``runs``), ``marl_uav.results.plots`` (labels, colours, order) and the tests.
 
-A *method* is an algorithm name plus ablation suffixes (``marl_uav.runs.method_name``):
+A *method* is an algorithm name plus ablation suffixes (``marl_uav.results.runs.method_name``):
 ``sac_tla_no_window`` is a method of its own, trained with ``+experiment/ablation=no_window``.
 ``scenario.beamforming=single`` adds ``_single_bf`` to any method; it needs no record.
 The order of ``METHOD_RECORDS`` within a kind is the display order of tables and figures.

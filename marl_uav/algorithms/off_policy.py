@@ -20,9 +20,9 @@ from tensordict.nn import TensorDictModule
 from torchrl.envs import EnvBase
 from torchrl.objectives import LossModule, SoftUpdate, ValueEstimators
 
+from marl_uav.algorithms.actor_critic import Networks, build_networks
 from marl_uav.algorithms.base import GROUP_KEYS, Algorithm, Losses
 from marl_uav.algorithms.config import AlgorithmConfig, ModelConfig
-from marl_uav.algorithms.networks import Networks, build_networks
 from marl_uav.algorithms.replay import WindowReplayBuffer
 from marl_uav.checks import check_positive
 from marl_uav.core.config import ScenarioConfig

@@ -33,9 +33,9 @@ from torchrl.envs import EnvBase
 from torchrl.objectives import ClipPPOLoss
 from torchrl.objectives.value import GAE
 
+from marl_uav.algorithms.actor_critic import ActorCritic, build_actor_critic
 from marl_uav.algorithms.base import GROUP_KEYS, Algorithm, Losses
 from marl_uav.algorithms.config import AlgorithmConfig, ModelConfig
-from marl_uav.algorithms.networks import ActorCritic, build_actor_critic
 from marl_uav.algorithms.registry import register_algorithm
 from marl_uav.checks import check_choice, check_positive
 from marl_uav.core.config import ScenarioConfig

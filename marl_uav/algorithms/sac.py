@@ -13,8 +13,8 @@ from typing import Any
 from tensordict import TensorDictBase
 from torchrl.objectives import LossModule, SACLoss
 
+from marl_uav.algorithms.actor_critic import ACTION_DIM, Networks
 from marl_uav.algorithms.base import Losses
-from marl_uav.algorithms.networks import ACTION_DIM, Networks
 from marl_uav.algorithms.off_policy import OffPolicyAlgorithm, OffPolicyConfig
 from marl_uav.algorithms.registry import register_algorithm
 

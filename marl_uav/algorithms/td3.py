@@ -26,9 +26,9 @@ from torchrl.envs import EnvBase
 from torchrl.modules import AdditiveGaussianModule
 from torchrl.objectives import LossModule, TD3Loss
 
+from marl_uav.algorithms.actor_critic import Networks
 from marl_uav.algorithms.base import Losses
 from marl_uav.algorithms.config import ModelConfig
-from marl_uav.algorithms.networks import Networks
 from marl_uav.algorithms.off_policy import OffPolicyAlgorithm, OffPolicyConfig
 from marl_uav.algorithms.registry import register_algorithm
 from marl_uav.checks import check_positive

@@ -23,8 +23,8 @@ from tensordict import NestedKey, TensorDict, TensorDictBase
 from tensordict.nn import ProbabilisticTensorDictSequential, TensorDictModuleBase
 from torchrl.objectives import LossModule, TQCLoss
 
+from marl_uav.algorithms.actor_critic import ACTION_DIM, Networks
 from marl_uav.algorithms.base import Losses
-from marl_uav.algorithms.networks import ACTION_DIM, Networks
 from marl_uav.algorithms.off_policy import OffPolicyAlgorithm, OffPolicyConfig
 from marl_uav.algorithms.registry import register_algorithm
 from marl_uav.algorithms.sac import soft_actor_critic_losses

@@ -5,7 +5,7 @@
 Reads every label of a DAgger run (``RUN_DIR/labels``: the collection's and the shards'),
 trains a fresh actor of the run's model with ``algorithm.loss=nll`` and one with ``mse``
 (same seed, same minibatches drawn by index, batch 256, the run's other settings), and
-scores each on ``--episodes`` deterministic episodes (``marl_uav.evaluation.evaluate``). One
+scores each on ``--episodes`` deterministic episodes (``marl_uav.training.episodes.evaluate``). One
 intra-op thread.
 """
 
@@ -18,8 +18,8 @@ from pathlib import Path
 import torch
 from tensordict import TensorDict
 
-from marl_uav.evaluation import evaluate
 from marl_uav.policies.labeller import LABEL_ACTION, load_labels
+from marl_uav.training.episodes import evaluate
 
 
 def run_labels(run_dir: Path, keys: list) -> TensorDict:
@@ -35,7 +35,7 @@ def run_labels(run_dir: Path, keys: list) -> TensorDict:
 
 
 def main(argv: list[str] | None = None) -> None:
-    from marl_uav.runs import load_algorithm
+    from marl_uav.training.checkpoint import load_trained
     from marl_uav.training.trainer import build_algorithm
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -46,7 +46,7 @@ def main(argv: list[str] | None = None) -> None:
     args = parser.parse_args(argv)
     torch.set_num_threads(1)
 
-    trained, settings = load_algorithm(args.run_dir)
+    trained, settings = load_trained(args.run_dir)
     data = run_labels(args.run_dir, [*trained.input_keys, LABEL_ACTION])
     print(f"# {data.shape[0]} labels of {args.run_dir}, {args.steps} steps of 256, "
           f"{args.episodes} episodes from seed {args.seed}")  # fmt: skip

@@ -18,7 +18,7 @@ The table shows AoI, energy, coverage and return; the unseen-layout entries are 
 over the layouts of each layout's mean over episodes, with the standard deviation across
 layouts. ``--json OUT`` writes ``{method: {"training_layout": metrics, "unseen_layouts":
 metrics, "per_layout": {layout_seed: metrics}}}`` (metrics of
-``marl_uav.evaluation.summarize``; the unseen ones add ``{key}_layout_std`` and ``layouts``).
+``marl_uav.training.episodes.summarize``; the unseen ones add ``{key}_layout_std`` and ``layouts``).
 
 ``mppi`` is a privileged reference (it plans with the simulator itself) and slow: at its
 defaults (256 samples, horizon 30) about 85 s per 8 paper episodes on the loaded 2-core
@@ -46,11 +46,11 @@ import yaml
 from torch import Tensor
 
 from marl_uav.algorithms.config import ModelConfig
+from marl_uav.console.progress import progress_bar
 from marl_uav.core.config import ScenarioConfig, make_scenario
 from marl_uav.core.simulator import Simulator
-from marl_uav.evaluate import SIZE_KEYS, check_sizes
-from marl_uav.evaluation import PolicyLike, evaluate
-from marl_uav.progress import progress_bar
+from marl_uav.experiments.evaluate import SIZE_KEYS, check_sizes
+from marl_uav.training.episodes import PolicyLike, evaluate
 
 # Layout seeds no training config uses (tests/test_generalisation.py checks conf/).
 UNSEEN_LAYOUT_SEEDS = tuple(range(1000, 1016))
@@ -109,11 +109,11 @@ def score_layouts(
         seed: simulator seed of every layout (the UAV starts).
         device: torch device of the simulator.
         progress: a tqdm bar over the layouts, and one over each layout's slots (on a
-            terminal only, ``marl_uav.progress``).
+            terminal only, ``marl_uav.console.progress``).
         desc: the bar's label.
 
     Returns:
-        ``{layout_seed: metrics}``, the metrics of ``marl_uav.evaluation.summarize``.
+        ``{layout_seed: metrics}``, the metrics of ``marl_uav.training.episodes.summarize``.
     """
     scores: dict[int, dict[str, float]] = {}
     for layout_seed in progress_bar(list(layout_seeds), enabled=progress, desc=desc, unit="layout"):

@@ -95,9 +95,9 @@ def main(argv: list[str] | None = None) -> None:
     rows = greedy_states(scenario, args.states)
     proposal = None
     if args.proposal is not None:
-        from marl_uav.runs import load_algorithm
+        from marl_uav.training.checkpoint import load_trained
 
-        proposal = load_algorithm(args.proposal)[0].evaluation_policy(deterministic=True)
+        proposal = load_trained(args.proposal)[0].evaluation_policy(deterministic=True)
     print(
         f"# {args.scenario}, {args.states} greedy-visited states, {args.threads} thread(s), "
         f"{platform.processor() or platform.machine()}, torch {torch.__version__}"

@@ -12,10 +12,9 @@ the learner beats ``static`` and ``greedy`` on AoI at no more energy (``random``
 for scale), with the AoI gap's paired standard error (every method runs the same episodes).
 The run directory keeps the usual outputs (``metrics.csv`` has the learning curve).
 
-    python -m marl_uav.bench.learning_check --plot OUT.png RUN_DIR [RUN_DIR ...]
-
-draws the runs' learning curves (the trainer's evaluation AoI against training minutes)
-with the heuristics' held-out AoI from each run's ``learning_check.json`` as dashed lines.
+The committed runs' learning curves (``docs/results/learning_check/curves.png``) are
+``marl_uav.results.plots.plot_checks``, redrawn with every figure by
+``python -m marl_uav.results.plots results=docs/results``.
 """
 
 from __future__ import annotations
@@ -30,14 +29,15 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pandas as pd
 import torch
 
 from marl_uav.core.config import ScenarioConfig
 from marl_uav.core.simulator import Simulator
-from marl_uav.evaluation import as_policy, run_episodes, summarize
 from marl_uav.policies import HEURISTICS
-from marl_uav.runs import load_policy, load_run
+from marl_uav.training.checkpoint import load_trained
 from marl_uav.training.config import compose_config
+from marl_uav.training.episodes import as_policy, run_episodes, summarize
 from marl_uav.training.trainer import train
 
 # What the learner must beat; random is in the table for scale (it flies cheaply and badly).
@@ -65,11 +65,12 @@ def check(
         ]
     )
     train(cfg, run_dir)
-    run = load_run(run_dir)
-    policy, settings = load_policy(run)
+    algorithm, settings = load_trained(run_dir)
+    policy = algorithm.evaluation_policy(deterministic=True)
     name = settings.algorithm.name
     results = {name: evaluate_episodes(policy, settings.scenario, episodes, eval_seed)}
-    results[name]["frames"] = run.final()["frames"]
+    # the frames of the run's last evaluation row (as marl_uav.results.runs.Run.final reads)
+    results[name]["frames"] = float(pd.read_csv(run_dir / "metrics.csv")["frames"].iloc[-1])
     for heuristic in HEURISTICS:
         results[heuristic] = evaluate_episodes(heuristic, settings.scenario, episodes, eval_seed)
     return results
@@ -78,7 +79,8 @@ def check(
 def evaluate_episodes(
     policy: Any, scenario: ScenarioConfig, episodes: int, seed: int
 ) -> dict[str, Any]:
-    """``marl_uav.evaluation.evaluate``'s metrics, plus each episode's AoI (``PER_EPISODE``)."""
+    """``marl_uav.training.episodes.evaluate``'s metrics, plus each episode's AoI
+    (``PER_EPISODE``)."""
     simulator = Simulator(scenario, num_envs=episodes, seed=seed)
     stats = run_episodes(as_policy(policy, scenario, seed), simulator)
     return {**summarize(stats), PER_EPISODE: stats.time_avg_aoi.tolist()}
@@ -108,69 +110,6 @@ def aoi_gap(results: dict[str, dict[str, Any]], learner: str, other: str) -> tup
     return gap, se
 
 
-def plot_checks(run_dirs: list[Path], out: Path) -> Path:
-    """Each run's evaluation AoI against wall minutes, the heuristics' held-out AoI dashed,
-    and each run's held-out AoI as a marker at its end."""
-    from matplotlib.figure import Figure
-
-    from marl_uav.algorithms.methods import METHODS_BY_NAME
-    from marl_uav.runs import AXIS_LABELS
-
-    def color(method: str) -> str:
-        return METHODS_BY_NAME[method].color if method in METHODS_BY_NAME else "C0"
-
-    fig = Figure(figsize=(7.0, 4.0), layout="constrained")
-    ax = fig.subplots()
-    heuristics: dict[str, float] = {}
-    for run_dir in run_dirs:
-        run = load_run(run_dir)
-        check_file = json.loads((run_dir / "learning_check.json").read_text())["results"]
-        learner = next(iter(check_file))
-        m = run.metrics.dropna(subset=["time_avg_aoi"])
-        minutes = m["wall_seconds"].to_numpy() / 60
-        seed = run.config.get("seed", "?")
-        (line,) = ax.plot(
-            minutes,
-            m["time_avg_aoi"],
-            marker="o",
-            markersize=3,
-            label=f"{learner}, seed {seed} (trainer's evaluation)",
-        )
-        ax.plot(
-            minutes[-1],
-            check_file[learner]["time_avg_aoi"],
-            marker="*",
-            markersize=12,
-            color=line.get_color(),
-            linestyle="none",
-        )
-        for h in TARGETS:
-            heuristics.setdefault(h, check_file[h]["time_avg_aoi"])
-    for h, aoi in heuristics.items():
-        ax.axhline(aoi, color=color(h), linestyle="--", linewidth=1.2, label=f"{h} (held-out)")
-    ax.plot(
-        [],
-        [],
-        marker="*",
-        color="grey",
-        linestyle="none",
-        markersize=10,
-        label="final policy, held-out",
-    )
-    ax.set_xlabel("training wall time (minutes)")
-    ax.set_ylabel(AXIS_LABELS["time_avg_aoi"])
-    ax.set_yscale("log")
-    low, high = ax.get_ylim()
-    ticks = [t for t in (2, 3, 4, 5, 6, 8, 10, 15, 20, 30) if low <= t <= high]
-    ax.set_yticks(ticks, [str(t) for t in ticks])
-    ax.minorticks_off()
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize="small")
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=120)
-    return out
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--minutes", type=float, default=29.0, help="training wall budget")
@@ -182,17 +121,8 @@ def main() -> None:
     parser.add_argument("--eval-seed", type=int, default=999)
     parser.add_argument("--scenario", default="paper")
     parser.add_argument("--run-dir", type=Path, default=None, help="default: a temp dir")
-    parser.add_argument(
-        "--plot",
-        type=Path,
-        default=None,
-        help="draw the run dirs given as arguments into this PNG, then exit",
-    )
     parser.add_argument("overrides", nargs="*", help="Hydra overrides, e.g. algorithm=sac")
     args = parser.parse_args()
-    if args.plot is not None:
-        print(plot_checks([Path(p) for p in args.overrides], args.plot))
-        return
     warnings.filterwarnings("ignore")
     run_dir = args.run_dir or Path(tempfile.mkdtemp(prefix="learning_check_"))
     overrides = [

@@ -25,7 +25,7 @@ from typing import Any
 import torch
 from torchrl.collectors import Collector
 
-from marl_uav.bench.train import FlopCount, matmul_gflops
+from marl_uav.bench.throughput import FlopCount, matmul_gflops
 from marl_uav.training.config import compose_config, validate_config
 from marl_uav.training.trainer import build_algorithm, make_train_env
 

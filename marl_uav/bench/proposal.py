@@ -20,8 +20,8 @@ import time
 import torch
 
 from marl_uav.core import make_scenario
-from marl_uav.evaluation import evaluate
 from marl_uav.policies.mppi import MPPIPlanner
+from marl_uav.training.episodes import evaluate
 
 
 class FreshPlanner:
@@ -65,9 +65,9 @@ def main(argv: list[str] | None = None) -> None:
 
     student = None
     if args.student is not None:
-        from marl_uav.runs import load_algorithm
+        from marl_uav.training.checkpoint import load_trained
 
-        algo = load_algorithm(args.student)[0]
+        algo = load_trained(args.student)[0]
         student = algo.evaluation_policy(deterministic=True)
     print(f"# {args.scenario}, {args.episodes} episodes from seed {args.seed}, "
           f"{args.threads} thread(s)")  # fmt: skip

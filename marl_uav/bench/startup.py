@@ -3,7 +3,7 @@
     python -m marl_uav.bench.startup [--repeats 5] [--json OUT]
 
 Times ``import marl_uav``, ``python -m marl_uav.train --help`` (answered by
-``marl_uav.cli`` before torch is imported), ``import torch`` for scale, and what a training
+``marl_uav.console.cli`` before torch is imported), ``import torch`` for scale, and what a training
 run imports before its first step (``marl_uav.training.trainer``). Each command runs
 ``--repeats`` times; the table shows the best and the median wall time. It also lists which
 heavy packages each command imported (``torch``, ``torchrl``, ``tensordict``, ``pettingzoo``,
@@ -24,7 +24,7 @@ from pathlib import Path
 HEAVY = ("torch", "torchrl", "tensordict", "pettingzoo", "gymnasium", "matplotlib")
 _HELP = (
     "import sys; sys.argv = ['marl_uav.train', '--help']; import marl_uav.train; "
-    "marl_uav.train.main()"
+    "marl_uav.experiments.train.main()"
 )
 # name: (the command timed, after ``python``; the code whose imports are listed)
 COMMANDS: dict[str, tuple[list[str], str]] = {

@@ -9,7 +9,7 @@ fewer than the step count says).
 
 Who uses it: the collector's env (``window_transform``), the replay buffer (which rebuilds
 windows from single stored frames, ``marl_uav.algorithms.replay``), the evaluation policy
-(``push_frame``, ``marl_uav.algorithms.policy``) and the TLA encoder
+(``push_frame``, ``marl_uav.algorithms.policy_callable``) and the TLA encoder
 (``unflatten_window`` and the mask, ``marl_uav.models.encoders.WindowEncoder``).
 """
 

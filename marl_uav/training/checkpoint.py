@@ -18,7 +18,7 @@ name (``docs/results/policies/<name>.pt``):
     python -m marl_uav.training.checkpoint export RUN_DIR docs/results/policies/NAME.pt
 
 ``load_trained`` is the one way from a checkpoint, a run directory, an export or an
-export's name to a ready algorithm: ``marl_uav.evaluate``, ``marl_uav.runs`` and the
+export's name to a ready algorithm: ``marl_uav.evaluate``, ``marl_uav.results.runs`` and the
 generalisation bench all call it.
 """
 
@@ -385,7 +385,7 @@ def load_trained(
 ) -> tuple[Any, Any]:
     """A trained algorithm, ready to evaluate, from a checkpoint or a policy export.
 
-    The one loader: ``marl_uav.evaluate``, ``marl_uav.runs.load_algorithm`` and the
+    The one loader: ``marl_uav.evaluate``, ``marl_uav.results.runs.load_algorithm`` and the
     generalisation bench call it.
 
     Args:

@@ -24,7 +24,7 @@ import marl_uav.algorithms  # noqa: F401  registers the built-in algorithms' sch
 from marl_uav.algorithms import get_algorithm, registered_algorithms
 from marl_uav.algorithms.config import AlgorithmConfig, ModelConfig
 from marl_uav.checks import ConfigError, check_choice, check_positive
-from marl_uav.cli import register_resolvers
+from marl_uav.console.cli import register_resolvers
 from marl_uav.core.config import ScenarioConfig, conf_dir, make_scenario
 from marl_uav.envs import BACKENDS
 

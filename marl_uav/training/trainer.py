@@ -32,12 +32,11 @@ from torchrl.record.loggers import Logger, get_logger
 
 from marl_uav.algorithms import get_algorithm
 from marl_uav.algorithms.base import Algorithm
+from marl_uav.console.progress import plain_torchrl_log, progress_bar
 from marl_uav.core.simulator import Simulator
 from marl_uav.envs import make_torchrl_env
 from marl_uav.envs.keys import EPISODE_REWARD, REWARD, ROOT_DONE
 from marl_uav.envs.window import window_transform
-from marl_uav.evaluation import run_episodes, summarize
-from marl_uav.progress import plain_torchrl_log, progress_bar
 from marl_uav.training.checkpoint import (
     CHECKPOINT_DIR,
     LAST,
@@ -50,6 +49,7 @@ from marl_uav.training.checkpoint import (
     set_rng_state,
 )
 from marl_uav.training.config import Settings, TrainerConfig, resolve_compile, validate_config
+from marl_uav.training.episodes import run_episodes, summarize
 
 SAVED_CONFIG = "config.yaml"
 # Keys the command line may change when resuming (the saved config wins for the rest).
@@ -98,7 +98,7 @@ def build_algorithm(settings: Settings, env: EnvBase | None = None) -> Algorithm
 def evaluate_policy(
     algo: Algorithm, settings: Settings, episodes: int, seed: int, progress: bool = False
 ) -> dict[str, float]:
-    """Deterministic episodes on fixed seeds, with the metrics of ``marl_uav.evaluation``
+    """Deterministic episodes on fixed seeds, with the metrics of ``marl_uav.training.episodes``
     (``progress``: a bar over the slots, on a terminal)."""
     sim = Simulator(settings.scenario, num_envs=episodes, device=settings.device, seed=seed)
     policy = algo.evaluation_policy(deterministic=True)
@@ -563,7 +563,7 @@ def _finish(algo: Algorithm, settings: Settings, run_dir: Path) -> dict[str, flo
 
 def _write_gif(algo: Algorithm, settings: Settings, run_dir: Path, progress: bool) -> Path:
     """One deterministic evaluation episode (the first evaluation seed) as ``episode.gif``."""
-    from marl_uav.envs.render import save_episode_gif
+    from marl_uav.training.gif import save_episode_gif
 
     return save_episode_gif(
         run_dir / "episode.gif", scenario=settings.scenario,

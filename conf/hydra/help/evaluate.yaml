@@ -1,5 +1,5 @@
 # @package hydra.help
-# The page `python -m marl_uav.evaluate --help` prints (marl_uav.cli; Hydra's own --help
+# The page `python -m marl_uav.evaluate --help` prints (marl_uav.console.cli; Hydra's own --help
 # renders the same). No $VARIABLES of Hydra's (write $$ for a dollar);
 # ${marl_uav_options:GROUP} lists a group's options. tests/test_cli.py checks the defaults.
 app_name: marl_uav.evaluate

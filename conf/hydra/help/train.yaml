@@ -1,5 +1,5 @@
 # @package hydra.help
-# The page `python -m marl_uav.train --help` prints. marl_uav.cli renders it without
+# The page `python -m marl_uav.train --help` prints. marl_uav.console.cli renders it without
 # composing the config (so without importing torch); Hydra's own --help renders the same
 # page. Hence no $VARIABLES of Hydra's (write $$ for a dollar); ${marl_uav_options:GROUP}
 # lists a group's options. tests/test_cli.py checks the defaults shown against the config.

@@ -1,4 +1,4 @@
-"""Rank the settings of a tuning sweep: ``python -m marl_uav.tuning SWEEP_DIR [...]``.
+"""Rank the settings of a tuning sweep: ``python -m marl_uav.results.tuning SWEEP_DIR [...]``.
 
 A setting is what its runs' configs set differently from the sweep's other runs (found by
 comparing the flattened ``config.yaml`` files, so the table names exactly what was tuned).
@@ -7,8 +7,8 @@ Its score is the mean, over its seeds, of each run's last ``--last`` periodic ev
 (``evaluation.json``) is shown beside it but never ranks: choosing on the held-out episodes
 would leak them into the comparison they are reserved for.
 
-    python -m marl_uav.tuning multirun/ppo_tuning/stage1 multirun/ppo_tuning/stage2
-    python -m marl_uav.tuning SWEEP --metric return_mean --last 5     # higher is better
+    python -m marl_uav.results.tuning multirun/ppo_tuning/stage1 multirun/ppo_tuning/stage2
+    python -m marl_uav.results.tuning SWEEP --metric return_mean --last 5     # higher is better
 """
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ from typing import Any
 
 import pandas as pd
 
-from marl_uav.runs import Run, find_runs
+from marl_uav.results.runs import Run, find_runs
 
 # Higher is better for these metrics; lower for every other (AoI, energy).
 HIGHER_IS_BETTER = ("return_mean", "q_fraction", "coverage")

@@ -14,10 +14,10 @@ from typing import Any
 import torch
 from torch import Tensor
 
+from marl_uav.console.progress import progress_bar
 from marl_uav.core.config import ScenarioConfig, make_scenario
 from marl_uav.core.simulator import Simulator, SlotResult
 from marl_uav.policies.heuristics import make_heuristic
-from marl_uav.progress import progress_bar
 
 PolicyLike = Callable[[Tensor], Tensor]
 
@@ -126,7 +126,7 @@ def run_episodes(
         policy: maps ``(B, U, obs_dim)`` observations to ``(B, U, 2)`` actions.
         simulator: its ``num_envs`` is the number of episodes ``K``; its seed fixes the starts.
         max_steps: slots to run; default the scenario's ``episode_length``.
-        progress: a tqdm bar over the slots (on a terminal only, ``marl_uav.progress``).
+        progress: a tqdm bar over the slots (on a terminal only, ``marl_uav.console.progress``).
     """
     c = simulator.config
     steps = c.episode_length if max_steps is None else int(max_steps)

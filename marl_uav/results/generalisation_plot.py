@@ -1,6 +1,6 @@
 """The generalisation figure: AoI and energy on the training layout and on unseen layouts.
 
-    python -m marl_uav.bench.generalisation_plot OUT.png LABEL=FILE[:METHOD] ...
+    python -m marl_uav.results.generalisation_plot OUT.png LABEL=FILE[:METHOD] ...
 
 Each entry is one method of one ``marl_uav.bench.generalisation`` JSON file (``METHOD``
 defaults to ``checkpoint``). Entries with the same label are seeds of one method: the bar is

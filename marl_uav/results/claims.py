@@ -1,8 +1,8 @@
 """The paper's claims, checked against a sweep's ``summary.csv``.
 
-``check_claims(summary)`` turns the table of ``marl_uav.runs.summarize_runs`` (means and
+``check_claims(summary)`` turns the table of ``marl_uav.results.runs.summarize_runs`` (means and
 95 % bootstrap intervals over seeds) into one verdict per claim of arXiv 2502.09038, so the
-README's "what holds" is computed from the runs, not written by hand. ``marl_uav.plots``
+README's "what holds" is computed from the runs, not written by hand. ``marl_uav.results.plots``
 writes the result as ``claims.md`` beside ``summary.csv``.
 
 Each claim is a set of pairwise comparisons "method A is below (or above) method B in a
@@ -30,7 +30,7 @@ from dataclasses import dataclass
 import pandas as pd
 
 from marl_uav.algorithms.methods import methods_of
-from marl_uav.runs import LEARNERS, SINGLE_BF
+from marl_uav.results.runs import LEARNERS, SINGLE_BF
 
 VERDICTS = ("holds", "holds on the means", "not on the means", "does not hold", "not measured")
 ABLATED = methods_of("ablation")  # the method records' ablations of SAC-TLA

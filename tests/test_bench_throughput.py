@@ -7,7 +7,7 @@ import json
 import pytest
 import torch
 
-from marl_uav.bench.train import FlopCount, main, replay_seconds
+from marl_uav.bench.throughput import FlopCount, main, replay_seconds
 
 
 def test_flop_count_sums_the_registry_formulas():

@@ -1,12 +1,12 @@
-"""Figures and the summary table of a sweep: ``python -m marl_uav.plots sweep_dir=PATH``.
+"""Figures and the summary table of a sweep: ``python -m marl_uav.results.plots sweep_dir=PATH``.
 
 Walks ``PATH`` (a Hydra multirun folder, a tree of them, or one run directory) with
-``marl_uav.runs`` and writes, into ``out_dir`` (default ``PATH/figures``):
+``marl_uav.results.runs`` and writes, into ``out_dir`` (default ``PATH/figures``):
 
 | file | what |
 |---|---|
 | ``summary.csv`` | one row per method: final evaluation metrics, mean over seeds, std, 95 % CI |
-| ``claims.md`` | each of the paper's claims with its verdict (``marl_uav.claims``) |
+| ``claims.md`` | each of the paper's claims with its verdict (``marl_uav.results.claims``) |
 | ``episode_reward.png`` | the learners' evaluation return against frames (mean, 95 % CI band) |
 | ``aoi_curves.png`` | the learners' time-averaged AoI against frames, heuristics as dashed lines |
 | ``wall_time.png`` | AoI and episode reward against training wall time |
@@ -14,7 +14,7 @@ Walks ``PATH`` (a Hydra multirun folder, a tree of them, or one run directory) w
 | ``ablations.png`` | SAC-TLA against its ablations (no window, no layer norm, no attention) |
 | ``beamforming.png`` | coherent beamforming against ``scenario.beamforming=single`` |
 
-``python -m marl_uav.plots results=docs/results`` redraws every committed figure and table
+``python -m marl_uav.results.plots results=docs/results`` redraws every committed figure and table
 from the committed data (``make_result_figures``): run folders' ``evaluation.json`` and
 ``metrics.csv``, the policy exports and the generalisation bench's JSON files.
 
@@ -44,8 +44,8 @@ from matplotlib.figure import Figure
 from matplotlib.ticker import FuncFormatter
 
 from marl_uav.algorithms.methods import METHOD_RECORDS
-from marl_uav.claims import check_claims, check_rivals, claims_markdown
-from marl_uav.runs import (
+from marl_uav.results.claims import check_claims, check_rivals, claims_markdown
+from marl_uav.results.runs import (
     ABLATIONS,
     AXIS_LABELS,
     LEARNERS,
@@ -58,6 +58,7 @@ from marl_uav.runs import (
     group_runs,
     is_heuristic,
     learning_curve,
+    load_run,
     method_order,
     per_agent_columns,
     summarize_runs,
@@ -514,7 +515,7 @@ def plot_trajectory_panels(
 ) -> Figure:
     """One held-out episode of each run side by side (``plot_trajectories``): each run's
     policy from its checkpoint or its policy export, ``episodes`` episodes from ``seed``."""
-    from marl_uav.runs import evaluation_episodes
+    from marl_uav.results.runs import evaluation_episodes
 
     fig = Figure(figsize=(6.05 * len(runs), 7.26), layout="constrained")
     for ax, run in zip(np.atleast_1d(fig.subplots(1, len(runs))), runs, strict=True):
@@ -547,6 +548,68 @@ def _bench_entries(folder: Path, label: str, prefix: str, suffix: str = "") -> l
     return [f"{label}={path}" for path in files if path.exists()]
 
 
+def plot_checks(run_dirs: list[Path], out: Path) -> Path:
+    """The learning check's runs (``marl_uav.bench.learning_check``): each run's evaluation
+    AoI against wall minutes, the heuristics' held-out AoI dashed, and each run's held-out
+    AoI as a marker at its end."""
+    from marl_uav.algorithms.methods import METHODS_BY_NAME
+    from marl_uav.bench.learning_check import TARGETS
+
+    def color(method: str) -> str:
+        return METHODS_BY_NAME[method].color if method in METHODS_BY_NAME else "C0"
+
+    fig = Figure(figsize=(7.0, 4.0), layout="constrained")
+    ax = fig.subplots()
+    heuristics: dict[str, float] = {}
+    for run_dir in run_dirs:
+        run = load_run(run_dir)
+        check_file = json.loads((run_dir / "learning_check.json").read_text())["results"]
+        learner = next(iter(check_file))
+        m = run.metrics.dropna(subset=["time_avg_aoi"])
+        minutes = m["wall_seconds"].to_numpy() / 60
+        seed = run.config.get("seed", "?")
+        (line,) = ax.plot(
+            minutes,
+            m["time_avg_aoi"],
+            marker="o",
+            markersize=3,
+            label=f"{learner}, seed {seed} (trainer's evaluation)",
+        )
+        ax.plot(
+            minutes[-1],
+            check_file[learner]["time_avg_aoi"],
+            marker="*",
+            markersize=12,
+            color=line.get_color(),
+            linestyle="none",
+        )
+        for h in TARGETS:
+            heuristics.setdefault(h, check_file[h]["time_avg_aoi"])
+    for h, aoi in heuristics.items():
+        ax.axhline(aoi, color=color(h), linestyle="--", linewidth=1.2, label=f"{h} (held-out)")
+    ax.plot(
+        [],
+        [],
+        marker="*",
+        color="grey",
+        linestyle="none",
+        markersize=10,
+        label="final policy, held-out",
+    )
+    ax.set_xlabel("training wall time (minutes)")
+    ax.set_ylabel(AXIS_LABELS["time_avg_aoi"])
+    ax.set_yscale("log")
+    low, high = ax.get_ylim()
+    ticks = [t for t in (2, 3, 4, 5, 6, 8, 10, 15, 20, 30) if low <= t <= high]
+    ax.set_yticks(ticks, [str(t) for t in ticks])
+    ax.minorticks_off()
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize="small")
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=120)
+    return out
+
+
 def make_result_figures(results_dir: str | Path, dpi: int = 120) -> dict[str, Path]:
     """Redraw every figure and table of the committed results from their data.
 
@@ -554,7 +617,7 @@ def make_result_figures(results_dir: str | Path, dpi: int = 120) -> dict[str, Pa
     folders' ``evaluation.json`` and ``metrics.csv`` (``make_figures``), and
     ``trajectories.png`` from the policy exports; ``learning_check/curves.png`` from its
     runs' ``metrics.csv``; ``generalisation/``: the bench's figures and tables from its JSON
-    files (``marl_uav.bench.generalisation_plot``). Nothing is trained or benched again.
+    files (``marl_uav.results.generalisation_plot``). Nothing is trained or benched again.
 
     Args:
         results_dir: ``docs/results`` (or a copy of it).
@@ -565,9 +628,7 @@ def make_result_figures(results_dir: str | Path, dpi: int = 120) -> dict[str, Pa
     """
     from contextlib import redirect_stdout
 
-    from marl_uav.bench import generalisation_plot
-    from marl_uav.bench.learning_check import plot_checks
-    from marl_uav.runs import load_run
+    from marl_uav.results import generalisation_plot
 
     root = Path(results_dir)
     report = make_figures([root / s for s in RESULT_SWEEPS], root / "standard", dpi, True)
@@ -708,7 +769,7 @@ def _boolean(text: str) -> bool:
 
 def _parse_args(argv: Sequence[str]) -> argparse.Namespace:
     parser = argparse.ArgumentParser(
-        prog="python -m marl_uav.plots",
+        prog="python -m marl_uav.results.plots",
         description="Summary table and figures of a sweep (Hydra-style key=value or --key value).",
     )
     parser.add_argument(

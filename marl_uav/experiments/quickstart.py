@@ -1,4 +1,4 @@
-"""``python -m marl_uav.quickstart``: a short SAC-TLA run, evaluated against the greedy heuristic.
+"""``python -m marl_uav.experiments.quickstart``: a short SAC-TLA run, evaluated against greedy.
 
 The README's main job (``make run``) until training is fast enough for a full run:
 
@@ -11,9 +11,9 @@ The README's main job (``make run``) until training is fast enough for a full ru
 
 Examples::
 
-    python -m marl_uav.quickstart
-    python -m marl_uav.quickstart --frames 20000 --max-train-seconds 1800 --out outputs/qs
-    python -m marl_uav.quickstart --scenario small env.num_envs=4 model.window=4
+    python -m marl_uav.experiments.quickstart
+    python -m marl_uav.experiments.quickstart --frames 20000 --max-train-seconds 1800
+    python -m marl_uav.experiments.quickstart --scenario small env.num_envs=4 model.window=4
 
 Everything after the options is a Hydra override of the training config (``conf/config.yaml``).
 So few frames do not train a good policy: the greedy heuristic usually wins this table.
@@ -79,7 +79,7 @@ def format_table(results: dict[str, dict[str, Any]]) -> str:
 
 def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(
-        prog="python -m marl_uav.quickstart",
+        prog="python -m marl_uav.experiments.quickstart",
         description="Short SAC-TLA training, then its evaluation against the greedy heuristic.",
     )
     parser.add_argument("--frames", type=int, default=2000, help="env frames to train on")
@@ -112,7 +112,7 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
 
 def main(argv: Sequence[str] | None = None) -> dict[str, dict[str, Any]]:
     """Run the quickstart; returns the evaluation of the trained policy and the baseline."""
-    from marl_uav.evaluate import run_evaluation
+    from marl_uav.experiments.evaluate import run_evaluation
     from marl_uav.training.checkpoint import CHECKPOINT_DIR, LAST
     from marl_uav.training.config import compose_config
     from marl_uav.training.trainer import train

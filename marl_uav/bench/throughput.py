@@ -1,7 +1,7 @@
 """Training throughput and the physical limit: what an update costs and how close to the
 machine's matmul rate it runs, in one run.
 
-    python -m marl_uav.bench.train [--batch-size 64] [--threads 1] [--json PATH]
+    python -m marl_uav.bench.throughput [--batch-size 64] [--threads 1] [--json PATH]
 
 For SAC-TLA, SAC, TQC and TD3 (eager and with ``algorithm.compile=true``; ``--algorithms``
 also takes ``sac_tla_set``, SAC-TLA with ``model.obs_encoder=set``): the FLOPs of
@@ -209,7 +209,9 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         f"device={args.device}",
     ]
     peak = matmul_gflops()
-    print(f"# marl_uav.bench.train  scenario={args.scenario}  batch={args.batch_size} env frames")
+    print(
+        f"# marl_uav.bench.throughput  scenario={args.scenario}  batch={args.batch_size} env frames"
+    )
     print(
         f"# {platform.processor() or platform.machine()}, {args.threads} threads, torch "
         f"{torch.__version__}; dense float32 matmul: {peak:.0f} GFLOP/s"

@@ -1,4 +1,4 @@
-"""A learned TorchRL policy as an ``obs -> action`` callable for ``marl_uav.evaluation``.
+"""A learned TorchRL policy as an ``obs -> action`` callable for ``marl_uav.training.episodes``.
 
 It keeps the observation window as the collector's env does during training
 (``marl_uav.envs.window``: zeros before the episode start, newest last) and a step counter,

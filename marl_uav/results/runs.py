@@ -1,4 +1,4 @@
-"""Finding, loading and summarising runs: what ``marl_uav.plots`` draws and notebooks read.
+"""Finding, loading and summarising runs: what ``marl_uav.results.plots`` draws and notebooks read.
 
 A run directory holds ``config.yaml``, ``metrics.csv``, ``evaluation.json`` (the final
 evaluation on held-out episodes), ``git.json`` and ``checkpoints/last.pt`` (a committed
@@ -52,7 +52,7 @@ METRICS = (
     "return_mean",
     "aoi_over_training",
 )
-# Axis and table names of the metrics (marl_uav.plots, the bench figures).
+# Axis and table names of the metrics (marl_uav.results.plots, the bench figures).
 AXIS_LABELS = {
     "time_avg_aoi": "time-averaged AoI (slots)",
     "energy_kj": "UAV energy per episode (kJ)",
@@ -250,7 +250,7 @@ def method_order(methods: Iterable[str]) -> list[str]:
 
 
 def _std(values: np.ndarray) -> float:
-    """Sample standard deviation (ddof 1); 0 for one value, like ``marl_uav.evaluation``."""
+    """Sample standard deviation (ddof 1); 0 for one value, like ``marl_uav.training.episodes``."""
     values = values[np.isfinite(values)]
     return float(np.std(values, ddof=1)) if values.size > 1 else 0.0
 
@@ -475,7 +475,7 @@ def evaluation_episodes(
         device: torch device.
     """
     from marl_uav.core.simulator import Simulator
-    from marl_uav.evaluation import run_episodes
+    from marl_uav.training.episodes import run_episodes
 
     policy, settings = load_policy(run, device)
     seed = settings.trainer.eval_seed if seed is None else seed

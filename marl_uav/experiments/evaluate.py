@@ -1,0 +1,337 @@
+"""Hydra entry point: ``python -m marl_uav.evaluate [overrides]`` (or ``marl-uav-evaluate``).
+
+Evaluates a trained run or a heuristic on deterministic episodes and writes, into its own
+run directory (default ``outputs/eval/<date>/<time>``), ``evaluation.json`` and a GIF of one
+episode (``episode.gif``).
+
+Examples::
+
+    python -m marl_uav.evaluate checkpoint=outputs/<date>/<time>_sac_tla_paper episodes=20
+    python -m marl_uav.evaluate checkpoint=<run>/checkpoints/last.pt gif_steps=30 device=cpu
+    python -m marl_uav.evaluate algorithm=static scenario=paper episodes=20
+    python -m marl_uav.evaluate algorithm=greedy scenario=small scenario.n_sn=30 gif=false
+    python -m marl_uav.evaluate policy=sac_tla_paper gif=false   # a committed policy export
+
+A checkpoint brings its run's config: the policy is rebuilt from it and evaluated on the
+run's scenario. ``policy=NAME`` does the same for a policy export (``docs/results/policies/
+NAME.pt``, or a path to one; ``checkpoint=`` takes an export's path too). Scenario keys
+given on the command line are applied on top of that scenario
+(e.g. ``scenario.resample_sns=true`` to test generalisation), except ``n_sn`` and ``n_uav``:
+the networks' input sizes depend on them, so changing them is an error.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import hydra
+from hydra.core.config_store import ConfigStore
+from hydra.core.hydra_config import HydraConfig
+from omegaconf import DictConfig, OmegaConf
+from omegaconf.errors import OmegaConfBaseException
+
+from marl_uav.algorithms.config import ModelConfig
+from marl_uav.checks import ConfigError
+from marl_uav.console.cli import handle_command_line, one_line_errors
+from marl_uav.core.config import ScenarioConfig, conf_dir, make_scenario
+from marl_uav.training.config import register_configs, resolve_device
+
+GIF = "episode.gif"
+EVALUATION = "evaluation.json"
+# Keys whose change would change the observation (and so the networks') size.
+SIZE_KEYS = ("n_sn", "n_uav")
+
+log = logging.getLogger(__name__)
+
+
+@dataclass
+class EvaluateConfig:
+    """The whole ``marl_uav.evaluate`` config (``conf/evaluate.yaml``)."""
+
+    checkpoint: str | None = None
+    # A policy export: a name in docs/results/policies/ or a path (instead of checkpoint).
+    policy: str | None = None
+    episodes: int = 10
+    seed: int = 0
+    gif: bool = True
+    gif_steps: int | None = None
+    gif_fps: int = 8
+    gif_dpi: int = 100
+    device: str = "auto"
+    progress: bool = True
+    scenario: ScenarioConfig = field(default_factory=ScenarioConfig)
+    # The algorithm group (a heuristic's yaml), or None to take it from the checkpoint.
+    algorithm: Any = None
+    # Set by the algorithm yaml's defaults list; heuristics ignore it.
+    model: Any = None
+
+    def __post_init__(self) -> None:
+        for key in ("episodes", "gif_fps", "gif_dpi"):
+            value = getattr(self, key)
+            if value < 1:
+                raise ValueError(f"{key} must be an integer >= 1, got {value!r}")
+        if self.gif_steps is not None and self.gif_steps < 0:
+            raise ValueError(f"gif_steps must be >= 0 or null, got {self.gif_steps!r}")
+
+
+def _options(cfg: DictConfig) -> EvaluateConfig:
+    """The typed scalar options (scenario and algorithm are handled on their own)."""
+    plain = {k: v for k, v in cfg.items() if k not in ("scenario", "algorithm", "model")}
+    try:
+        merged = OmegaConf.merge(OmegaConf.structured(EvaluateConfig), plain)
+        return OmegaConf.to_object(merged)
+    except OmegaConfBaseException as err:
+        raise ValueError(f"bad value in the evaluate config: {err.msg}") from None
+
+
+def _scenario_overrides(overrides: Sequence[str]) -> set[str] | None:
+    """Scenario fields set on the command line; ``None`` when a whole preset was chosen."""
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    keys: set[str] = set()
+    for override in OverridesParser.create().parse_overrides(list(overrides)):
+        name = override.key_or_group
+        if name == "scenario":
+            return None
+        if name.startswith("scenario."):
+            keys.add(name.split(".")[1])
+    return keys
+
+
+def check_sizes(trained: Mapping[str, Any], wanted: Mapping[str, Any], model: ModelConfig) -> None:
+    """Refuses an ``n_sn`` / ``n_uav`` the checkpoint's networks cannot take.
+
+    Args:
+        trained: the run's scenario values.
+        wanted: the scenario values to evaluate on.
+        model: the run's model config (``ModelConfig.any_size``: the set encoder with a
+            decentralised critic and no agent one-hot takes any size).
+
+    Raises:
+        ValueError: a size changed that the networks depend on (the keys are named).
+    """
+    changed = [k for k in SIZE_KEYS if wanted[k] != trained[k]]
+    if not changed or model.any_size:
+        return
+    detail = ", ".join(f"scenario.{k}={wanted[k]} (trained with {trained[k]})" for k in changed)
+    if model.obs_encoder == "set":
+        sized = "model.centralised_critic=true" if model.centralised_critic else "model.agent_id"
+        why = f"its set encoder takes any size, but {sized} is sized by n_uav and n_sn"
+    else:
+        obs_dim = 2 * trained["n_uav"] + 3 * trained["n_sn"]
+        why = (
+            f"its networks (model.obs_encoder=flat) read flat observations of "
+            f"2 n_uav + 3 n_sn = {obs_dim} values (model.obs_encoder=set takes any size)"
+        )
+    raise ValueError(
+        f"{detail}: the checkpoint cannot change {' and '.join(changed)}: {why}; leave the "
+        "override out to evaluate at the run's own sizes"
+    )
+
+
+def checkpoint_scenario(
+    saved: dict[str, Any],
+    requested: dict[str, Any],
+    overrides: Sequence[str],
+    model: ModelConfig | None = None,
+) -> ScenarioConfig:
+    """The run's scenario with the command line's scenario keys applied on top.
+
+    Args:
+        saved: the checkpoint's ``config["scenario"]``.
+        requested: the composed ``scenario`` of the evaluate app.
+        overrides: the command line's overrides (``scenario=small``, ``scenario.n_sn=30``).
+        model: the run's model config (``None``: flat, sized networks).
+
+    Raises:
+        ValueError: the overrides change ``n_sn`` or ``n_uav`` and the networks cannot take
+            it (``check_sizes``; the key is named).
+    """
+    keys = _scenario_overrides(overrides)
+    values = dict(saved)
+    for key in requested if keys is None else keys:
+        values[key] = requested[key]
+    check_sizes(saved, values, model or ModelConfig())
+    return make_scenario(values)
+
+
+def algorithm_to_evaluate(
+    cfg: DictConfig, options: EvaluateConfig, device: str, overrides: Sequence[str] = ()
+) -> tuple[Any, ScenarioConfig, dict[str, Any]]:
+    """The algorithm to evaluate, its scenario, and what to record about where it came from.
+
+    A checkpoint is rebuilt from its saved config and loaded; otherwise ``algorithm`` must
+    name an evaluation-only (``trainable=False``) algorithm.
+
+    Raises:
+        ValueError: neither a checkpoint nor a heuristic, a trainable algorithm without a
+            checkpoint, an algorithm that disagrees with the checkpoint's, or a size change.
+    """
+    from marl_uav.algorithms import get_algorithm, registered_algorithms
+    from marl_uav.training.checkpoint import (
+        export_path,
+        load_policy_export,
+        load_source,
+        load_trained,
+    )
+    from marl_uav.training.config import validate_config
+    from marl_uav.training.trainer import build_algorithm
+
+    chosen = cfg.get("algorithm")
+    chosen_name = None if chosen is None else str(chosen.name)
+    if options.checkpoint and options.policy:
+        raise ValueError("give checkpoint=PATH or policy=NAME, not both")
+    if options.checkpoint or options.policy:
+        # Loaded once; the algorithm is built from this state below.
+        if options.policy:
+            key, given = "policy", options.policy
+            checkpoint, path = load_policy_export(given), export_path(given)
+        else:
+            key, given = "checkpoint", options.checkpoint
+            checkpoint, path = load_source(given)
+        saved = OmegaConf.create(checkpoint["config"])
+        if chosen_name is not None and chosen_name != saved.algorithm.name:
+            raise ValueError(
+                f"algorithm={chosen_name} but {key}={given} was trained "
+                f"with algorithm={saved.algorithm.name}; leave algorithm out with a {key}"
+            )
+        scenario = checkpoint_scenario(
+            OmegaConf.to_container(saved.scenario, resolve=True),
+            OmegaConf.to_container(cfg.scenario, resolve=True),
+            overrides,
+            ModelConfig(**OmegaConf.to_container(saved.model, resolve=True)),
+        )
+        algo, settings = load_trained(checkpoint, device, scenario=scenario)
+        source = {"checkpoint": str(path), "frames": algo.frames}
+        return algo, settings.scenario, source
+
+    heuristics = [n for n in registered_algorithms() if not get_algorithm(n).builder.trainable]
+    if chosen_name is None:
+        raise ValueError(
+            "nothing to evaluate: give checkpoint=PATH (a .pt file or a run directory) or "
+            f"algorithm=NAME with one of the evaluation-only algorithms {heuristics}"
+        )
+    if get_algorithm(chosen_name).builder.trainable:
+        raise ValueError(
+            f"algorithm={chosen_name} is trainable: evaluating it needs checkpoint=PATH (a .pt "
+            f"file or a run directory of marl_uav.train); without a checkpoint use one of "
+            f"{heuristics}"
+        )
+    settings = validate_config(
+        {
+            "seed": options.seed,
+            "device": device,
+            "scenario": cfg.scenario,
+            "algorithm": chosen,
+            "model": cfg.get("model") or {},
+        }
+    )
+    return build_algorithm(settings), settings.scenario, {"checkpoint": None, "frames": 0}
+
+
+def run_evaluation(
+    cfg: DictConfig | dict[str, Any], run_dir: str | Path, overrides: Sequence[str] = ()
+) -> dict[str, Any]:
+    """Evaluate what ``cfg`` names and write ``evaluation.json`` (and ``episode.gif``).
+
+    This is what the Hydra app runs; call it directly with a composed config.
+
+    Args:
+        cfg: the composed ``conf/evaluate.yaml`` config.
+        run_dir: where the files go (created if needed).
+        overrides: the command-line overrides ``cfg`` was composed with; they tell which
+            scenario keys to apply on top of a checkpoint's scenario.
+
+    Returns:
+        What ``evaluation.json`` holds: the metrics of ``marl_uav.training.episodes.summarize``
+        (``time_avg_aoi``, ``energy_kj``, ``q_fraction``, ``coverage``, ``return_mean``,
+        ``return_uav_{j}``, ...), plus ``algorithm``, ``frames`` (0 for a heuristic),
+        ``checkpoint``, ``scenario``, ``seed`` and ``gif`` (the GIF's path or ``None``).
+    """
+    from marl_uav.console.progress import plain_torchrl_log
+    from marl_uav.training.episodes import evaluate
+    from marl_uav.training.gif import save_episode_gif
+
+    plain_torchrl_log()  # TorchRL is imported: no ANSI codes in logs
+    cfg = OmegaConf.create(cfg) if isinstance(cfg, dict) else cfg
+    run_dir = Path(run_dir)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    try:  # a bad option or source: ConfigError, one line on the command line (marl_uav.console.cli)
+        options = _options(cfg)
+        device = resolve_device(options.device)
+        algo, scenario, source = algorithm_to_evaluate(cfg, options, device, overrides)
+    except (ValueError, KeyError) as err:
+        if isinstance(err, ConfigError):
+            raise
+        raise ConfigError(err.args[0] if err.args else str(err)) from err
+
+    log.info(
+        "evaluating %s (%s) on scenario '%s': %d episodes, seed %d",
+        algo.name, source["checkpoint"] or getattr(algo, "description", "heuristic"),
+        scenario.name, options.episodes, options.seed,
+    )  # fmt: skip
+    metrics = evaluate(
+        algo.evaluation_policy(deterministic=True), scenario, episodes=options.episodes,
+        seed=options.seed, device=device, progress=options.progress,
+    )  # fmt: skip
+    result: dict[str, Any] = {
+        "algorithm": algo.name,
+        **source,
+        "scenario": scenario.name,
+        "seed": options.seed,
+        **metrics,
+        "gif": None,
+    }
+    if options.gif:
+        # A fresh policy object: a stateful policy keeps its window per batch size, and the
+        # random heuristic would otherwise continue its stream.
+        path = save_episode_gif(
+            run_dir / GIF, scenario, algo.evaluation_policy(deterministic=True),
+            seed=options.seed, fps=options.gif_fps, max_steps=options.gif_steps,
+            dpi=options.gif_dpi, device=device, progress=options.progress,
+        )  # fmt: skip
+        result["gif"] = str(path)
+    (run_dir / EVALUATION).write_text(json.dumps(result, indent=2))
+    log.info(
+        "time_avg_aoi %.3f  energy_kj %.2f  q_fraction %.3f  coverage %.3f  return_mean %.2f",
+        *(result[k] for k in ("time_avg_aoi", "energy_kj", "q_fraction", "coverage")),
+        result["return_mean"],
+    )
+    log.info("wrote %s", run_dir / EVALUATION)
+    return result
+
+
+register_configs()
+ConfigStore.instance().store(name="base_evaluate", node=EvaluateConfig)
+if not OmegaConf.has_resolver("marl_uav_eval_name"):
+    # The run directory's name: the algorithm, else the policy export, else the checkpoint.
+    OmegaConf.register_new_resolver(
+        "marl_uav_eval_name", lambda *names: next((n for n in names if n), None)
+    )
+
+
+# An absolute path: the console script imports this module instead of running it as a file.
+@hydra.main(config_path=str(conf_dir()), config_name="evaluate", version_base="1.3")
+def app(cfg: DictConfig) -> float:
+    """The Hydra app: evaluate what ``cfg`` names into Hydra's run directory."""
+    hydra_cfg = HydraConfig.get()
+    with one_line_errors("evaluate"):
+        result = run_evaluation(cfg, Path(hydra_cfg.runtime.output_dir), hydra_cfg.overrides.task)
+    # The returned value is what Hydra sweepers optimise.
+    return float(result.get("time_avg_aoi", math.nan))
+
+
+def main() -> None:
+    """``python -m marl_uav.evaluate``: the curated ``--help``, the checks, then the app."""
+    if not handle_command_line("evaluate"):
+        app()
+
+
+if __name__ == "__main__":
+    main()
