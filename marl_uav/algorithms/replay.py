@@ -157,7 +157,7 @@ class WindowReplayBuffer:
             ``num_envs``.
         num_envs: environments in each collected batch.
         window: observation window (1: plain transitions).
-        batch_size: transitions per sample.
+        batch_size: transitions per sample (``None``: given to each ``sample``).
         keys: the keys stored per frame (everything else of the batch is dropped).
         device: storage device.
         n_steps: steps per return (1: one-step transitions).
@@ -169,7 +169,7 @@ class WindowReplayBuffer:
         capacity: int,
         num_envs: int,
         window: int,
-        batch_size: int,
+        batch_size: int | None,
         keys: list[NestedKey],
         device: str | torch.device = "cpu",
         n_steps: int = 1,
@@ -199,9 +199,10 @@ class WindowReplayBuffer:
         frames = batch.select(*self.keys).transpose(0, 1).contiguous().reshape(-1)
         self.buffer.extend(frames)
 
-    def sample(self) -> TensorDictBase:
-        """A ``(batch_size,)`` batch of transitions with ``obs_window`` rebuilt."""
-        frames = self.buffer.sample()
+    def sample(self, batch_size: int | None = None) -> TensorDictBase:
+        """A ``(batch_size,)`` batch of transitions with ``obs_window`` rebuilt (``batch_size``
+        defaults to the buffer's)."""
+        frames = self.buffer.sample(batch_size)
         frames = frames.exclude("index") if "index" in frames.keys() else frames  # noqa: SIM118
         # Contiguous: the first frame of each sampled run is a strided view, and strided
         # inputs make every vmapped critic layer copy (3.5x slower SAC updates at n_steps=3).

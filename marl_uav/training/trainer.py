@@ -256,6 +256,8 @@ def _train(
     run = RunState.fresh(trainer_cfg)
     if checkpoint is not None:
         run = _restore(checkpoint, algo, env, settings, metrics_csv)
+    elif _init_actor(settings) is not None:  # a fine-tune: the trained actor, scored at frame 0
+        run.last_eval = _start_from_trained(algo, settings, metrics_csv)
     if run.frames >= trainer_cfg.total_frames:  # e.g. checkpoint= a finished run: evaluate it again
         return _finish(algo, settings, run_dir)
     # A resumed off-policy run starts with an empty replay buffer: refill it with the
@@ -481,6 +483,34 @@ def _restore(
     )
 
 
+def _init_actor(settings: Settings) -> str | None:
+    """``algorithm.init_actor``: the trained actor a fine-tune starts from (or ``None``)."""
+    return getattr(settings.algorithm, "init_actor", None)
+
+
+def _start_from_trained(
+    algo: Algorithm, settings: Settings, metrics_csv: MetricsCSV
+) -> dict[str, float]:
+    """Load ``algorithm.init_actor``'s actor into a fresh run's algorithm (the one loader,
+    ``load_trained``) and write its evaluation as ``metrics.csv``'s frame-0 row, before any
+    update: the curve starts at the student as loaded."""
+    from marl_uav.checks import ConfigError
+    from marl_uav.training.checkpoint import load_trained
+
+    source = _init_actor(settings)
+    try:
+        trained, _ = load_trained(
+            source, settings.device, scenario=settings.scenario, compile=False
+        )
+    except FileNotFoundError as error:
+        raise ConfigError(f"algorithm.init_actor={source!r}: {error}") from error
+    algo.load_actor(trained)
+    trainer_cfg = settings.trainer
+    result = evaluate_policy(algo, settings, trainer_cfg.eval_episodes, trainer_cfg.eval_seed)
+    metrics_csv.append(_metrics_row(0, settings.scenario.n_uav, result, [], [], 0.0))
+    return result
+
+
 def _save_checkpoint(
     run: RunState, algo: Algorithm, cfg: DictConfig, run_dir: Path, wall_seconds: float
 ) -> None:
@@ -510,8 +540,11 @@ def _make_collector(
         algo.policy,
         frames_per_batch=trainer_cfg.frames_per_batch,
         total_frames=trainer_cfg.total_frames - frames + refill,
-        # Random warm-up frames carry no log-probs: on-policy learners start from their policy.
-        init_random_frames=0 if algo.on_policy else max(0, trainer_cfg.init_random_frames - frames),
+        # Random warm-up frames carry no log-probs: on-policy learners start from their policy,
+        # and so does a fine-tune from a trained actor (its own actions are the exploration).
+        init_random_frames=0
+        if algo.on_policy or _init_actor(settings) is not None
+        else max(0, trainer_cfg.init_random_frames - frames),
         exploration_type=ExplorationType.RANDOM,
         device=settings.device,
         auto_register_policy_transforms=False,  # the env already has every transform it needs
