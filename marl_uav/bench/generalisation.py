@@ -50,7 +50,7 @@ from marl_uav.console.progress import progress_bar
 from marl_uav.core.config import ScenarioConfig, make_scenario
 from marl_uav.core.simulator import Simulator
 from marl_uav.experiments.evaluate import SIZE_KEYS, check_sizes
-from marl_uav.training.episodes import PolicyLike, evaluate
+from marl_uav.training.episodes import evaluate
 
 # Layout seeds no training config uses (tests/test_generalisation.py checks conf/).
 UNSEEN_LAYOUT_SEEDS = tuple(range(1000, 1016))
@@ -70,7 +70,8 @@ LAYOUT_KEYS = ("layout_seed", "resample_sns")
 # The two kinds of layout every method is scored on, as the JSON names them.
 LAYOUT_GROUPS = ("training_layout", "unseen_layouts")
 
-PolicyFactory = Callable[[ScenarioConfig], PolicyLike]
+# A layout's scenario -> the policy to score on it (an algorithm, a heuristic callable).
+PolicyFactory = Callable[[ScenarioConfig], Any]
 
 
 def layout_scenario(scenario: ScenarioConfig, layout_seed: int) -> ScenarioConfig:
@@ -101,8 +102,9 @@ def score_layouts(
     them (and for every method scored with the same ``seed``).
 
     Args:
-        policy_factory: builds the ``obs -> action`` policy for a layout's scenario (a new
-            object per layout, so no state carries over).
+        policy_factory: builds the policy for a layout's scenario (a new object per layout,
+            so no state carries over): an algorithm, scored as trained on its training env,
+            or an ``obs -> action`` callable.
         scenario: the scenario; only ``layout_seed`` (and ``resample_sns``, off) change.
         layout_seeds: the layouts.
         episodes: episodes per layout (the simulator's batch size).
@@ -279,8 +281,8 @@ def load_checkpoint_factory(
             f"n_uav={trained.n_uav} and do not load at these sizes ({err})"
         ) from None
 
-    def factory(_: ScenarioConfig) -> PolicyLike:
-        return algo.evaluation_policy(deterministic=True)
+    def factory(_: ScenarioConfig) -> Any:
+        return algo  # evaluated as trained: its TorchRL policy, on its training env
 
     return factory, scenario, info
 
@@ -323,9 +325,9 @@ def algorithm_factory(
     # A bad setting fails now, not at the first layout.
     validate_config({**base, "scenario": dataclasses.asdict(ScenarioConfig())})
 
-    def factory(scenario: ScenarioConfig) -> PolicyLike:
+    def factory(scenario: ScenarioConfig) -> Any:
         settings = validate_config({**base, "scenario": dataclasses.asdict(scenario)})
-        return build_algorithm(settings).evaluation_policy(deterministic=True)
+        return build_algorithm(settings)
 
     return factory
 

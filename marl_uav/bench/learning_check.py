@@ -33,11 +33,15 @@ import pandas as pd
 import torch
 
 from marl_uav.core.config import ScenarioConfig
-from marl_uav.core.simulator import Simulator
 from marl_uav.policies import HEURISTICS
 from marl_uav.training.checkpoint import load_trained
 from marl_uav.training.config import compose_config
-from marl_uav.training.episodes import as_policy, run_episodes, summarize
+from marl_uav.training.episodes import (
+    evaluation_policy,
+    make_evaluation_env,
+    run_episodes,
+    summarize,
+)
 from marl_uav.training.trainer import train
 
 # What the learner must beat; random is in the table for scale (it flies cheaply and badly).
@@ -66,9 +70,8 @@ def check(
     )
     train(cfg, run_dir)
     algorithm, settings = load_trained(run_dir)
-    policy = algorithm.evaluation_policy(deterministic=True)
     name = settings.algorithm.name
-    results = {name: evaluate_episodes(policy, settings.scenario, episodes, eval_seed)}
+    results = {name: evaluate_episodes(algorithm, settings.scenario, episodes, eval_seed)}
     # the frames of the run's last evaluation row (as marl_uav.results.runs.Run.final reads)
     results[name]["frames"] = float(pd.read_csv(run_dir / "metrics.csv")["frames"].iloc[-1])
     for heuristic in HEURISTICS:
@@ -81,8 +84,8 @@ def evaluate_episodes(
 ) -> dict[str, Any]:
     """``marl_uav.training.episodes.evaluate``'s metrics, plus each episode's AoI
     (``PER_EPISODE``)."""
-    simulator = Simulator(scenario, num_envs=episodes, seed=seed)
-    stats = run_episodes(as_policy(policy, scenario, seed), simulator)
+    resolved = evaluation_policy(policy, scenario, seed)
+    stats = run_episodes(resolved, make_evaluation_env(resolved, scenario, episodes, seed))
     return {**summarize(stats), PER_EPISODE: stats.time_avg_aoi.tolist()}
 
 

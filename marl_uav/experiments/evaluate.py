@@ -276,9 +276,10 @@ def run_evaluation(
         algo.name, source["checkpoint"] or getattr(algo, "description", "heuristic"),
         scenario.name, options.episodes, options.seed,
     )  # fmt: skip
+    # The policy as trained (a learner's TorchRL module), on the env it trains on.
     metrics = evaluate(
-        algo.evaluation_policy(deterministic=True), scenario, episodes=options.episodes,
-        seed=options.seed, device=device, progress=options.progress,
+        algo, scenario, episodes=options.episodes, seed=options.seed, device=device,
+        progress=options.progress,
     )  # fmt: skip
     result: dict[str, Any] = {
         "algorithm": algo.name,
@@ -289,10 +290,10 @@ def run_evaluation(
         "gif": None,
     }
     if options.gif:
-        # A fresh policy object: a stateful policy keeps its window per batch size, and the
-        # random heuristic would otherwise continue its stream.
+        # A fresh policy object (evaluation_policy builds one): the random heuristic would
+        # otherwise continue its stream, the planner its warm start.
         path = save_episode_gif(
-            run_dir / GIF, scenario, algo.evaluation_policy(deterministic=True),
+            run_dir / GIF, scenario, algo,
             seed=options.seed, fps=options.gif_fps, max_steps=options.gif_steps,
             dpi=options.gif_dpi, device=device, progress=options.progress,
         )  # fmt: skip

@@ -474,14 +474,14 @@ def evaluation_episodes(
             evaluations saw).
         device: torch device.
     """
-    from marl_uav.core.simulator import Simulator
-    from marl_uav.training.episodes import run_episodes
+    from marl_uav.training.episodes import evaluation_policy, make_evaluation_env, run_episodes
 
     policy, settings = load_policy(run, device)
     seed = settings.trainer.eval_seed if seed is None else seed
-    sim = Simulator(settings.scenario, num_envs=episodes, device=device, seed=seed)
-    stats = run_episodes(policy, sim)
-    return Episodes(stats, sim.sn_pos.cpu().numpy(), settings.scenario)
+    resolved = evaluation_policy(policy, settings.scenario)
+    env = make_evaluation_env(resolved, settings.scenario, episodes, seed, device)
+    stats = run_episodes(resolved, env)
+    return Episodes(stats, stats.sn_pos.cpu().numpy(), settings.scenario)
 
 
 def resolve_run_dir(env_var: str = "MARL_UAV_RUN_DIR") -> Path:

@@ -1,49 +1,108 @@
-"""Evaluate a policy over K episodes run side by side in one batched ``Simulator``.
+"""Evaluate a policy over K episodes run side by side in one batched env.
 
-``run_episodes`` returns per-episode, per-agent tensors (for notebooks and plots);
-``evaluate`` reduces them to the headline metrics of the paper: time-averaged AoI,
-energy, forwarded fraction Q, coverage and the agents' returns.
+The env is the one the method trains on (``marl_uav.training.environment``: the same
+transforms, the observation window included), seeded with the evaluation seed, and it is
+stepped through TorchRL's ``env.rollout`` under deterministic exploration, as TorchRL's
+sota scripts and BenchMARL evaluate. A learned policy is its TorchRL module as trained; a
+heuristic or the planner is an ``ObservationPolicy`` (``marl_uav.policies.modules``) on
+the same env. ``run_episodes`` returns per-episode, per-agent tensors (for notebooks and
+plots) from the env's step outputs (reward and infos); ``evaluate`` reduces them to the
+headline metrics of the paper: time-averaged AoI, energy, forwarded fraction Q, coverage
+and the agents' returns.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
 import torch
+from tensordict import TensorDictBase
+from tensordict.nn import TensorDictModuleBase
 from torch import Tensor
+from torchrl.envs import EnvBase
+from torchrl.envs.utils import ExplorationType, set_exploration_type
 
+from marl_uav.algorithms.policy_callable import LearnedPolicy
 from marl_uav.console.progress import progress_bar
 from marl_uav.core.config import ScenarioConfig, make_scenario
-from marl_uav.core.simulator import Simulator, SlotResult
+from marl_uav.core.simulator import Simulator
+from marl_uav.envs.keys import INFO, REWARD
 from marl_uav.policies.heuristics import make_heuristic
+from marl_uav.policies.modules import ObservationPolicy
+from marl_uav.training.environment import make_environment, model_window
 
 PolicyLike = Callable[[Tensor], Tensor]
 
 
-def as_policy(policy: Any, scenario: ScenarioConfig, seed: int = 0) -> PolicyLike:
-    """The ``obs -> action`` callable that ``policy`` stands for.
+@dataclass
+class EvaluationPolicy:
+    """What steps the evaluation env: a TorchRL policy and what it needs of the env.
+
+    Attributes:
+        module: reads the env's keys, writes ``ACTION``.
+        window: the observation window the module reads (the env's ``CatFrames``), or
+            ``None``.
+        exploration: the exploration type it acts under (deterministic: the mode).
+    """
+
+    module: TensorDictModuleBase
+    window: int | None = None
+    exploration: ExplorationType = ExplorationType.DETERMINISTIC
+
+
+def evaluation_policy(policy: Any, scenario: ScenarioConfig, seed: int = 0) -> EvaluationPolicy:
+    """The TorchRL policy that ``policy`` stands for, and the window it reads.
 
     Args:
-        policy: a heuristic name (``random``, ``static``, ``greedy``, built with ``seed``),
-            an algorithm (anything with ``evaluation_policy``: its deterministic policy),
-            or already a callable ``(B, U, obs_dim) -> (B, U, 2)`` (returned as it is).
+        policy: a heuristic name (``random``, ``static``, ``greedy``, built with ``seed``);
+            an algorithm (anything with ``evaluation_policy``: a learner's deterministic
+            TorchRL module as trained, reading the window its model trained with, or an
+            evaluation-only algorithm's callable); a ``LearnedPolicy``; a TorchRL module;
+            an ``EvaluationPolicy``; or a callable ``(B, U, obs_dim) -> (B, U, 2)`` (a
+            heuristic, the MPPI planner).
         scenario: the scenario a heuristic given by name is built for.
         seed: seed of a heuristic given by name.
 
     Raises:
         TypeError: ``policy`` is none of these.
     """
+    if isinstance(policy, EvaluationPolicy):
+        return policy
     if isinstance(policy, str):
-        return make_heuristic(policy, scenario, seed=seed)
+        return EvaluationPolicy(ObservationPolicy(make_heuristic(policy, scenario, seed=seed)))
     if callable(getattr(policy, "evaluation_policy", None)):
-        return policy.evaluation_policy(deterministic=True)
+        inner = policy.evaluation_policy(deterministic=True)
+        if isinstance(inner, LearnedPolicy):  # the module and window the algorithm trained
+            return EvaluationPolicy(inner.policy, model_window(policy.model), inner.exploration)
+        return evaluation_policy(inner, scenario, seed)
+    if isinstance(policy, LearnedPolicy):
+        return EvaluationPolicy(policy.policy, policy.window, policy.exploration)
+    if isinstance(policy, TensorDictModuleBase):
+        return EvaluationPolicy(policy)
     if not callable(policy):
         raise TypeError(
             f"policy must be a heuristic name, an algorithm or a callable, got {type(policy)!r}"
         )
-    return policy
+    return EvaluationPolicy(ObservationPolicy(policy))
+
+
+def make_evaluation_env(
+    policy: EvaluationPolicy,
+    scenario: ScenarioConfig,
+    episodes: int,
+    seed: int,
+    device: str | torch.device = "cpu",
+) -> EnvBase:
+    """The env ``policy`` trains on, with ``episodes`` environments seeded with ``seed``
+    (the starts of ``Simulator(scenario, episodes, seed=seed)``)."""
+    return make_environment(scenario, episodes, window=policy.window, device=device, seed=seed)
+
+
+def simulator_of(env: EnvBase) -> Simulator:
+    """The batched simulator under the evaluation env (its native base env)."""
+    return getattr(env, "base_env", env).sim
 
 
 @dataclass
@@ -62,6 +121,7 @@ class EpisodeStats:
         collisions: ``(K, U)`` number of slots each UAV was in a collision.
         out_of_bounds: ``(K, U)`` number of slots each UAV aimed outside the area.
         trajectories: ``(K, T + 1, U, 2)`` UAV positions, from the start to the last slot.
+        sn_pos: ``(K, S, 2)`` SN positions of the episodes, in metres (``None`` if unknown).
     """
 
     rewards: Tensor
@@ -74,6 +134,7 @@ class EpisodeStats:
     collisions: Tensor
     out_of_bounds: Tensor
     trajectories: Tensor
+    sn_pos: Tensor | None = None
 
     @property
     def returns(self) -> Tensor:
@@ -96,71 +157,113 @@ class EpisodeStats:
         return self.coverage.sum(1)
 
 
-def play(policy: PolicyLike, simulator: Simulator, steps: int) -> Iterator[SlotResult | None]:
-    """Reset every environment of ``simulator`` (and the policy's memory: ``policy.reset``
-    if it has one), then act for ``steps`` slots.
+@torch.no_grad()
+def rollout(
+    policy: EvaluationPolicy,
+    env: EnvBase,
+    steps: int,
+    callback: Callable[[Simulator], None] | None = None,
+) -> TensorDictBase:
+    """Reset every environment of ``env`` and roll ``policy`` out for ``steps`` slots with
+    ``env.rollout``, under the policy's exploration type.
 
-    Yields ``None`` once reset (the start), then each slot's result.
+    Args:
+        policy: the TorchRL policy and its exploration type.
+        env: the evaluation env (``make_evaluation_env``).
+        steps: slots to run (at most an episode: no env is reset on the way).
+        callback: called with the simulator once reset and after every slot (the
+            trajectory, the GIF's frames, a progress bar).
+
+    Returns:
+        The rollout, batch ``(num_envs, steps)``.
     """
-    simulator.reset()
-    reset = getattr(policy, "reset", None)
-    if callable(reset):
-        reset(torch.ones(simulator.num_envs, dtype=torch.bool, device=simulator.device))
-    yield None
-    for _ in range(steps):
-        yield simulator.step(policy(simulator.observations()))
+    sim = simulator_of(env)
+    start = env.reset()
+    if callback is not None:
+        callback(sim)
+
+    def after_step(_env: EnvBase, _td: TensorDictBase) -> None:
+        callback(sim)
+
+    with set_exploration_type(policy.exploration):
+        # TorchRL calls the callback after every step but the last.
+        out = env.rollout(
+            steps,
+            policy.module,
+            callback=after_step if callback is not None else None,
+            auto_reset=False,
+            tensordict=start,
+            break_when_any_done=False,
+            # The module writes ACTION (ObservationPolicy, or an algorithm's trained policy):
+            # no per-step check of its output.
+            trust_policy=True,
+        )
+    if callback is not None:
+        callback(sim)
+    return out
 
 
 @torch.no_grad()
 def run_episodes(
-    policy: PolicyLike,
-    simulator: Simulator,
+    policy: Any,
+    env: EnvBase | Simulator,
     max_steps: int | None = None,
     progress: bool = False,
 ) -> EpisodeStats:
-    """Reset every environment of ``simulator`` and run ``policy`` for one episode in each.
-
-    Calls ``policy.reset(mask)`` first if the policy has it (stateful learned policies).
+    """Reset every environment of ``env`` and run ``policy`` for one episode in each.
 
     Args:
-        policy: maps ``(B, U, obs_dim)`` observations to ``(B, U, 2)`` actions.
-        simulator: its ``num_envs`` is the number of episodes ``K``; its seed fixes the starts.
-        max_steps: slots to run; default the scenario's ``episode_length``.
+        policy: anything ``evaluation_policy`` takes (an algorithm, a heuristic callable or
+            name, a TorchRL module).
+        env: the evaluation env (``make_evaluation_env``: its ``num_envs`` is the number of
+            episodes ``K``, its seed fixes the starts), or a ``Simulator`` whose episodes
+            to run (its state, the generator's included, is copied into the env the
+            policy trains on, and the end state back).
+        max_steps: slots to run; default (and at most) the scenario's ``episode_length``.
         progress: a tqdm bar over the slots (on a terminal only, ``marl_uav.console.progress``).
     """
-    c = simulator.config
-    steps = c.episode_length if max_steps is None else int(max_steps)
-    if steps < 1:
-        raise ValueError(f"max_steps must be >= 1, got {steps}")
-    slots = play(policy, simulator, steps)
-    next(slots)  # the start
-    trajectory = [simulator.uav_pos.clone()]
-    desc = f"{simulator.num_envs} episodes"
+    given = env if isinstance(env, Simulator) else None
+    if given is not None:
+        cfg = given.config
+        resolved = evaluation_policy(policy, cfg)
+        env = make_evaluation_env(resolved, cfg, given.num_envs, seed=0, device=given.device)
+        simulator_of(env).restore(given.snapshot())
+    else:
+        cfg = simulator_of(env).config
+        resolved = evaluation_policy(policy, cfg)
+    steps = cfg.episode_length if max_steps is None else int(max_steps)
+    if not 1 <= steps <= cfg.episode_length:
+        raise ValueError(f"max_steps must be in [1, {cfg.episode_length}], got {steps}")
+    desc = f"{env.batch_size[0]} episodes"
     # leave=False: the bar gives way to the caller's own line (or its outer bar) when done.
-    slots = progress_bar(slots, enabled=progress, total=steps, desc=desc, unit="slot", leave=False)
-    rewards, energy, aoi, q, served, rate_bs, speed, collision, oob = ([] for _ in range(9))
-    for result in slots:
-        trajectory.append(simulator.uav_pos.clone())
-        rewards.append(result.reward)
-        energy.append(result.energy)
-        aoi.append(result.aoi_mean)
-        q.append(result.q_fraction)
-        served.append(result.served)
-        rate_bs.append(result.rate_bs)
-        speed.append(result.speed)
-        collision.append(result.collision)
-        oob.append(result.out_of_bounds)
+    bar = progress_bar(enabled=progress, total=steps, desc=desc, unit="slot", leave=False)
+    positions: list[Tensor] = []
+
+    def record(sim: Simulator) -> None:
+        if positions:
+            bar.update(1)
+        positions.append(sim.uav_pos.clone())
+
+    td = rollout(resolved, env, steps, record)
+    bar.close()
+    if given is not None:  # the given simulator ends where its episodes end, as if stepped
+        given.restore(simulator_of(env).snapshot())
+    nxt = td.get("next")
+    info = nxt.get(INFO)
+    # The slot-wide infos are repeated over the agents: one copy.
+    served = info.get("served")
     return EpisodeStats(
-        rewards=torch.stack(rewards, 1),
-        energy=torch.stack(energy, 1).sum(1),
-        aoi=torch.stack(aoi, 1),
-        q=torch.stack(q, 1),
-        coverage=torch.stack(served, 1).sum(1).to(torch.float32) / (c.n_sn * steps),
-        rate_bs=torch.stack(rate_bs, 1),
-        speed=torch.stack(speed, 1),
-        collisions=torch.stack(collision, 1).sum(1),
-        out_of_bounds=torch.stack(oob, 1).sum(1),
-        trajectories=torch.stack(trajectory, 1),
+        rewards=nxt.get(REWARD).squeeze(-1),
+        energy=info.get("energy").sum(1),
+        aoi=info.get("aoi_mean")[..., 0].contiguous(),
+        q=info.get("q_fraction")[..., 0].contiguous(),
+        coverage=served.sum(1) / (cfg.n_sn * steps),
+        rate_bs=info.get("rate_bs")[..., 0].contiguous(),
+        speed=info.get("speed"),
+        collisions=info.get("collision").sum(1).to(torch.long),
+        out_of_bounds=info.get("out_of_bounds").sum(1).to(torch.long),
+        trajectories=torch.stack(positions, 1),
+        sn_pos=simulator_of(env).sn_pos.clone(),
     )
 
 
@@ -210,20 +313,21 @@ def evaluate(
     max_steps: int | None = None,
     **overrides: Any,
 ) -> dict[str, float]:
-    """Run ``episodes`` episodes at once in one ``Simulator(cfg, episodes, seed=seed)``.
+    """Run ``episodes`` episodes at once in one batched env (``make_evaluation_env``), the
+    starts of ``Simulator(cfg, episodes, seed=seed)``.
 
     The same ``seed`` gives the same starts; a policy given by name is built with that
     seed too, so the whole evaluation repeats exactly. (A policy object with its own
     generator, such as ``RandomPolicy``, continues its stream: build a fresh one to repeat.)
 
     Args:
-        policy: a callable ``(B, U, obs_dim) -> (B, U, 2)`` (a learned policy's ``reset``
-            is called first), a heuristic name (``random``, ``static``, ``greedy``), or an
-            algorithm (its deterministic ``evaluation_policy``).
+        policy: an algorithm (a learner: its TorchRL policy as trained), a heuristic name
+            (``random``, ``static``, ``greedy``), a callable ``(B, U, obs_dim) -> (B, U, 2)``
+            or a TorchRL module (``evaluation_policy``).
         scenario: a preset name, a ``ScenarioConfig`` or a mapping of its fields.
         episodes: number of episodes ``K`` (the simulator's batch size).
         seed: seed of the simulator (UAV starts, resampled layouts).
-        device: torch device of the simulator.
+        device: torch device of the env.
         progress: a tqdm bar over the slots (on a terminal only).
         max_steps: slots per episode; default the scenario's ``episode_length``.
         **overrides: scenario fields by name, e.g. ``n_sn=30``.
@@ -233,6 +337,6 @@ def evaluate(
         ``coverage``, ``return_mean``, ``return_uav_{j}``, ``episodes`` and stds.
     """
     cfg = make_scenario(scenario, **overrides)
-    policy = as_policy(policy, cfg, seed)
-    simulator = Simulator(cfg, num_envs=episodes, device=device, seed=seed)
-    return summarize(run_episodes(policy, simulator, max_steps=max_steps, progress=progress))
+    resolved = evaluation_policy(policy, cfg, seed)
+    env = make_evaluation_env(resolved, cfg, episodes, seed, device)
+    return summarize(run_episodes(resolved, env, max_steps=max_steps, progress=progress))

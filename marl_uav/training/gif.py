@@ -1,8 +1,9 @@
 """One episode of a policy as a GIF or a PNG, drawn with ``marl_uav.envs.render``.
 
 ``save_episode_gif`` (what ``evaluate`` and the trainer write as ``episode.gif``) and
-``save_frame_png`` play a heuristic, a policy callable or an algorithm for one episode and
-draw each slot with ``FrameRenderer``.
+``save_frame_png`` play a heuristic, a policy callable or an algorithm for one episode on
+the env it trains on (``marl_uav.training.episodes.rollout``, one environment seeded with
+``seed``) and draw each slot with ``FrameRenderer``.
 """
 
 from __future__ import annotations
@@ -20,33 +21,39 @@ from marl_uav.console.progress import progress_bar
 from marl_uav.core.config import ScenarioConfig, make_scenario
 from marl_uav.core.simulator import Simulator
 from marl_uav.envs.render import DEFAULT_DPI, DEFAULT_FIG_SIZE, FrameData, FrameRenderer, frame_data
-from marl_uav.training.episodes import PolicyLike, as_policy, play
+from marl_uav.training.episodes import (
+    EvaluationPolicy,
+    PolicyLike,
+    evaluation_policy,
+    make_evaluation_env,
+    rollout,
+    simulator_of,
+)
 
 
 def _resolve(
     scenario: str | ScenarioConfig | dict[str, Any], policy: Any, seed: int, overrides: dict
-) -> tuple[ScenarioConfig, PolicyLike]:
+) -> tuple[ScenarioConfig, EvaluationPolicy]:
     cfg = make_scenario(scenario, **overrides)
-    return cfg, as_policy(policy, cfg, seed)
+    return cfg, evaluation_policy(policy, cfg, seed)
 
 
 @torch.no_grad()
 def record_episode(
     cfg: ScenarioConfig,
-    policy: PolicyLike,
+    policy: EvaluationPolicy | PolicyLike | Any,
     seed: int = 0,
     max_steps: int | None = None,
     device: str | torch.device = "cpu",
     progress: bool = False,
 ) -> tuple[list[FrameData], np.ndarray]:
-    """Run one episode in ``Simulator(cfg, 1, seed=seed)`` and snapshot every slot.
-
-    Calls ``policy.reset(mask)`` first if the policy has it (stateful learned policies).
+    """Run one episode (the start of ``Simulator(cfg, 1, seed=seed)``) on the env the
+    policy trains on and snapshot every slot.
 
     Args:
         cfg: the scenario.
-        policy: ``(1, U, obs_dim) -> (1, U, 2)``.
-        seed: simulator seed.
+        policy: anything ``marl_uav.training.episodes.evaluation_policy`` takes.
+        seed: the episode's seed.
         max_steps: slots to run; default (and at most) the whole episode.
         device: torch device of the simulator (the policy's device).
         progress: a tqdm bar over the slots (on a terminal only, ``marl_uav.console.progress``).
@@ -58,13 +65,24 @@ def record_episode(
     steps = cfg.episode_length if max_steps is None else min(int(max_steps), cfg.episode_length)
     if steps < 0:
         raise ValueError(f"max_steps must be >= 0, got {max_steps}")
-    sim = Simulator(cfg, 1, device=device, seed=seed)
+    resolved = evaluation_policy(policy, cfg, seed)
+    env = make_evaluation_env(resolved, cfg, 1, seed, device)
     frames, positions = [], []
-    slots = play(policy, sim, steps)  # None at the start
-    bar = dict(total=steps + 1, desc="GIF episode", unit="slot", leave=False)
-    for result in progress_bar(slots, enabled=progress, **bar):
-        frames.append(frame_data(sim, 0, result))
+    bar = progress_bar(
+        enabled=progress, total=steps + 1, desc="GIF episode", unit="slot", leave=False
+    )
+
+    def snapshot(sim: Simulator) -> None:
+        frames.append(frame_data(sim, 0, sim.last))  # no result at the start
         positions.append(sim.uav_pos[0].cpu().numpy().copy())
+        bar.update(1)
+
+    if steps:
+        rollout(resolved, env, steps, snapshot)
+    else:
+        env.reset()
+        snapshot(simulator_of(env))
+    bar.close()
     return frames, np.stack(positions)
 
 
@@ -90,8 +108,8 @@ def save_episode_gif(
         path: output file (``.gif``); parent folders are created.
         scenario: a preset name, a ``ScenarioConfig`` or a mapping of its fields.
         policy: a heuristic name (``random``, ``static``, ``greedy``), a policy callable
-            (a learned ``LearnedPolicy`` too: its ``reset`` is called first), or an
-            algorithm (its deterministic ``evaluation_policy``).
+            (a ``LearnedPolicy`` too), a TorchRL module, or an algorithm (a learner: its
+            TorchRL policy as trained, on the env it trains on).
         seed: simulator seed (and the random policy's seed when given by name).
         fps: frames per second.
         max_steps: slots to run; default the whole episode.

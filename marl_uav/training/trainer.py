@@ -26,17 +26,14 @@ import torch
 from omegaconf import DictConfig, OmegaConf
 from tensordict import TensorDictBase
 from torchrl.collectors import Collector
-from torchrl.envs import Compose, EnvBase, RewardSum, StepCounter, TransformedEnv
+from torchrl.envs import EnvBase
 from torchrl.envs.utils import ExplorationType
 from torchrl.record.loggers import Logger, get_logger
 
 from marl_uav.algorithms import get_algorithm
 from marl_uav.algorithms.base import Algorithm
 from marl_uav.console.progress import plain_torchrl_log, progress_bar
-from marl_uav.core.simulator import Simulator
-from marl_uav.envs import make_torchrl_env
-from marl_uav.envs.keys import EPISODE_REWARD, REWARD, ROOT_DONE
-from marl_uav.envs.window import window_transform
+from marl_uav.envs.keys import EPISODE_REWARD, ROOT_DONE
 from marl_uav.training.checkpoint import (
     CHECKPOINT_DIR,
     LAST,
@@ -49,7 +46,13 @@ from marl_uav.training.checkpoint import (
     set_rng_state,
 )
 from marl_uav.training.config import Settings, TrainerConfig, resolve_compile, validate_config
-from marl_uav.training.episodes import run_episodes, summarize
+from marl_uav.training.environment import make_environment, model_window
+from marl_uav.training.episodes import (
+    evaluation_policy,
+    make_evaluation_env,
+    run_episodes,
+    summarize,
+)
 
 SAVED_CONFIG = "config.yaml"
 # Keys the command line may change when resuming (the saved config wins for the rest).
@@ -65,19 +68,16 @@ GIT = "git.json"
 
 
 def make_train_env(settings: Settings, num_envs: int | None = None) -> EnvBase:
-    """The training env: the scenario's TorchRL env with a step counter, each agent's
-    episode return (``RewardSum``) and, for a temporal model, the observation window
-    (``marl_uav.envs.window``)."""
-    base = make_torchrl_env(
+    """The training env (``marl_uav.training.environment.make_environment``): the
+    scenario's TorchRL env with a step counter, each agent's episode return and, for a
+    temporal model, the observation window. Evaluation steps the same env."""
+    return make_environment(
         settings.scenario,
-        num_envs=num_envs or settings.env.num_envs,
+        num_envs or settings.env.num_envs,
+        window=model_window(settings.model),
         backend=settings.env.backend,
         device=settings.device,
     )
-    transforms = [StepCounter(), RewardSum(in_keys=[REWARD], out_keys=[EPISODE_REWARD])]
-    if settings.model.encoder == "tla":
-        transforms.append(window_transform(settings.model.window))
-    return TransformedEnv(base, Compose(*transforms))
 
 
 def build_algorithm(settings: Settings, env: EnvBase | None = None) -> Algorithm:
@@ -98,11 +98,12 @@ def build_algorithm(settings: Settings, env: EnvBase | None = None) -> Algorithm
 def evaluate_policy(
     algo: Algorithm, settings: Settings, episodes: int, seed: int, progress: bool = False
 ) -> dict[str, float]:
-    """Deterministic episodes on fixed seeds, with the metrics of ``marl_uav.training.episodes``
-    (``progress``: a bar over the slots, on a terminal)."""
-    sim = Simulator(settings.scenario, num_envs=episodes, device=settings.device, seed=seed)
-    policy = algo.evaluation_policy(deterministic=True)
-    return summarize(run_episodes(policy, sim, progress=progress))
+    """Deterministic episodes on fixed seeds, with the metrics of ``marl_uav.training.episodes``:
+    the policy as trained, on the training env with ``episodes`` environments seeded with
+    ``seed`` (``progress``: a bar over the slots, on a terminal)."""
+    policy = evaluation_policy(algo, settings.scenario)
+    env = make_evaluation_env(policy, settings.scenario, episodes, seed, settings.device)
+    return summarize(run_episodes(policy, env, progress=progress))
 
 
 def _seed_everything(seed: int) -> None:
