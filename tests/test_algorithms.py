@@ -46,10 +46,20 @@ ON_POLICY = [
     "algorithm.minibatch_size=100",
 ]
 METRICS = [
-    "frames", "time_avg_aoi", "energy_kj", "q_fraction", "coverage", "return_mean",
-    "return_uav_0", "return_uav_1", "agent_transitions", "time_avg_aoi_std", "energy_kj_std",
-    "grad_norm", "wall_seconds",
-]  # fmt: skip
+    "frames",
+    "time_avg_aoi",
+    "energy_kj",
+    "q_fraction",
+    "coverage",
+    "return_mean",
+    "return_uav_0",
+    "return_uav_1",
+    "agent_transitions",
+    "time_avg_aoi_std",
+    "energy_kj_std",
+    "grad_norm",
+    "wall_seconds",
+]
 # NaN when no training episode finished since the last row (the tiny budget).
 MAYBE_NAN = ["train_return_mean"]
 SAC_LOSSES = ["loss_qvalue", "loss_actor", "loss_alpha", "alpha"]
@@ -67,9 +77,13 @@ def collect_batch(settings, algo, frames: int = 200) -> TensorDictBase:
     env = make_train_env(settings)
     env.set_seed(0)
     collector = Collector(
-        env, algo.policy, frames_per_batch=frames, total_frames=frames,
-        exploration_type=ExplorationType.RANDOM, auto_register_policy_transforms=False,
-    )  # fmt: skip
+        env,
+        algo.policy,
+        frames_per_batch=frames,
+        total_frames=frames,
+        exploration_type=ExplorationType.RANDOM,
+        auto_register_policy_transforms=False,
+    )
     batch = next(iter(collector))
     collector.shutdown()
     return batch
@@ -379,9 +393,13 @@ def test_an_external_algorithm_runs_from_the_command_line(tmp_path):
     args += ["trainer.eval_every_frames=400", f"hydra.run.dir={tmp_path}"]
     env = {**os.environ, "OMP_NUM_THREADS": "1", "PYTHONWARNINGS": "ignore"}
     proc = subprocess.run(
-        [sys.executable, "-c", launcher, *args], cwd=REPO, env=env, capture_output=True,
-        text=True, timeout=300,
-    )  # fmt: skip
+        [sys.executable, "-c", launcher, *args],
+        cwd=REPO,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-3000:]
     assert read_rows(tmp_path / "metrics.csv")[-1]["frames"] == "400.0"
     assert f"name: {EXTERNAL}" in (tmp_path / "config.yaml").read_text()
@@ -394,7 +412,7 @@ def test_an_external_algorithm_runs_from_the_command_line(tmp_path):
         ["algorithm=td3"],
         ["algorithm=ppo"],
         ["algorithm=tqc", *SMALL_TQC],
-    ],  # fmt: skip
+    ],
     ids=["sac_tla", "td3", "ppo", "tqc"],
 )
 def test_agent_id_lets_shared_weights_act_differently_on_equal_observations(overrides):
@@ -427,12 +445,13 @@ def test_agent_id_lets_shared_weights_act_differently_on_equal_observations(over
         ["algorithm=td3"],
         ["algorithm=tqc", *SMALL_TQC],
         ["algorithm=masac"],
-    ],  # fmt: skip
+    ],
     ids=["sac_tla", "td3", "tqc", "masac"],
 )
 def test_critic_layer_norm_is_trained_in_every_q_head(overrides):
-    settings = validate_config(compose_config([*TINY, *OFF_POLICY, *overrides,
-                                        "model.critic_layer_norm=true"]))  # fmt: skip
+    settings = validate_config(
+        compose_config([*TINY, *OFF_POLICY, *overrides, "model.critic_layer_norm=true"])
+    )
     algo = build_algorithm(settings, make_train_env(settings))
     norms = [m for m in algo.nets.critic.modules() if isinstance(m, torch.nn.LayerNorm)]
     assert len(norms) == len(settings.model.critic_hidden)

@@ -20,8 +20,19 @@ def test_flop_count_sums_the_registry_formulas():
 def test_bench_writes_the_update_cost_and_its_fraction_of_the_matmul_rate(tmp_path):
     out = tmp_path / "bench.json"
     args = ["--scenario", "small", "--batch-size", "16", "--num-envs", "4", "--seconds", "0.4"]
-    main([*args, "--threads", "1", "--algorithms", "sac,sac_tla,sac_tla_set", "--modes", "eager",
-          "--json", str(out)])  # fmt: skip
+    main(
+        [
+            *args,
+            "--threads",
+            "1",
+            "--algorithms",
+            "sac,sac_tla,sac_tla_set",
+            "--modes",
+            "eager",
+            "--json",
+            str(out),
+        ]
+    )
     result = json.loads(out.read_text())
     assert result["matmul_gflops"] > 0 and result["threads"] == 1 and result["batch"] == 16
     sac, tla = result["eager"]["sac"], result["eager"]["sac_tla"]

@@ -54,22 +54,25 @@ def test_a_comparison_is_separated_only_when_the_intervals_do_not_overlap(a, b, 
 def test_check_claims_reads_every_claim_from_the_table():
     rows = {
         "sac_tla": {
-            "time_avg_aoi": (3.6, 3.5, 3.7), "return_mean": (-70, -71, -69),
+            "time_avg_aoi": (3.6, 3.5, 3.7),
+            "return_mean": (-70, -71, -69),
             "energy_kj": (64.0, 63.8, 64.2),
         },
         "sac_critic_ln": {
-            "time_avg_aoi": (3.8, 3.4, 4.2), "return_mean": (-72, -75, -69),
+            "time_avg_aoi": (3.8, 3.4, 4.2),
+            "return_mean": (-72, -75, -69),
             "energy_kj": (64.5, 64.0, 65.0),
         },
         "td3": {
-            "time_avg_aoi": (9.0, 8.0, 10.0), "return_mean": (-150, -160, -140),
+            "time_avg_aoi": (9.0, 8.0, 10.0),
+            "return_mean": (-150, -160, -140),
             "energy_kj": (65.0, 64.9, 65.1),  # not the least energy: TD3's claim fails
         },
         "sac_tla_no_window": _aoi(5.0),
         "sac_tla_no_attention": _aoi(3.5, 0.5),
         "greedy": _aoi(4.0, 0.0),
         "greedy_single_bf": _aoi(6.0, 0.0),
-    }  # fmt: skip
+    }
     claims = {c.name: c for c in check_claims(_summary(rows))}
     verdicts = {name: c.verdict for name, c in claims.items()}
     assert verdicts["SAC-TLA has the lowest AoI of the learners"] == "holds on the means"
@@ -106,16 +109,18 @@ def test_without_the_learners_nothing_is_claimed():
 def test_rivals_say_which_learners_sac_tla_beats():
     rows = {
         "sac_tla": {
-            "time_avg_aoi": (5.1, 3.6, 8.0), "return_mean": (-88, -120, -73),
+            "time_avg_aoi": (5.1, 3.6, 8.0),
+            "return_mean": (-88, -120, -73),
             "aoi_over_training": (8.0, 7.0, 9.0),
         },
         "sac_critic_ln": {
-            "time_avg_aoi": (4.1, 4.0, 4.2), "return_mean": (-78, -79, -77),
+            "time_avg_aoi": (4.1, 4.0, 4.2),
+            "return_mean": (-78, -79, -77),
             "aoi_over_training": (11.0, 10.0, 12.0),
         },
         "sac": {"time_avg_aoi": (12.5, 10.5, 14.5), "return_mean": (-178, -203, -152)},
         "greedy": _aoi(4.0, 0.0),  # a heuristic: not a rival
-    }  # fmt: skip
+    }
     rivals = {c.name: c for c in check_rivals(_summary(rows))}
     assert set(rivals) == {
         f"sac_tla {better} than {rival}"

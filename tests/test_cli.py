@@ -29,9 +29,13 @@ ENV.pop("HYDRA_FULL_ERROR", None)
 
 def run_module(module: str, *args: str, env: dict[str, str] | None = None):
     return subprocess.run(
-        [sys.executable, "-m", module, *args], cwd=REPO, env=env or ENV, capture_output=True,
-        text=True, timeout=300,
-    )  # fmt: skip
+        [sys.executable, "-m", module, *args],
+        cwd=REPO,
+        env=env or ENV,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
 
 
 def test_help_is_the_curated_page_without_importing_torch():
@@ -40,9 +44,13 @@ def test_help_is_the_curated_page_without_importing_torch():
         "t.main(); assert 'torch' not in sys.modules, 'torch imported'"
     )
     proc = subprocess.run(
-        [sys.executable, "-c", code], cwd=REPO, env=ENV, capture_output=True, text=True,
+        [sys.executable, "-c", code],
+        cwd=REPO,
+        env=ENV,
+        capture_output=True,
+        text=True,
         timeout=120,
-    )  # fmt: skip
+    )
     assert proc.returncode == 0, proc.stderr
     page = proc.stdout
     for group in ("algorithm", "scenario", "model", "budget", "experiment", "logger"):

@@ -55,9 +55,13 @@ def test_replay_windows_are_assembled_on_the_buffer_device():
     env = make_train_env(settings)
     algo = build_algorithm(settings, env)
     collector = Collector(
-        env, algo.policy, frames_per_batch=40, total_frames=40, device="cuda",
+        env,
+        algo.policy,
+        frames_per_batch=40,
+        total_frames=40,
+        device="cuda",
         auto_register_policy_transforms=False,
-    )  # fmt: skip
+    )
     for batch in collector:
         algo.buffer.extend(batch)
     collector.shutdown()

@@ -26,14 +26,27 @@ from marl_uav.training.trainer import build_algorithm, make_train_env, train
 
 # A tiny planner and budget: 4 rounds of 40 states, 20-slot episodes.
 TINY = [
-    "algorithm=dagger", "scenario=small", "trainer=tiny", "scenario.episode_length=20",
-    "env.num_envs=4", "trainer.total_frames=160", "trainer.frames_per_batch=40",
-    "trainer.eval_every_frames=80", "trainer.checkpoint_every_frames=80",
-    "trainer.eval_episodes=2", "trainer.num_threads=1", "algorithm.samples=8",
-    "algorithm.horizon=4", "algorithm.iterations=1", "algorithm.elites=4", "algorithm.chunk=16",
-    "algorithm.bc_updates=20", "algorithm.updates_per_round=10", "algorithm.batch_size=32",
+    "algorithm=dagger",
+    "scenario=small",
+    "trainer=tiny",
+    "scenario.episode_length=20",
+    "env.num_envs=4",
+    "trainer.total_frames=160",
+    "trainer.frames_per_batch=40",
+    "trainer.eval_every_frames=80",
+    "trainer.checkpoint_every_frames=80",
+    "trainer.eval_episodes=2",
+    "trainer.num_threads=1",
+    "algorithm.samples=8",
+    "algorithm.horizon=4",
+    "algorithm.iterations=1",
+    "algorithm.elites=4",
+    "algorithm.chunk=16",
+    "algorithm.bc_updates=20",
+    "algorithm.updates_per_round=10",
+    "algorithm.batch_size=32",
     "device=cpu",
-]  # fmt: skip
+]
 
 
 def _algorithm(*overrides: str) -> DAgger:

@@ -22,11 +22,20 @@ from marl_uav.training.trainer import train
 
 # A few seconds of SAC-TLA: 20-slot episodes, a 2-frame window, one update batch.
 TINY_TRAIN = [
-    "scenario=small", "trainer=tiny", "scenario.episode_length=20", "env.num_envs=4",
-    "trainer.total_frames=160", "trainer.frames_per_batch=80", "trainer.init_random_frames=80",
-    "trainer.eval_every_frames=160", "trainer.checkpoint_every_frames=160",
-    "trainer.eval_episodes=2", "algorithm.batch_size=32", "model.window=2", "device=cpu",
-]  # fmt: skip
+    "scenario=small",
+    "trainer=tiny",
+    "scenario.episode_length=20",
+    "env.num_envs=4",
+    "trainer.total_frames=160",
+    "trainer.frames_per_batch=80",
+    "trainer.init_random_frames=80",
+    "trainer.eval_every_frames=160",
+    "trainer.checkpoint_every_frames=160",
+    "trainer.eval_episodes=2",
+    "algorithm.batch_size=32",
+    "model.window=2",
+    "device=cpu",
+]
 METRICS = ("time_avg_aoi", "energy_kj", "q_fraction", "coverage", "return_mean")
 
 
@@ -76,9 +85,12 @@ def test_checkpoint_policy_is_the_trained_one(tiny_run: Path, tmp_path: Path) ->
     checkpoint = load_checkpoint(tiny_run / "checkpoints" / "last.pt")
     trainer_eval, eval_seed = checkpoint["last_eval"], checkpoint["config"]["trainer"]["eval_seed"]
     overrides = [
-        f"checkpoint={tiny_run / 'checkpoints' / 'last.pt'}", "gif=false", "device=cpu",
-        f"episodes={trainer_eval['episodes']}", f"seed={eval_seed}",
-    ]  # fmt: skip
+        f"checkpoint={tiny_run / 'checkpoints' / 'last.pt'}",
+        "gif=false",
+        "device=cpu",
+        f"episodes={trainer_eval['episodes']}",
+        f"seed={eval_seed}",
+    ]
     result = _evaluate_app(overrides, tmp_path)
     assert result["gif"] is None and not (tmp_path / GIF).exists()
     for key in (*METRICS, "return_uav_0"):
@@ -216,8 +228,11 @@ def test_quickstart_budget_divides_evenly(frames: int, num_envs: int) -> None:
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         Collector(
-            make_torchrl_env("small", num_envs=num_envs), None, frames_per_batch=per_batch,
-            total_frames=total, init_random_frames=warm_up,
-        ).shutdown()  # fmt: skip
+            make_torchrl_env("small", num_envs=num_envs),
+            None,
+            frames_per_batch=per_batch,
+            total_frames=total,
+            init_random_frames=warm_up,
+        ).shutdown()
     said = [str(w.message) for w in caught]
     assert not [m for m in said if "divisible" in m or "multiple" in m], said

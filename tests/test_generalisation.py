@@ -48,9 +48,19 @@ def bench(run_dir, tmp_path_factory):
     printed = io.StringIO()
     with contextlib.redirect_stdout(printed):
         main(
-            ["--checkpoint", str(run_dir), "--episodes", "2", "--layouts", "2", "--json",
-             str(out), "--no-progress", *MPPI_TINY]
-        )  # fmt: skip
+            [
+                "--checkpoint",
+                str(run_dir),
+                "--episodes",
+                "2",
+                "--layouts",
+                "2",
+                "--json",
+                str(out),
+                "--no-progress",
+                *MPPI_TINY,
+            ]
+        )
     return json.loads(out.read_text()), printed.getvalue()
 
 
@@ -162,8 +172,19 @@ def test_flat_checkpoint_refuses_another_n_sn(run_dir):
 
 
 def test_without_a_checkpoint_heuristics_run_on_a_preset_reproducibly(capsys):
-    args = ["--scenario", "small", "--methods", "greedy,static", "--layouts", "1",
-            "--episodes", "2", "--override", "scenario.n_sn=20", "--no-progress"]  # fmt: skip
+    args = [
+        "--scenario",
+        "small",
+        "--methods",
+        "greedy,static",
+        "--layouts",
+        "1",
+        "--episodes",
+        "2",
+        "--override",
+        "scenario.n_sn=20",
+        "--no-progress",
+    ]
     first = main(args)
     assert list(first) == ["greedy", "static"]
     assert "scenario 'small' (20 SNs, 2 UAVs)" in capsys.readouterr().out

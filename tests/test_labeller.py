@@ -44,8 +44,9 @@ def test_labels_are_the_planners_first_action(tmp_path: Path) -> None:
     sim = visited_states()
     snapshot = sim.snapshot()
     labeller = Labeller(sim.config, TINY, chunk=4, seed=3)
-    labels = label_states(save_states(snapshot_rows(snapshot), tmp_path / "states"),
-                          tmp_path / "labels", labeller)  # fmt: skip
+    labels = label_states(
+        save_states(snapshot_rows(snapshot), tmp_path / "states"), tmp_path / "labels", labeller
+    )
     assert labels.shape == (10,)
     assert torch.equal(labels[STATE_INDEX], torch.arange(10))
     assert len(shard_paths(tmp_path / "labels")) == 3  # 4 + 4 + 2
@@ -54,10 +55,12 @@ def test_labels_are_the_planners_first_action(tmp_path: Path) -> None:
         # the simulator's own snapshot of those environments.
         planner = MPPIPlanner(sim.config, **vars(TINY), seed=3 + shard)
         state = type(snapshot)(
-            uav_pos=snapshot.uav_pos[start:stop], sn_pos=snapshot.sn_pos[start:stop],
-            aoi=snapshot.aoi[start:stop], t=snapshot.t[start:stop],
+            uav_pos=snapshot.uav_pos[start:stop],
+            sn_pos=snapshot.sn_pos[start:stop],
+            aoi=snapshot.aoi[start:stop],
+            t=snapshot.t[start:stop],
             generator_state=snapshot.generator_state,
-        )  # fmt: skip
+        )
         plan = planner.plan(state)
         assert torch.equal(labels[LABEL_ACTION][start:stop], plan.action)
         assert torch.equal(labels[LABEL_VALUE][start:stop], plan.value)
@@ -124,9 +127,10 @@ def test_a_killed_job_resumes_without_duplicate_or_lost_labels(tmp_path: Path) -
     assert not (tmp_path / "labels" / ".shard_000002.tmp").exists()
 
     whole = label_states(
-        load_states(tmp_path / "states"), tmp_path / "whole",
+        load_states(tmp_path / "states"),
+        tmp_path / "whole",
         Labeller(make_scenario("small"), TINY, chunk=3, seed=5),
-    )  # fmt: skip
+    )
     assert torch.equal(labels[LABEL_ACTION], whole[LABEL_ACTION])
     assert torch.equal(labels["uav_pos"], whole["uav_pos"])
 

@@ -114,9 +114,14 @@ def test_gae_on_the_group_keys_matches_a_hand_computed_case_with_a_truncation():
     for j in range(n_uav):
         v = float(per_agent_value[j])
         expected = hand_gae(
-            rewards[:, j].tolist(), [v] * t, [v] * t, terminated.float().tolist(),
-            done.float().tolist(), gamma, lmbda,
-        )  # fmt: skip
+            rewards[:, j].tolist(),
+            [v] * t,
+            [v] * t,
+            terminated.float().tolist(),
+            done.float().tolist(),
+            gamma,
+            lmbda,
+        )
         got = td.get(ADVANTAGE)[0, :, j, 0]
         torch.testing.assert_close(got, torch.tensor(expected), rtol=1e-5, atol=1e-6)
         torch.testing.assert_close(td.get(VALUE_TARGET)[0, :, j, 0], got + v, rtol=1e-5, atol=1e-6)
@@ -224,9 +229,12 @@ def test_one_update_learns_and_the_checkpoint_round_trips(name):
     from torchrl.collectors import Collector
 
     collector = Collector(
-        env, algo.policy, frames_per_batch=200, total_frames=200,
+        env,
+        algo.policy,
+        frames_per_batch=200,
+        total_frames=200,
         auto_register_policy_transforms=False,
-    )  # fmt: skip
+    )
     batch = next(iter(collector))
     collector.shutdown()
     metrics = algo.update(batch)
@@ -237,8 +245,9 @@ def test_one_update_learns_and_the_checkpoint_round_trips(name):
     again.load_state_dict(state)
     torch.testing.assert_close(again.value_norm.moments()[0], algo.value_norm.moments()[0])
     td = env.reset()
-    torch.testing.assert_close(again.nets.value(td.clone()).get(STATE_VALUE),
-                               algo.nets.value(td.clone()).get(STATE_VALUE))  # fmt: skip
+    torch.testing.assert_close(
+        again.nets.value(td.clone()).get(STATE_VALUE), algo.nets.value(td.clone()).get(STATE_VALUE)
+    )
 
 
 @pytest.mark.parametrize("obs_encoder", ["flat", "set"])
@@ -259,19 +268,30 @@ def test_tiny_mappo_run_writes_metrics_and_a_checkpoint(tmp_path, obs_encoder):
 def test_a_killed_budget_run_resumes_with_the_same_frames_and_no_duplicate_rows(tmp_path):
     # budget=onpolicy_10m's own groups and cadence, at a tiny size.
     args = [
-        "algorithm=mappo", "budget=onpolicy_10m", *SMALL, "env.num_envs=8",
-        "trainer.frames_per_batch=256", "trainer.total_frames=2560",
-        "trainer.eval_every_frames=256", "trainer.checkpoint_every_frames=512",
-        "trainer.eval_episodes=2", "trainer.final_eval_episodes=2", "trainer.num_threads=1",
-        "algorithm.minibatch_size=128", f"hydra.run.dir={tmp_path}",
-    ]  # fmt: skip
+        "algorithm=mappo",
+        "budget=onpolicy_10m",
+        *SMALL,
+        "env.num_envs=8",
+        "trainer.frames_per_batch=256",
+        "trainer.total_frames=2560",
+        "trainer.eval_every_frames=256",
+        "trainer.checkpoint_every_frames=512",
+        "trainer.eval_episodes=2",
+        "trainer.final_eval_episodes=2",
+        "trainer.num_threads=1",
+        "algorithm.minibatch_size=128",
+        f"hydra.run.dir={tmp_path}",
+    ]
     env = {**os.environ, "OMP_NUM_THREADS": "1", "PYTHONWARNINGS": "ignore"}
 
     def launch(extra: list[str]) -> subprocess.Popen:
         return subprocess.Popen(
-            [sys.executable, "-m", "marl_uav.train", *args, *extra], cwd=REPO, env=env,
-            stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-        )  # fmt: skip
+            [sys.executable, "-m", "marl_uav.train", *args, *extra],
+            cwd=REPO,
+            env=env,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+        )
 
     proc = launch([])
     ckpt = tmp_path / "checkpoints" / "last.pt"
@@ -297,11 +317,24 @@ def test_throughput_bench_runs_at_a_tiny_size(tmp_path, capsys):
     from marl_uav.bench.onpolicy import main
 
     out = tmp_path / "onpolicy.json"
-    results = main([
-        "--settings", "mappo,ippo", "--threads", "1", "--batches", "1", "--scenario", "small",
-        "--override", "trainer.frames_per_batch=256", "--override", "algorithm.minibatch_size=128",
-        "--json", str(out),
-    ])  # fmt: skip
+    results = main(
+        [
+            "--settings",
+            "mappo,ippo",
+            "--threads",
+            "1",
+            "--batches",
+            "1",
+            "--scenario",
+            "small",
+            "--override",
+            "trainer.frames_per_batch=256",
+            "--override",
+            "algorithm.minibatch_size=128",
+            "--json",
+            str(out),
+        ]
+    )
     for name in ("mappo", "ippo"):
         r = results[name]["1"]
         assert r["train_fps"] > 0 and r["gflop_per_step"] > 0

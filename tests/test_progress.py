@@ -98,9 +98,13 @@ def test_sigterm_says_where_it_stopped_and_still_ends_by_the_signal():
         "    import time; time.sleep(30)\n"
     )
     proc = subprocess.run(
-        [sys.executable, "-c", code], cwd=REPO, capture_output=True, text=True, timeout=300,
+        [sys.executable, "-c", code],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=300,
         env={**os.environ, "OMP_NUM_THREADS": "1"},
-    )  # fmt: skip
+    )
     assert proc.returncode == -signal.SIGTERM, proc.stderr[-2000:]
     said = [line for line in proc.stderr.splitlines() if line.startswith("[train]")]
     assert said == [

@@ -22,11 +22,19 @@ from marl_uav.training.config import compose_config, validate_config
 from marl_uav.training.trainer import build_algorithm, make_train_env, train
 
 TINY = [
-    "scenario=small", "trainer=tiny", "scenario.episode_length=20", "env.num_envs=4",
-    "trainer.total_frames=160", "trainer.frames_per_batch=80", "trainer.init_random_frames=80",
-    "trainer.eval_every_frames=160", "trainer.checkpoint_every_frames=160",
-    "trainer.eval_episodes=2", "model.window=2", "device=cpu",
-]  # fmt: skip
+    "scenario=small",
+    "trainer=tiny",
+    "scenario.episode_length=20",
+    "env.num_envs=4",
+    "trainer.total_frames=160",
+    "trainer.frames_per_batch=80",
+    "trainer.init_random_frames=80",
+    "trainer.eval_every_frames=160",
+    "trainer.checkpoint_every_frames=160",
+    "trainer.eval_episodes=2",
+    "model.window=2",
+    "device=cpu",
+]
 SET = ["model.obs_encoder=set", "model.set_embed_dim=8"]
 
 
@@ -83,9 +91,13 @@ def test_every_learner_updates_with_the_set_encoder(overrides):
     env = make_train_env(settings)
     env.set_seed(0)
     collector = Collector(
-        env, algo.policy, frames_per_batch=160, total_frames=160,
-        exploration_type=ExplorationType.RANDOM, auto_register_policy_transforms=False,
-    )  # fmt: skip
+        env,
+        algo.policy,
+        frames_per_batch=160,
+        total_frames=160,
+        exploration_type=ExplorationType.RANDOM,
+        auto_register_policy_transforms=False,
+    )
     batch = next(iter(collector))
     collector.shutdown()
     if not algo.on_policy:
@@ -100,9 +112,15 @@ def test_the_checkpoint_evaluates_at_other_sizes(set_run: Path, tmp_path: Path):
     for key, value in (("n_sn", 30), ("n_uav", trained.n_uav + 1)):
         out = tmp_path / key
         result = _evaluate_app(
-            [f"checkpoint={set_run}", f"scenario.{key}={value}", "episodes=2", "gif=false",
-             "device=cpu"], out,
-        )  # fmt: skip
+            [
+                f"checkpoint={set_run}",
+                f"scenario.{key}={value}",
+                "episodes=2",
+                "gif=false",
+                "device=cpu",
+            ],
+            out,
+        )
         assert json.loads((out / EVALUATION).read_text()) == result
         assert result["frames"] == 160 and 0 < result["time_avg_aoi"] < 1e3
         n_uav = value if key == "n_uav" else trained.n_uav
@@ -121,10 +139,22 @@ def test_the_checkpoint_evaluates_at_other_sizes(set_run: Path, tmp_path: Path):
 def test_the_generalisation_bench_runs_the_checkpoint_at_another_n_sn(set_run, tmp_path):
     out = tmp_path / "generalisation.json"
     results = bench_main(
-        ["--checkpoint", str(set_run), "--episodes", "2", "--layouts", "2", "--methods",
-         "checkpoint,greedy", "--override", "scenario.n_sn=30", "--json", str(out),
-         "--no-progress"]
-    )  # fmt: skip
+        [
+            "--checkpoint",
+            str(set_run),
+            "--episodes",
+            "2",
+            "--layouts",
+            "2",
+            "--methods",
+            "checkpoint,greedy",
+            "--override",
+            "scenario.n_sn=30",
+            "--json",
+            str(out),
+            "--no-progress",
+        ]
+    )
     assert json.loads(out.read_text()) == json.loads(json.dumps(results))
     for method in ("checkpoint", "greedy"):
         assert set(results[method]) >= {"training_layout", "unseen_layouts"}

@@ -24,10 +24,14 @@ pytestmark = pytest.mark.slow
 
 GRID = ["algorithm=greedy,sac", "seed=0"]
 COMMON = [
-    "scenario=small", "trainer=tiny", "device=cpu", "env.num_envs=4",
-    "trainer.total_frames=6000", "trainer.checkpoint_every_frames=400",
+    "scenario=small",
+    "trainer=tiny",
+    "device=cpu",
+    "env.num_envs=4",
+    "trainer.total_frames=6000",
+    "trainer.checkpoint_every_frames=400",
     "hydra.sweep.subdir=${algorithm.name}_seed${seed}",
-]  # fmt: skip
+]
 LAUNCHERS = {
     "joblib": ["hydra/launcher=joblib", "hydra.launcher.n_jobs=1"],
     "submitit_local": ["hydra/launcher=submitit_local", "hydra.launcher.timeout_min=10"],
@@ -37,13 +41,24 @@ LAUNCHERS = {
 def sweep(sweep_dir: Path, launcher: str, *extra: str) -> subprocess.Popen:
     env = {**os.environ, "OMP_NUM_THREADS": "1", "PYTHONWARNINGS": "ignore"}
     cmd = [
-        sys.executable, "-m", "marl_uav.train", "-m", *GRID, *COMMON, *LAUNCHERS[launcher],
-        f"hydra.sweep.dir={sweep_dir}", *extra,
-    ]  # fmt: skip
+        sys.executable,
+        "-m",
+        "marl_uav.train",
+        "-m",
+        *GRID,
+        *COMMON,
+        *LAUNCHERS[launcher],
+        f"hydra.sweep.dir={sweep_dir}",
+        *extra,
+    ]
     return subprocess.Popen(
-        cmd, cwd=REPO, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+        cmd,
+        cwd=REPO,
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
         start_new_session=True,  # one process group: the launcher's workers die with it
-    )  # fmt: skip
+    )
 
 
 def snapshot(run_dir: Path) -> dict[str, tuple[int, bytes]]:

@@ -39,9 +39,19 @@ from marl_uav.training.trainer import (
 
 TINY = ["scenario=small", "trainer=tiny", "device=cpu", "env.num_envs=4"]
 COLUMNS = [
-    "frames", "time_avg_aoi", "energy_kj", "q_fraction", "coverage", "return_mean",
-    "return_uav_0", "return_uav_1", "loss_qvalue", "loss_actor", "loss_alpha", "alpha",
-]  # fmt: skip
+    "frames",
+    "time_avg_aoi",
+    "energy_kj",
+    "q_fraction",
+    "coverage",
+    "return_mean",
+    "return_uav_0",
+    "return_uav_1",
+    "loss_qvalue",
+    "loss_actor",
+    "loss_alpha",
+    "alpha",
+]
 
 
 def read_rows(path: Path) -> list[dict[str, str]]:
@@ -60,9 +70,12 @@ def run_train(args: list[str], **kwargs) -> subprocess.Popen:
 def collect_into_buffer(env, algo, frames: int) -> None:
     """Collect ``frames`` env frames with the algorithm's policy into its replay buffer."""
     collector = Collector(
-        env, algo.policy, frames_per_batch=frames, total_frames=frames,
+        env,
+        algo.policy,
+        frames_per_batch=frames,
+        total_frames=frames,
         auto_register_policy_transforms=False,
-    )  # fmt: skip
+    )
     for batch in collector:
         algo.buffer.extend(batch)
     collector.shutdown()
@@ -228,13 +241,21 @@ def test_windows_at_the_ring_overwrite_point_mask_the_lost_frames(n_steps):
     algo = build_algorithm(settings, env)
     assert WINDOW_MASK in algo.nets.encoder.in_keys  # what the encoder's mask comes from
     buffer = WindowReplayBuffer(
-        envs * 10, num_envs=envs, window=window, batch_size=8, keys=algo.stored_keys(),
-        n_steps=n_steps, gamma=0.9,
-    )  # fmt: skip
+        envs * 10,
+        num_envs=envs,
+        window=window,
+        batch_size=8,
+        keys=algo.stored_keys(),
+        n_steps=n_steps,
+        gamma=0.9,
+    )
     collect = Collector(
-        env, algo.policy, frames_per_batch=envs * 5, total_frames=envs * 25,
+        env,
+        algo.policy,
+        frames_per_batch=envs * 5,
+        total_frames=envs * 25,
         auto_register_policy_transforms=False,
-    )  # fmt: skip
+    )
     for batch in collect:  # 25 steps into a ring of 10: it wraps, mid-episode
         buffer.extend(batch)
     collect.shutdown()
@@ -271,9 +292,12 @@ def test_n_step_transitions_match_the_collected_trajectories(window):
         10_000, num_envs=envs, window=window, batch_size=256, keys=keys, n_steps=n, gamma=gamma
     )
     collector = Collector(
-        env, algo.policy, frames_per_batch=envs * 10, total_frames=envs * steps,
+        env,
+        algo.policy,
+        frames_per_batch=envs * 10,
+        total_frames=envs * steps,
         auto_register_policy_transforms=False,
-    )  # fmt: skip
+    )
     history = []
     for batch in collector:
         buffer.extend(batch)
@@ -367,9 +391,12 @@ def test_training_returns_are_rewardsums_of_the_episodes_that_end():
     env = make_train_env(settings, num_envs=3)
     env.set_seed(2)
     collector = Collector(
-        env, None, frames_per_batch=3 * 10, total_frames=3 * 30,
+        env,
+        None,
+        frames_per_batch=3 * 10,
+        total_frames=3 * 30,
         auto_register_policy_transforms=False,
-    )  # fmt: skip
+    )
     running, returns, expected = torch.zeros(3, dtype=torch.float64), [], []
     for batch in collector:  # episodes of 7 steps across batches of 10
         returns += finished_episode_returns(batch)
@@ -513,9 +540,10 @@ def test_resume_takes_only_the_budget_keys_given_on_the_command_line(tmp_path):
     assert again == json.loads((tmp_path / "evaluation.json").read_text())
     assert {p: p.stat().st_mtime_ns for p in tmp_path.rglob("*") if p.is_file()} == files
     train(
-        compose_config([*TINY, "resume=true", "trainer.total_frames=800"]), tmp_path,
+        compose_config([*TINY, "resume=true", "trainer.total_frames=800"]),
+        tmp_path,
         overrides=["resume=true", "trainer.total_frames=800"],
-    )  # fmt: skip
+    )
     assert torch.load(tmp_path / "checkpoints" / "last.pt", weights_only=True)["frames"] == 800
     assert [int(float(r["frames"])) for r in read_rows(tmp_path / "metrics.csv")] == [400, 800]
     git = json.loads((tmp_path / "git.json").read_text())

@@ -48,8 +48,10 @@ def main(argv: list[str] | None = None) -> None:
 
     trained, settings = load_trained(args.run_dir)
     data = run_labels(args.run_dir, [*trained.input_keys, LABEL_ACTION])
-    print(f"# {data.shape[0]} labels of {args.run_dir}, {args.steps} steps of 256, "
-          f"{args.episodes} episodes from seed {args.seed}")  # fmt: skip
+    print(
+        f"# {data.shape[0]} labels of {args.run_dir}, {args.steps} steps of 256, "
+        f"{args.episodes} episodes from seed {args.seed}"
+    )
     print("| loss | action error (last step) | time-avg AoI | energy kJ | return | seconds |")
     print("|---|---|---|---|---|---|")
     for loss in ("nll", "mse"):

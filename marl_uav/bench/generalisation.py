@@ -122,9 +122,13 @@ def score_layouts(
         cfg = layout_scenario(scenario, layout_seed)
         # A slot bar under the layouts' one: a planner's layout takes minutes.
         scores[int(layout_seed)] = evaluate(
-            policy_factory(cfg), cfg, episodes=episodes, seed=seed, device=device,
+            policy_factory(cfg),
+            cfg,
+            episodes=episodes,
+            seed=seed,
+            device=device,
             progress=progress,
-        )  # fmt: skip
+        )
     return scores
 
 

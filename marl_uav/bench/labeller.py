@@ -68,9 +68,12 @@ def planner_today(scenario: ScenarioConfig, rows: TensorDict, settings: PlannerS
 
 
 def labeller_rate(
-    scenario: ScenarioConfig, rows: TensorDict, settings: PlannerSettings, chunk: int,
+    scenario: ScenarioConfig,
+    rows: TensorDict,
+    settings: PlannerSettings,
+    chunk: int,
     proposal: object = None,
-) -> float:  # fmt: skip
+) -> float:
     """States/s of ``label_states`` (shards written to a temporary directory)."""
     labeller = Labeller(scenario, settings, chunk=chunk, num_threads=None, proposal=proposal)
     with tempfile.TemporaryDirectory() as tmp:
@@ -103,9 +106,11 @@ def main(argv: list[str] | None = None) -> None:
         f"{platform.processor() or platform.machine()}, torch {torch.__version__}"
         + (f", student proposal {args.proposal}" if proposal is not None else "")
     )
-    print("| K x H x iterations | planner today (1 state/call) | " + " | ".join(
-        f"labeller, chunk {c}" for c in args.chunks
-    ) + " |")  # fmt: skip
+    print(
+        "| K x H x iterations | planner today (1 state/call) | "
+        + " | ".join(f"labeller, chunk {c}" for c in args.chunks)
+        + " |"
+    )
     print("|---" * (2 + len(args.chunks)) + "|")
     for text in args.settings:
         settings = parse_settings(text)

@@ -46,9 +46,12 @@ def measure(overrides: list[str], batches: int) -> dict[str, Any]:
     env.set_seed(0)
     algo = build_algorithm(settings, env)
     collector = Collector(
-        env, algo.policy, frames_per_batch=settings.trainer.frames_per_batch, total_frames=-1,
+        env,
+        algo.policy,
+        frames_per_batch=settings.trainer.frames_per_batch,
+        total_frames=-1,
         auto_register_policy_transforms=False,
-    )  # fmt: skip
+    )
     it = iter(collector)
     collect = gae = update = 0.0
     frames = steps = 0
@@ -113,8 +116,10 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     results: dict[str, Any] = {"matmul_gflops": {}}
     print(f"# marl_uav.bench.onpolicy  scenario={args.scenario}  {args.batches} timed batches")
     print(f"# {platform.processor() or platform.machine()}, torch {torch.__version__}")
-    print("| setting | threads | envs x slots | epochs x minibatch | train frames/s "
-          "| collection | GAE | update | update GFLOP/s | of matmul rate |")  # fmt: skip
+    print(
+        "| setting | threads | envs x slots | epochs x minibatch | train frames/s "
+        "| collection | GAE | update | update GFLOP/s | of matmul rate |"
+    )
     print("|---|---:|---|---|---:|---:|---:|---:|---:|---:|")
     for threads in (int(t) for t in args.threads.split(",")):
         torch.set_num_threads(threads)
@@ -125,14 +130,20 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
             r["peak_fraction"] = r["update_gflops_per_s"] / peak
             results.setdefault(name, {})[str(threads)] = r
             slots = r["frames_per_batch"] // r["num_envs"]
-            print(f"| {name} | {threads} | {r['num_envs']:,} x {slots} | "
-                  f"{r['ppo_epochs']} x {r['minibatch_size']:,} | {r['train_fps']:,.0f} | "
-                  f"{100 * r['collect_share']:.0f} % | {100 * r['gae_share']:.0f} % | "
-                  f"{100 * r['update_share']:.0f} % | {r['update_gflops_per_s']:.1f} | "
-                  f"{100 * r['peak_fraction']:.0f} % |", flush=True)  # fmt: skip
-    print("matmul rate (dense float32, 1024 x 1024): " + ", ".join(
-        f"{v:.0f} GFLOP/s on {k} thread(s)" for k, v in results["matmul_gflops"].items()
-    ))  # fmt: skip
+            print(
+                f"| {name} | {threads} | {r['num_envs']:,} x {slots} | "
+                f"{r['ppo_epochs']} x {r['minibatch_size']:,} | {r['train_fps']:,.0f} | "
+                f"{100 * r['collect_share']:.0f} % | {100 * r['gae_share']:.0f} % | "
+                f"{100 * r['update_share']:.0f} % | {r['update_gflops_per_s']:.1f} | "
+                f"{100 * r['peak_fraction']:.0f} % |",
+                flush=True,
+            )
+    print(
+        "matmul rate (dense float32, 1024 x 1024): "
+        + ", ".join(
+            f"{v:.0f} GFLOP/s on {k} thread(s)" for k, v in results["matmul_gflops"].items()
+        )
+    )
     if args.json is not None:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps(results, indent=2))

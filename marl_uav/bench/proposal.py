@@ -69,8 +69,10 @@ def main(argv: list[str] | None = None) -> None:
 
         algo = load_trained(args.student)[0]
         student = algo.evaluation_policy(deterministic=True)
-    print(f"# {args.scenario}, {args.episodes} episodes from seed {args.seed}, "
-          f"{args.threads} thread(s)")  # fmt: skip
+    print(
+        f"# {args.scenario}, {args.episodes} episodes from seed {args.seed}, "
+        f"{args.threads} thread(s)"
+    )
     print("| policy | time-avg AoI | energy kJ | return | ms/slot/env |")
     print("|---|---|---|---|---|")
     print(_row("greedy", "greedy", args.scenario, args.episodes, args.seed), flush=True)
@@ -84,12 +86,22 @@ def main(argv: list[str] | None = None) -> None:
 
         print(_row(f"mppi {text}", planner(), args.scenario, args.episodes, args.seed), flush=True)
         if args.fresh:
-            row = _row(f"mppi {text}, fresh each slot", FreshPlanner(planner()), args.scenario,
-                       args.episodes, args.seed)  # fmt: skip
+            row = _row(
+                f"mppi {text}, fresh each slot",
+                FreshPlanner(planner()),
+                args.scenario,
+                args.episodes,
+                args.seed,
+            )
             print(row, flush=True)
         if student is not None:
-            row = _row(f"mppi {text} + student proposal", planner(student), args.scenario,
-                       args.episodes, args.seed)  # fmt: skip
+            row = _row(
+                f"mppi {text} + student proposal",
+                planner(student),
+                args.scenario,
+                args.episodes,
+                args.seed,
+            )
             print(row, flush=True)
 
 

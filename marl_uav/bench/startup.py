@@ -32,18 +32,21 @@ COMMANDS: dict[str, tuple[list[str], str]] = {
     "python -m marl_uav.train --help": (["-m", "marl_uav.train", "--help"], _HELP),
     "import torch": (["-c", "import torch"], "import torch"),
     "import marl_uav.training.trainer": (
-        ["-c", "import marl_uav.training.trainer"], "import marl_uav.training.trainer",
+        ["-c", "import marl_uav.training.trainer"],
+        "import marl_uav.training.trainer",
     ),
-}  # fmt: skip
+}
 
 
 def heavy_imports(code: str) -> list[str]:
     """The packages of ``HEAVY`` that ``python -c code`` leaves imported."""
     report = f"print('HEAVY:' + ','.join(m for m in {HEAVY!r} if m in sys.modules))"
     proc = subprocess.run(
-        [sys.executable, "-c", f"{code}\nimport sys\n{report}"], capture_output=True,
-        text=True, check=True,
-    )  # fmt: skip
+        [sys.executable, "-c", f"{code}\nimport sys\n{report}"],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
     line = [x for x in proc.stdout.splitlines() if x.startswith("HEAVY:")][-1]
     return [m for m in line.removeprefix("HEAVY:").split(",") if m]
 

@@ -140,9 +140,14 @@ class FrameRenderer:
         for color in colors:
             disc = Circle((0.0, 0.0), c.comm_radius, facecolor=color, alpha=0.10, zorder=1)
             rim = Circle(
-                (0.0, 0.0), c.comm_radius, facecolor="none", edgecolor=color, linewidth=1.0,
-                linestyle="--", zorder=1,
-            )  # fmt: skip
+                (0.0, 0.0),
+                c.comm_radius,
+                facecolor="none",
+                edgecolor=color,
+                linewidth=1.0,
+                linestyle="--",
+                zorder=1,
+            )
             ax.add_patch(disc)
             ax.add_patch(rim)
             self.discs.append((disc, rim))
@@ -151,29 +156,59 @@ class FrameRenderer:
         ]
         self.norm = PowerNorm(gamma=0.5, vmin=0.0, vmax=float(c.episode_length))
         self.sns = ax.scatter(
-            np.zeros(c.n_sn), np.zeros(c.n_sn), c=np.zeros(c.n_sn), cmap=AOI_CMAP, norm=self.norm,
-            s=34, linewidths=0.6, edgecolors="0.35", zorder=4,
-        )  # fmt: skip
+            np.zeros(c.n_sn),
+            np.zeros(c.n_sn),
+            c=np.zeros(c.n_sn),
+            cmap=AOI_CMAP,
+            norm=self.norm,
+            s=34,
+            linewidths=0.6,
+            edgecolors="0.35",
+            zorder=4,
+        )
         self.uavs = ax.scatter(
-            np.zeros(c.n_uav), np.zeros(c.n_uav), marker="^", s=150, c=colors,
-            edgecolors="black", linewidths=1.2, zorder=6,
-        )  # fmt: skip
+            np.zeros(c.n_uav),
+            np.zeros(c.n_uav),
+            marker="^",
+            s=150,
+            c=colors,
+            edgecolors="black",
+            linewidths=1.2,
+            zorder=6,
+        )
         self.uav_labels = [
-            ax.text(0.0, 0.0, f"uav_{j}", fontsize=8, color="black", zorder=7,
-                    ha="left", va="bottom",
-                    bbox={"boxstyle": "round,pad=0.15", "fc": "white", "ec": "none", "alpha": 0.7})
+            ax.text(
+                0.0,
+                0.0,
+                f"uav_{j}",
+                fontsize=8,
+                color="black",
+                zorder=7,
+                ha="left",
+                va="bottom",
+                bbox={"boxstyle": "round,pad=0.15", "fc": "white", "ec": "none", "alpha": 0.7},
+            )
             for j in range(c.n_uav)
-        ]  # fmt: skip
+        ]
         cbar = self.fig.colorbar(self.sns, cax=cax)
         cbar.set_label("SN AoI [slots]   (black ring: served this slot)")
         self.fig.text(
-            0.09, 0.965, f"scenario '{c.name}': {c.n_sn} SNs, {c.n_uav} UAVs, "
-            f"r_c = {c.comm_radius:g} m", fontsize=10, weight="bold", va="top",
-        )  # fmt: skip
+            0.09,
+            0.965,
+            f"scenario '{c.name}': {c.n_sn} SNs, {c.n_uav} UAVs, r_c = {c.comm_radius:g} m",
+            fontsize=10,
+            weight="bold",
+            va="top",
+        )
         self.status = self.fig.text(
-            0.09, 0.925, "", fontsize=9.5, va="top", family="monospace",
+            0.09,
+            0.925,
+            "",
+            fontsize=9.5,
+            va="top",
+            family="monospace",
             bbox={"boxstyle": "round,pad=0.35", "fc": "0.95", "ec": "0.6"},
-        )  # fmt: skip
+        )
         self.blit = blit
         self._background: Any = None
         dynamic = [self.links, *(p for pair in self.discs for p in pair), *self.trails, self.sns]
@@ -205,10 +240,19 @@ class FrameRenderer:
             to_border = min((size / 2) / abs(u) if abs(u) > 1e-12 else math.inf for u in unit)
             head = centre + unit * min(dist, to_border + 0.05 * size)
             self.ax.annotate(
-                "", xy=tuple(head), xytext=tuple(centre), zorder=0,
-                arrowprops={"arrowstyle": "-|>,head_width=0.45,head_length=0.9", "lw": 2.0,
-                            "color": "0.45", "alpha": 0.55, "shrinkA": 0, "shrinkB": 0},
-            )  # fmt: skip
+                "",
+                xy=tuple(head),
+                xytext=tuple(centre),
+                zorder=0,
+                arrowprops={
+                    "arrowstyle": "-|>,head_width=0.45,head_length=0.9",
+                    "lw": 2.0,
+                    "color": "0.45",
+                    "alpha": 0.55,
+                    "shrinkA": 0,
+                    "shrinkB": 0,
+                },
+            )
             offset = tuple(4.0 * unit)
             for axis in range(2):
                 if unit[axis] > 0.3:
@@ -223,10 +267,17 @@ class FrameRenderer:
         va = "center" if abs(uy) < 0.38 else ("bottom" if uy > 0 else "top")
         self.bs_title = f"BS ({bs[0]:g}, {bs[1]:g})"
         self.bs_label = self.ax.annotate(
-            self.bs_title, xy=tuple(head), xytext=offset, textcoords="offset points",
-            fontsize=8.5, ha=ha, va=va, zorder=8, multialignment="center",
+            self.bs_title,
+            xy=tuple(head),
+            xytext=offset,
+            textcoords="offset points",
+            fontsize=8.5,
+            ha=ha,
+            va=va,
+            zorder=8,
+            multialignment="center",
             bbox={"boxstyle": "round,pad=0.25", "fc": "white", "ec": "0.55", "alpha": 0.9},
-        )  # fmt: skip
+        )
 
     def update(self, frame: FrameData, trails: np.ndarray | Tensor | None = None) -> None:
         """Set every artist from ``frame``; ``trails`` is ``(T_hist, U, 2)`` past positions."""
@@ -257,9 +308,10 @@ class FrameRenderer:
         self.bs_label.set_text(f"{self.bs_title}\n{frame.rate_bs / 1e6:.2f} Mbit/s")
         q = "  -  " if frame.q_fraction is None else f"{frame.q_fraction:5.3f}"
         energy = (
-            "  -  " if frame.energy is None
+            "  -  "
+            if frame.energy is None
             else f"{frame.energy.sum():6.1f} J (max UAV {frame.energy.max():5.1f} J)"
-        )  # fmt: skip
+        )
         self.status.set_text(
             f"slot t = {frame.t:3d}/{c.episode_length}   mean AoI = {frame.aoi_mean:6.2f}   "
             f"served SNs = {int(served.sum()):3d}/{c.n_sn}\n"

@@ -273,14 +273,21 @@ def run_evaluation(
 
     log.info(
         "evaluating %s (%s) on scenario '%s': %d episodes, seed %d",
-        algo.name, source["checkpoint"] or getattr(algo, "description", "heuristic"),
-        scenario.name, options.episodes, options.seed,
-    )  # fmt: skip
+        algo.name,
+        source["checkpoint"] or getattr(algo, "description", "heuristic"),
+        scenario.name,
+        options.episodes,
+        options.seed,
+    )
     # The policy as trained (a learner's TorchRL module), on the env it trains on.
     metrics = evaluate(
-        algo, scenario, episodes=options.episodes, seed=options.seed, device=device,
+        algo,
+        scenario,
+        episodes=options.episodes,
+        seed=options.seed,
+        device=device,
         progress=options.progress,
-    )  # fmt: skip
+    )
     result: dict[str, Any] = {
         "algorithm": algo.name,
         **source,
@@ -293,10 +300,16 @@ def run_evaluation(
         # A fresh policy object (evaluation_policy builds one): the random heuristic would
         # otherwise continue its stream, the planner its warm start.
         path = save_episode_gif(
-            run_dir / GIF, scenario, algo,
-            seed=options.seed, fps=options.gif_fps, max_steps=options.gif_steps,
-            dpi=options.gif_dpi, device=device, progress=options.progress,
-        )  # fmt: skip
+            run_dir / GIF,
+            scenario,
+            algo,
+            seed=options.seed,
+            fps=options.gif_fps,
+            max_steps=options.gif_steps,
+            dpi=options.gif_dpi,
+            device=device,
+            progress=options.progress,
+        )
         result["gif"] = str(path)
     (run_dir / EVALUATION).write_text(json.dumps(result, indent=2))
     log.info(

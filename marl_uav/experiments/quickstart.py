@@ -84,15 +84,19 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     )
     parser.add_argument("--frames", type=int, default=2000, help="env frames to train on")
     parser.add_argument(
-        "--out", type=Path, default=None,
+        "--out",
+        type=Path,
+        default=None,
         help="output folder (default outputs/quickstart/<date>_<time>)",
-    )  # fmt: skip
+    )
     parser.add_argument("--scenario", default="paper", help="scenario preset (conf/scenario)")
     parser.add_argument("--num-envs", type=int, default=8, help="environments stepped together")
     parser.add_argument(
-        "--max-train-seconds", type=float, default=240.0,
+        "--max-train-seconds",
+        type=float,
+        default=240.0,
         help="stop training after this long (with a checkpoint); <= 0: no limit",
-    )  # fmt: skip
+    )
     parser.add_argument("--episodes", type=int, default=10, help="evaluation episodes")
     parser.add_argument("--seed", type=int, default=0, help="seed of the evaluation episodes")
     parser.add_argument(
@@ -100,10 +104,12 @@ def parse_args(argv: Sequence[str] | None = None) -> argparse.Namespace:
     )
     parser.add_argument("--device", default="auto", help="auto, cpu or cuda[:N]")
     parser.add_argument(
-        "--threads", type=int, default=1,
+        "--threads",
+        type=int,
+        default=1,
         help="torch intra-op threads (1: as fast for these small networks on a 2-core CPU, "
         "and not slowed 10x when the machine is busy)",
-    )  # fmt: skip
+    )
     parser.add_argument(
         "overrides", nargs="*", help="Hydra overrides of the training config (key=value)"
     )
@@ -144,9 +150,12 @@ def main(argv: Sequence[str] | None = None) -> dict[str, dict[str, Any]]:
     runs = {
         ALGORITHM: [f"checkpoint={train_dir}", "gif=true", f"gif_steps={_null(args.gif_steps)}"],
         BASELINE: [
-            f"algorithm={BASELINE}", f"scenario={args.scenario}", *scenario_overrides, "gif=false",
+            f"algorithm={BASELINE}",
+            f"scenario={args.scenario}",
+            *scenario_overrides,
+            "gif=false",
         ],
-    }  # fmt: skip
+    }
     results: dict[str, dict[str, Any]] = {}
     for name, overrides in runs.items():
         print(f"[quickstart] evaluating {name} on {args.episodes} episodes")

@@ -110,9 +110,12 @@ class Labeller:
         self.chunk = chunk
         self.seed = seed
         self.planner = MPPIPlanner(
-            scenario, **dataclasses.asdict(self.settings), seed=seed,
-            num_threads=num_threads, proposal=proposal,
-        )  # fmt: skip
+            scenario,
+            **dataclasses.asdict(self.settings),
+            seed=seed,
+            num_threads=num_threads,
+            proposal=proposal,
+        )
 
     def plan_chunk(self, rows: TensorDictBase, index: int) -> TensorDict:
         """The labels of ``rows`` (at most ``chunk`` states; chunk ``index``) as a new

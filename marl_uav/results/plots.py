@@ -727,14 +727,23 @@ def make_onpolicy_results(
         planner = json.loads(Path(planner_json).read_text())["mppi"]["training_layout"]
     for ax, x in zip(axes, ("frames", "wall_seconds"), strict=True):
         plot_learning_curves(
-            groups, methods, "time_avg_aoi", ax=ax, flat=[ONPOLICY_HEURISTIC], notes=notes,
-            legend_outside=x == "wall_seconds", x=x,
-        )  # fmt: skip
+            groups,
+            methods,
+            "time_avg_aoi",
+            ax=ax,
+            flat=[ONPOLICY_HEURISTIC],
+            notes=notes,
+            legend_outside=x == "wall_seconds",
+            x=x,
+        )
         if planner is not None:
             ax.axhline(
-                planner["time_avg_aoi"], color="C8", linestyle=":", linewidth=1.4,
+                planner["time_avg_aoi"],
+                color="C8",
+                linestyle=":",
+                linewidth=1.4,
                 label=f"MPPI planner ({planner['episodes']} episodes, privileged)",
-            )  # fmt: skip
+            )
         ax.set_xscale("log")
     axes[0].xaxis.set_major_formatter(_frames_formatter())
     if axes[0].get_legend() is not None:  # one legend for both panels, beside the right one

@@ -149,9 +149,14 @@ def save_episode_gif(
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     anim = animation.FuncAnimation(
-        player, update, frames=len(frames), interval=1000 / fps, blit=False, repeat=False,
+        player,
+        update,
+        frames=len(frames),
+        interval=1000 / fps,
+        blit=False,
+        repeat=False,
         cache_frame_data=False,
-    )  # fmt: skip
+    )
     anim.save(path, writer=animation.PillowWriter(fps=fps), dpi=dpi)
     drawn.close()
     return path
