@@ -28,7 +28,7 @@ from marl_uav.algorithms.policy_callable import LearnedPolicy
 from marl_uav.console.progress import progress_bar
 from marl_uav.core.config import ScenarioConfig, make_scenario
 from marl_uav.core.simulator import Simulator
-from marl_uav.envs.keys import INFO, REWARD
+from marl_uav.envs.keys import INFO, REWARD, WINDOW
 from marl_uav.policies.heuristics import make_heuristic
 from marl_uav.policies.modules import ObservationPolicy
 from marl_uav.training.environment import make_environment, model_window
@@ -175,22 +175,28 @@ def rollout(
             trajectory, the GIF's frames, a progress bar).
 
     Returns:
-        The rollout, batch ``(num_envs, steps)``.
+        The rollout, batch ``(num_envs, steps)``, a lazy stack: the steps but the last lack
+        the observation window (``WINDOW``), which the policy has read by then and the
+        metrics never do (stacking it would copy ``window`` times the observations).
     """
     sim = simulator_of(env)
     start = env.reset()
     if callback is not None:
         callback(sim)
 
-    def after_step(_env: EnvBase, _td: TensorDictBase) -> None:
-        callback(sim)
+    def after_step(_env: EnvBase, step: TensorDictBase) -> None:
+        # ``step`` is the stored step; the next step's tensordict has its own containers.
+        step.pop(WINDOW, None)
+        step.pop(("next", *WINDOW), None)
+        if callback is not None:
+            callback(sim)
 
     with set_exploration_type(policy.exploration):
         # TorchRL calls the callback after every step but the last.
         out = env.rollout(
             steps,
             policy.module,
-            callback=after_step if callback is not None else None,
+            callback=after_step,
             auto_reset=False,
             tensordict=start,
             break_when_any_done=False,
