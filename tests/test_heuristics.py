@@ -113,13 +113,13 @@ def test_greedy_target_is_aoi_weighted_cell_centroid() -> None:
     uav = torch.tensor([[30.0, 60.0], [170.0, 170.0]])
     policy = GreedyPolicy(cfg)
     sim.reset(sn_positions=sn, uav_positions=uav, aoi=torch.zeros(3))
-    targets = policy.targets(sim.observations())[0]
+    targets = policy.targets(parse_observation(sim.observations(), cfg))[0]
     # Zero AoI: the plain centroid of the cell.
     torch.testing.assert_close(
         targets, torch.tensor([[30.0, 20.0], [180.0, 180.0]]), atol=1e-3, rtol=0
     )
     sim.reset(sn_positions=sn, uav_positions=uav, aoi=torch.tensor([1.0, 3.0, 0.0]))
-    targets = policy.targets(sim.observations())[0]
+    targets = policy.targets(parse_observation(sim.observations(), cfg))[0]
     torch.testing.assert_close(targets[0], torch.tensor([35.0, 20.0]), atol=1e-2, rtol=0)
     # Flying there: at most one full-speed move, pointing at the target.
     action = policy(sim.observations())[0, 0]

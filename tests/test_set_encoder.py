@@ -8,6 +8,7 @@ import torch
 from torch import nn
 
 from marl_uav.core.config import make_scenario
+from marl_uav.core.observation import ObservationLayout
 from marl_uav.core.simulator import Simulator
 from marl_uav.models.encoders import mlp
 from marl_uav.models.set_encoder import (
@@ -15,7 +16,6 @@ from marl_uav.models.set_encoder import (
     UAV_FEATURES,
     AttentionPool,
     ElementMLP,
-    ObservationLayout,
     SetEncoder,
     SetTLAEncoder,
     normalised_comm_radius,

@@ -19,6 +19,7 @@ from torch import Tensor
 
 from marl_uav.core import physics
 from marl_uav.core.config import ScenarioConfig
+from marl_uav.core.observation import ObservationLayout, ObservationParts, StateParts
 
 # Info keys reported for every agent; the global ones repeat the same value for each agent.
 GLOBAL_INFO_KEYS = (
@@ -199,6 +200,7 @@ class Simulator:
         u = c.n_uav
         self._eye = torch.eye(u, dtype=torch.bool, device=self.device)
         self._not_eye = ~self._eye
+        self.obs_layout = ObservationLayout.from_scenario(c)
         # Row j lists UAV indices j, j+1, ..., j-1: own position first, then the others in order.
         self._obs_order = (
             torch.arange(u, device=self.device)[:, None] + torch.arange(u, device=self.device)
@@ -542,21 +544,18 @@ class Simulator:
         after j, all SN positions, and all SN AoI values divided by ``T``.
         """
         c = self.config
-        b = self.num_envs
-        uav = (self.uav_pos / c.area_size)[:, self._obs_order].reshape(b, c.n_uav, 2 * c.n_uav)
-        sn = torch.cat([(self.sn_pos / c.area_size).reshape(b, -1), self._aoi_feature()], -1)
-        return torch.cat([uav, sn.unsqueeze(1).expand(-1, c.n_uav, -1)], -1)
+        ordered = (self.uav_pos / c.area_size)[:, self._obs_order]  # (B, U, U, 2), own first
+        parts = ObservationParts(
+            own=ordered[:, :, 0],
+            uavs=ordered[:, :, 1:],
+            sn_positions=(self.sn_pos / c.area_size).unsqueeze(1).expand(-1, c.n_uav, -1, -1),
+            sn_aoi=self._aoi_feature().unsqueeze(1).expand(-1, c.n_uav, -1),
+        )
+        return self.obs_layout.join(parts)
 
     @_small_batch_single_thread
     def state(self) -> Tensor:
         """``(B, 2 N_UAV + 3 N_SN)`` global state: UAV positions, SN positions, AoI (normalised)."""
-        c = self.config
-        b = self.num_envs
-        return torch.cat(
-            [
-                (self.uav_pos / c.area_size).reshape(b, -1),
-                (self.sn_pos / c.area_size).reshape(b, -1),
-                self._aoi_feature(),
-            ],
-            -1,
-        )
+        size = self.config.area_size
+        parts = StateParts(self.uav_pos / size, self.sn_pos / size, self._aoi_feature())
+        return self.obs_layout.join_state(parts)

@@ -13,6 +13,10 @@ GROUP = "uav"
 
 # ---------------------------------------------------------------- written by the env
 OBSERVATION = (GROUP, "observation")
+# The same observation by its named parts (``marl_uav.core.observation.PART_NAMES``): own
+# position (..., 2), other UAVs (..., N_UAV - 1, 2), SN positions (..., N_SN, 2) and AoI
+# (..., N_SN), views of OBSERVATION, which stays the flat vector the mlp and windows read.
+OBSERVATION_PARTS = (GROUP, "obs_parts")
 ACTION = (GROUP, "action")
 REWARD = (GROUP, "reward")
 INFO = (GROUP, "info")

@@ -5,12 +5,18 @@ Both expose the same keys, which are those of TorchRL's ``PettingZooWrapper``:
 | key | shape | |
 |---|---|---|
 | ``("uav", "observation")`` | ``(*B, N_UAV, 2 N_UAV + 3 N_SN)`` | float32 in ``[0, 1]`` |
+| ``("uav", "obs_parts", k)`` | ``(*B, N_UAV, ...)`` | the same by part, ``k`` in ``PART_NAMES`` |
 | ``("uav", "action")`` | ``(*B, N_UAV, 2)`` | float32 in ``[-1, 1]`` |
 | ``("uav", "reward")`` | ``(*B, N_UAV, 1)`` | each agent's ``r_j`` |
 | ``("uav", "info", k)`` | ``(*B, N_UAV)`` | float32, ``k`` in ``INFO_KEYS`` |
 | ``("uav", "done" / "terminated" / "truncated")`` | ``(*B, N_UAV, 1)`` | bool |
 | ``"done" / "terminated" / "truncated"`` | ``(*B, 1)`` | bool |
 | ``"state"`` | ``(*B, 2 N_UAV + 3 N_SN)`` | global state |
+
+The parts (own position, the other UAVs, the SN positions and AoI: ``marl_uav.core.observation``)
+are views of the flat observation, so heuristics and planners read names, not offsets, and
+the mlp and the windows read the flat vector. The native env writes them itself; the
+PettingZoo one (a flat ``Box``) gets them from ``ObservationPartsTransform``.
 """
 
 from __future__ import annotations
@@ -20,13 +26,55 @@ from typing import Any
 import torch
 from tensordict import TensorDict, TensorDictBase
 from torchrl.data import Bounded, Categorical, Composite, Unbounded
-from torchrl.envs import EnvBase, PettingZooWrapper, SerialEnv
+from torchrl.envs import EnvBase, PettingZooWrapper, SerialEnv, Transform, TransformedEnv
 
 from marl_uav.core.config import ScenarioConfig, make_scenario
+from marl_uav.core.observation import ObservationLayout
 from marl_uav.core.simulator import INFO_KEYS, Simulator
-from marl_uav.envs.keys import GROUP, GROUP_RESET, RESET
+from marl_uav.envs.keys import GROUP, GROUP_RESET, OBSERVATION, OBSERVATION_PARTS, RESET
 
 BACKENDS = ("native", "pettingzoo")
+
+
+def parts_spec(
+    layout: ObservationLayout, batch: tuple[int, ...], device: torch.device
+) -> Composite:
+    """The spec of ``OBSERVATION_PARTS`` for ``batch = (*B, N_UAV)``: every part in ``[0, 1]``."""
+    return Composite(
+        {
+            name: Bounded(0.0, 1.0, (*batch, *shape), device=device)
+            for name, shape in layout.part_shapes.items()
+        },
+        shape=batch,
+    )
+
+
+def parts_td(layout: ObservationLayout, obs: torch.Tensor) -> TensorDict:
+    """``OBSERVATION_PARTS`` of flat observations ``(*B, N_UAV, obs_dim)``: views, no copy."""
+    return TensorDict(layout.split(obs)._asdict(), batch_size=obs.shape[:-1])
+
+
+class ObservationPartsTransform(Transform):
+    """Writes ``OBSERVATION_PARTS`` from ``OBSERVATION`` (for an env that only has the flat
+    vector: the PettingZoo backend), with the same spec as the native env's."""
+
+    def __init__(self, layout: ObservationLayout) -> None:
+        super().__init__(in_keys=[OBSERVATION], out_keys=[OBSERVATION_PARTS])
+        self.layout = layout
+
+    def _call(self, next_tensordict: TensorDictBase) -> TensorDictBase:
+        next_tensordict.set(OBSERVATION_PARTS, parts_td(self.layout, next_tensordict[OBSERVATION]))
+        return next_tensordict
+
+    def _reset(
+        self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase
+    ) -> TensorDictBase:
+        return self._call(tensordict_reset)
+
+    def transform_observation_spec(self, observation_spec: Composite) -> Composite:
+        group = observation_spec[GROUP]
+        group[OBSERVATION_PARTS[-1]] = parts_spec(self.layout, group.shape, group.device)
+        return observation_spec
 
 
 class NativeUAVEnv(EnvBase):
@@ -52,6 +100,7 @@ class NativeUAVEnv(EnvBase):
         self.config = config
         self.sim = Simulator(config, num_envs=num_envs, device=self.device, seed=seed)
         self.n_agents = config.n_uav
+        self.layout = ObservationLayout.from_scenario(config)
         self._make_specs()
 
     def _make_specs(self) -> None:
@@ -65,6 +114,7 @@ class NativeUAVEnv(EnvBase):
                 GROUP: Composite(
                     {
                         "observation": Bounded(0.0, 1.0, (*bu, c.obs_dim), device=self.device),
+                        OBSERVATION_PARTS[-1]: parts_spec(self.layout, bu, self.device),
                         "info": info,
                     },
                     shape=bu,
@@ -107,8 +157,13 @@ class NativeUAVEnv(EnvBase):
         if infos is None:
             zeros = torch.zeros((*b, u), device=self.device)
             infos = dict.fromkeys(INFO_KEYS, zeros)
+        obs = self.sim.observations()
         group = TensorDict(
-            {"observation": self.sim.observations(), "info": TensorDict(infos, batch_size=(*b, u))},
+            {
+                "observation": obs,
+                OBSERVATION_PARTS[-1]: parts_td(self.layout, obs),
+                "info": TensorDict(infos, batch_size=(*b, u)),
+            },
             batch_size=(*b, u),
         )
         return TensorDict({GROUP: group, "state": self.sim.state()}, batch_size=b)
@@ -184,7 +239,10 @@ def make_torchrl_env(
                 env=UAVForwardingEnv(config), return_state=True, use_mask=False, device=device
             )
 
-        env = SerialEnv(num_envs, factory, device=device)
+        env = TransformedEnv(
+            SerialEnv(num_envs, factory, device=device),
+            ObservationPartsTransform(ObservationLayout.from_scenario(config)),
+        )
     if seed is not None:
         env.set_seed(seed)
     return env

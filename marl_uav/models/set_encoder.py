@@ -1,24 +1,13 @@
 """Encoders of the observation as sets: SNs and other UAVs, order- and count-independent.
 
-The flat observation of UAV ``j`` (``Simulator.observations``, MODEL.md "Observation") is,
-every position divided by ``area_size`` (so in ``[0, 1]``):
-
-=========================================  ===============  ======================================
-slice                                      size             content
-=========================================  ===============  ======================================
-``[0, 2)``                                 2                own position ``x_j, y_j``
-``[2, 2 N_UAV)``                           2 (N_UAV - 1)    the other UAVs' ``x, y``, cyclic order
-                                                            ``j+1, ..., N_UAV-1, 0, ..., j-1``
-``[2 N_UAV, 2 N_UAV + 2 N_SN)``            2 N_SN           SN positions ``x_0, y_0, x_1, ...``
-``[2 N_UAV + 2 N_SN, 2 N_UAV + 3 N_SN)``   N_SN             SN AoI ``min(A_i / T, 1)``
-=========================================  ===============  ======================================
-
-``ObservationLayout`` splits it; ``SetEncoder`` turns each SN and each other UAV into
-features relative to the observing UAV, embeds them with one shared MLP per element type and
-pools each set symmetrically (attention with the UAV's own embedding as the query, or
-mean + max), so the output does not depend on the order of the elements and the weights do
-not depend on ``N_SN`` or ``N_UAV``. ``SetTLAEncoder`` runs it on every step of a window and
-then SAC-TLA's LNGRU and temporal attention, with ``TLAEncoder``'s call convention:
+The flat observation (own position, the other UAVs, the SN positions and AoI, all in
+``[0, 1]``) is split into its named parts by ``marl_uav.core.observation.ObservationLayout``;
+``SetEncoder`` turns each SN and each other UAV into features relative to the observing UAV,
+embeds them with one shared MLP per element type and pools each set symmetrically
+(attention with the UAV's own embedding as the query, or mean + max), so the output does
+not depend on the order of the elements and the weights do not depend on ``N_SN`` or
+``N_UAV``. ``SetTLAEncoder`` runs it on every step of a window and then SAC-TLA's LNGRU
+and temporal attention, with ``TLAEncoder``'s call convention:
 
 =================  ============================================  ====================
 encoder            inputs                                        output
@@ -37,14 +26,14 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
-from typing import Any, NamedTuple
+from typing import Any
 
 import torch
 import torch.nn.functional as F
 from torch import Tensor, nn
 
 from marl_uav.core.config import ScenarioConfig
+from marl_uav.core.observation import ObservationLayout, ObservationParts
 from marl_uav.models.attention import TemporalAttention
 from marl_uav.models.encoders import Activation, make_activation, mlp
 from marl_uav.models.lngru import LNGRU
@@ -56,8 +45,6 @@ __all__ = [
     "UAV_FEATURES",
     "AttentionPool",
     "ElementMLP",
-    "ObservationLayout",
-    "ObservationParts",
     "SetEncoder",
     "SetTLAEncoder",
     "normalised_comm_radius",
@@ -72,93 +59,6 @@ KEYS = ("features", "embedding")
 SN_FEATURES = ("dx", "dy", "distance", "in_range", "nearest_in_range", "aoi")
 UAV_FEATURES = ("dx", "dy", "distance")
 OWN_FEATURES = ("x", "y")
-
-
-class ObservationParts(NamedTuple):
-    """A flat observation split by element type (views of it, no copies).
-
-    Shapes: ``own (..., 2)`` and ``uavs (..., N_UAV - 1, 2)`` positions, ``sn_positions
-    (..., N_SN, 2)``, ``sn_aoi (..., N_SN)``; ``sns`` joins the last two as ``(..., N_SN, 3)``.
-    """
-
-    own: Tensor
-    uavs: Tensor
-    sn_positions: Tensor
-    sn_aoi: Tensor
-
-    @property
-    def sns(self) -> Tensor:
-        """``(..., N_SN, 3)``: each SN's ``x, y, aoi`` (a copy)."""
-        return torch.cat([self.sn_positions, self.sn_aoi.unsqueeze(-1)], dim=-1)
-
-
-@dataclass(frozen=True)
-class ObservationLayout:
-    """Where the simulator writes each part of one UAV's flat observation.
-
-    Args:
-        n_uav: number of UAVs (the observing one included), ``>= 1``.
-        n_sn: number of sensor nodes, ``>= 1``.
-    """
-
-    n_uav: int
-    n_sn: int
-
-    d_own = 2  # x, y
-    d_uav = 2  # x, y of another UAV
-    d_sn = 3  # x, y, aoi
-
-    def __post_init__(self) -> None:
-        for key in ("n_uav", "n_sn"):
-            value = getattr(self, key)
-            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-                raise ValueError(f"ObservationLayout.{key} must be an integer >= 1, got {value!r}")
-
-    @classmethod
-    def from_scenario(cls, scenario: ScenarioConfig) -> ObservationLayout:
-        """The layout of ``scenario``'s observations."""
-        return cls(n_uav=scenario.n_uav, n_sn=scenario.n_sn)
-
-    @classmethod
-    def infer(cls, n_uav: int, obs_dim: int) -> ObservationLayout:
-        """The layout with ``n_uav`` UAVs whose observation has ``obs_dim`` values.
-
-        Raises:
-            ValueError: ``obs_dim`` is not ``2 n_uav + 3 n_sn`` for any ``n_sn >= 1``.
-        """
-        sn_values = obs_dim - 2 * n_uav
-        if sn_values < 3 or sn_values % 3:
-            raise ValueError(
-                f"an observation of {obs_dim} values fits no layout with n_uav={n_uav}: it must "
-                f"be 2 n_uav + 3 n_sn = {2 * n_uav} + 3 n_sn with n_sn >= 1 (is the encoder "
-                "built for the scenario's n_uav?)"
-            )
-        return cls(n_uav=n_uav, n_sn=sn_values // 3)
-
-    @property
-    def obs_dim(self) -> int:
-        """``2 N_UAV + 3 N_SN``, as ``ScenarioConfig.obs_dim``."""
-        return 2 * self.n_uav + 3 * self.n_sn
-
-    def split(self, obs: Tensor) -> ObservationParts:
-        """Splits ``obs (..., obs_dim)`` into own state, other UAVs and SNs.
-
-        Raises:
-            ValueError: the last dim is not ``obs_dim``.
-        """
-        if obs.shape[-1] != self.obs_dim:
-            raise ValueError(
-                f"expected observations (..., {self.obs_dim}) for n_uav={self.n_uav}, "
-                f"n_sn={self.n_sn}, got {tuple(obs.shape)}"
-            )
-        u, n = self.n_uav, self.n_sn
-        own, uavs, sn_xy, sn_aoi = obs.split((2, 2 * (u - 1), 2 * n, n), dim=-1)
-        return ObservationParts(
-            own=own,
-            uavs=uavs.unflatten(-1, (u - 1, 2)),
-            sn_positions=sn_xy.unflatten(-1, (n, 2)),
-            sn_aoi=sn_aoi,
-        )
 
 
 def normalised_comm_radius(scenario: ScenarioConfig) -> float:

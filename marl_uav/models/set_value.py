@@ -25,6 +25,7 @@ from collections.abc import Sequence
 import torch
 from torch import Tensor, nn
 
+from marl_uav.core.observation import ObservationLayout, StateParts
 from marl_uav.models.encoders import Activation, mlp
 
 __all__ = ["SN_STATE_FEATURES", "UAV_STATE_FEATURES", "CentralisedSetValueNet"]
@@ -63,23 +64,15 @@ class CentralisedSetValueNet(nn.Module):
         # own embedding + mean and max of the UAV set + mean and max of the SN set
         self.head = mlp(5 * embed_dim, hidden_sizes, 1, activation)
 
-    def split(self, state: Tensor) -> tuple[Tensor, Tensor, Tensor]:
+    def split(self, state: Tensor) -> StateParts:
         """``state (..., 2 N_UAV + 3 N_SN)`` into UAV ``(..., U, 2)``, SN ``(..., N, 2)``
         positions and SN AoI ``(..., N)``; ``N_SN`` is inferred.
 
         Raises:
             ValueError: the size fits no ``N_SN >= 1`` with this ``N_UAV``.
         """
-        u = self.n_uav
-        sn_values = state.shape[-1] - 2 * u
-        if sn_values < 3 or sn_values % 3:
-            raise ValueError(
-                f"a state of {state.shape[-1]} values fits no layout with n_uav={u}: it must "
-                f"be 2 n_uav + 3 n_sn = {2 * u} + 3 n_sn with n_sn >= 1"
-            )
-        n = sn_values // 3
-        uav, sn_xy, aoi = state.split((2 * u, 2 * n, n), dim=-1)
-        return uav.unflatten(-1, (u, 2)), sn_xy.unflatten(-1, (n, 2)), aoi
+        layout = ObservationLayout.infer(self.n_uav, state.shape[-1], what="a state")
+        return layout.split_state(state)
 
     def forward(self, state: Tensor) -> Tensor:
         """``state (..., state_dim)`` to every UAV's value ``(..., N_UAV, 1)``."""

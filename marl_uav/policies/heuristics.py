@@ -21,6 +21,7 @@ import torch
 from torch import Tensor
 
 from marl_uav.core.config import ScenarioConfig
+from marl_uav.core.observation import ObservationLayout, ObservationParts
 
 
 @runtime_checkable
@@ -31,7 +32,7 @@ class Policy(Protocol):
 
 
 class ObservationView(NamedTuple):
-    """One agent's observation split into its parts, in metres and slots.
+    """One agent's observation by its named parts, in metres and slots.
 
     Shapes (for observations ``(..., N_UAV, obs_dim)``): ``uav_pos`` ``(..., N_UAV, N_UAV, 2)``
     (own position at index 0, then the others starting after the agent), ``sn_pos``
@@ -42,9 +43,19 @@ class ObservationView(NamedTuple):
     sn_pos: Tensor
     aoi: Tensor
 
+    @classmethod
+    def from_parts(cls, parts: ObservationParts, config: ScenarioConfig) -> ObservationView:
+        """Undo the normalisation of the parts (positions over ``area_size``, AoI over ``T``)."""
+        size = config.area_size
+        return cls(
+            parts.uav_positions * size,
+            parts.sn_positions * size,
+            parts.sn_aoi * config.episode_length,
+        )
+
 
 def parse_observation(obs: Tensor, config: ScenarioConfig) -> ObservationView:
-    """Undo the normalisation of the observation layout of ``Simulator.observations``.
+    """The named parts of flat observations (``ObservationLayout.split``), in metres and slots.
 
     Args:
         obs: ``(..., N_UAV, 2 N_UAV + 3 N_SN)`` observations.
@@ -53,15 +64,9 @@ def parse_observation(obs: Tensor, config: ScenarioConfig) -> ObservationView:
     Raises:
         ValueError: the last dimension is not ``config.obs_dim``.
     """
-    u, s = config.n_uav, config.n_sn
     if obs.shape[-1] != config.obs_dim:
         raise ValueError(f"observation size must be {config.obs_dim}, got {obs.shape[-1]}")
-    size = config.area_size
-    lead = obs.shape[:-1]
-    uav_pos = obs[..., : 2 * u].reshape(*lead, u, 2) * size
-    sn_pos = obs[..., 2 * u : 2 * u + 2 * s].reshape(*lead, s, 2) * size
-    aoi = obs[..., 2 * u + 2 * s :] * config.episode_length
-    return ObservationView(uav_pos, sn_pos, aoi)
+    return ObservationView.from_parts(ObservationLayout.from_scenario(config).split(obs), config)
 
 
 def velocity_action(own: Tensor, target: Tensor, config: ScenarioConfig) -> Tensor:
@@ -185,15 +190,17 @@ class StaticPolicy:
     def reset(self, mask: Tensor | None = None) -> None:
         """No state to reset."""
 
-    def targets(self, obs: Tensor) -> Tensor:
+    def targets(self, view: ObservationView) -> Tensor:
         """``(..., N_UAV, 2)`` hover point of every agent, in metres."""
-        view = parse_observation(obs, self.config)
         centres, _ = lloyd_kmeans(view.sn_pos, view.uav_pos, self.max_iter)
         return centres[..., 0, :]
 
+    def act(self, view: ObservationView) -> Tensor:
+        """``(..., N_UAV, 2)`` actions from the observations' named parts."""
+        return velocity_action(view.uav_pos[..., 0, :], self.targets(view), self.config)
+
     def __call__(self, obs: Tensor) -> Tensor:
-        own = parse_observation(obs, self.config).uav_pos[..., 0, :]
-        return velocity_action(own, self.targets(obs), self.config)
+        return self.act(parse_observation(obs, self.config))
 
 
 class GreedyPolicy:
@@ -215,18 +222,20 @@ class GreedyPolicy:
     def reset(self, mask: Tensor | None = None) -> None:
         """No state to reset."""
 
-    def targets(self, obs: Tensor) -> Tensor:
+    def targets(self, view: ObservationView) -> Tensor:
         """``(..., N_UAV, 2)`` point every agent flies toward, in metres."""
-        view = parse_observation(obs, self.config)
         cell = nearest_index(view.sn_pos, view.uav_pos)
         centres = weighted_centroids(
             view.sn_pos, cell, view.aoi + self.epsilon, self.config.n_uav, view.uav_pos
         )
         return centres[..., 0, :]
 
+    def act(self, view: ObservationView) -> Tensor:
+        """``(..., N_UAV, 2)`` actions from the observations' named parts."""
+        return velocity_action(view.uav_pos[..., 0, :], self.targets(view), self.config)
+
     def __call__(self, obs: Tensor) -> Tensor:
-        own = parse_observation(obs, self.config).uav_pos[..., 0, :]
-        return velocity_action(own, self.targets(obs), self.config)
+        return self.act(parse_observation(obs, self.config))
 
 
 # The registry of heuristics: every list of them is this one (``algorithm=<name>`` too), in

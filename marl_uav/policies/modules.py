@@ -2,8 +2,10 @@
 
 A heuristic or the MPPI planner is an ``obs -> action`` callable over the flat observation
 (``(B, N_UAV, obs_dim) -> (B, N_UAV, 2)``). ``ObservationPolicy`` wraps one as a
-``TensorDictModuleBase`` that reads ``OBSERVATION`` and the env's ``STEP_COUNT`` and writes
-``ACTION``, so ``env.rollout(steps, ObservationPolicy(greedy))`` runs it on the same env
+``TensorDictModuleBase`` that reads the env's ``STEP_COUNT`` and the observation (by its
+named parts, ``OBSERVATION_PARTS``, for a policy that acts on them: the heuristics'
+``act(view)``; else the flat ``OBSERVATION``) and writes ``ACTION``, so
+``env.rollout(steps, ObservationPolicy(greedy))`` runs it on the same env
 (``marl_uav.training.environment``) a learned policy trains and is scored on. A policy
 with memory (the planner's warm start and slot count) is told where episodes start: its
 ``reset(mask)`` is called for the environments at step 0.
@@ -18,7 +20,9 @@ from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase
 from torch import Tensor
 
-from marl_uav.envs.keys import ACTION, OBSERVATION, STEP_COUNT
+from marl_uav.core.observation import PART_NAMES, ObservationParts
+from marl_uav.envs.keys import ACTION, OBSERVATION, OBSERVATION_PARTS, STEP_COUNT
+from marl_uav.policies.heuristics import ObservationView
 
 
 class ObservationPolicy(TensorDictModuleBase):
@@ -32,17 +36,26 @@ class ObservationPolicy(TensorDictModuleBase):
     def __init__(self, policy: Callable[[Tensor], Tensor]) -> None:
         super().__init__()
         self.policy = policy
-        self.in_keys = [OBSERVATION, STEP_COUNT]
+        # A heuristic acts on the named parts (and its config undoes their normalisation).
+        self.reads_parts = callable(getattr(policy, "act", None)) and hasattr(policy, "config")
+        parts = [(*OBSERVATION_PARTS, name) for name in PART_NAMES]
+        self.in_keys = [*(parts if self.reads_parts else [OBSERVATION]), STEP_COUNT]
         self.out_keys = [ACTION]
 
     @torch.no_grad()
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
-        obs = tensordict.get(OBSERVATION)
         reset = getattr(self.policy, "reset", None)
         steps = tensordict.get(STEP_COUNT, None)
         if callable(reset) and steps is not None:
-            starts = steps.reshape(obs.shape[0], -1)[:, 0] == 0
+            starts = steps.reshape(tensordict.shape[0], -1)[:, 0] == 0
             if bool(starts.any()):
                 reset(starts)
-        tensordict.set(ACTION, self.policy(obs).to(obs.dtype))
+        if self.reads_parts:
+            parts = ObservationParts(*(tensordict.get((*OBSERVATION_PARTS, n)) for n in PART_NAMES))
+            action = self.policy.act(ObservationView.from_parts(parts, self.policy.config))
+            dtype = parts.own.dtype
+        else:
+            obs = tensordict.get(OBSERVATION)
+            action, dtype = self.policy(obs), obs.dtype
+        tensordict.set(ACTION, action.to(dtype))
         return tensordict

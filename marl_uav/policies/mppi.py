@@ -124,7 +124,7 @@ class MPPIPlanner:
 
     Called like a policy, ``(B, N_UAV, obs_dim) -> (B, N_UAV, 2)``: it rebuilds the state
     from the observations and counts slots since ``reset`` (call ``reset`` at every episode
-    start, as ``marl_uav.evaluation.run_episodes`` does). ``act(simulator)`` plans from a
+    start, as ``marl_uav.training.episodes.run_episodes`` does). ``act(simulator)`` plans from a
     simulator's exact state instead.
 
     Args:
@@ -142,7 +142,7 @@ class MPPIPlanner:
         num_threads: intra-op threads while planning (``None``: leave torch's setting);
             one thread is fastest for these sizes on a small, shared CPU.
         proposal: an ``obs -> action`` policy (with ``reset``, like
-            ``marl_uav.algorithms.policy.LearnedPolicy``) whose closed-loop sequence joins
+            ``marl_uav.algorithms.policy_callable.LearnedPolicy``) whose closed-loop sequence joins
             the candidates beside greedy's; ``None``: greedy only.
 
     Raises:
