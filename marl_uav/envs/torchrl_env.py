@@ -51,7 +51,7 @@ def parts_spec(
 
 def parts_td(layout: ObservationLayout, obs: torch.Tensor) -> TensorDict:
     """``OBSERVATION_PARTS`` of flat observations ``(*B, N_UAV, obs_dim)``: views, no copy."""
-    return TensorDict(layout.split(obs)._asdict(), batch_size=obs.shape[:-1])
+    return TensorDict(layout.split(obs)._asdict(), batch_size=obs.shape[:-1], device=obs.device)
 
 
 class ObservationPartsTransform(Transform):
@@ -162,11 +162,15 @@ class NativeUAVEnv(EnvBase):
             {
                 "observation": obs,
                 OBSERVATION_PARTS[-1]: parts_td(self.layout, obs),
-                "info": TensorDict(infos, batch_size=(*b, u)),
+                "info": TensorDict(infos, batch_size=(*b, u), device=self.device),
             },
             batch_size=(*b, u),
+            device=self.device,
         )
-        return TensorDict({GROUP: group, "state": self.sim.state()}, batch_size=b)
+        # On the env's device: EnvBase.step would otherwise cast the whole output (a copy).
+        return TensorDict(
+            {GROUP: group, "state": self.sim.state()}, batch_size=b, device=self.device
+        )
 
     def _done_entries(self, td: TensorDict, truncated: torch.Tensor) -> None:
         b, u = self.batch_size, self.n_agents

@@ -28,7 +28,7 @@ from marl_uav.algorithms.policy_callable import LearnedPolicy
 from marl_uav.console.progress import progress_bar
 from marl_uav.core.config import ScenarioConfig, make_scenario
 from marl_uav.core.simulator import Simulator
-from marl_uav.envs.keys import INFO, REWARD, WINDOW
+from marl_uav.envs.keys import INFO, OBSERVATION, OBSERVATION_PARTS, REWARD, STATE, WINDOW
 from marl_uav.policies.heuristics import make_heuristic
 from marl_uav.policies.modules import ObservationPolicy
 from marl_uav.training.environment import make_environment, model_window
@@ -157,6 +157,11 @@ class EpisodeStats:
         return self.coverage.sum(1)
 
 
+# What the policy reads and the metrics never do: not kept past the step (stacking them
+# would copy every observation, and the window ``window`` times over).
+UNSTORED = (WINDOW, OBSERVATION, OBSERVATION_PARTS, STATE)
+
+
 @torch.no_grad()
 def rollout(
     policy: EvaluationPolicy,
@@ -176,8 +181,8 @@ def rollout(
 
     Returns:
         The rollout, batch ``(num_envs, steps)``, a lazy stack: the steps but the last lack
-        the observation window (``WINDOW``), which the policy has read by then and the
-        metrics never do (stacking it would copy ``window`` times the observations).
+        the observations (``UNSTORED``: the window, the flat vector, its parts, the state),
+        which the policy has read by then and the metrics never do.
     """
     sim = simulator_of(env)
     start = env.reset()
@@ -186,8 +191,9 @@ def rollout(
 
     def after_step(_env: EnvBase, step: TensorDictBase) -> None:
         # ``step`` is the stored step; the next step's tensordict has its own containers.
-        step.pop(WINDOW, None)
-        step.pop(("next", *WINDOW), None)
+        for key in UNSTORED:
+            step.pop(key, None)
+            step.pop(("next", *((key,) if isinstance(key, str) else key)), None)
         if callback is not None:
             callback(sim)
 
