@@ -26,6 +26,7 @@ run: $(INSTALLED)
 # runs only those (the end-to-end sweeps, packaging, long training runs).
 test: $(INSTALLED)
 	$(BIN)/ruff check .
+	$(BIN)/ruff format --check .
 	$(BIN)/python -m pytest -n 2 tests
 	$(BIN)/mkdocs build --strict --site-dir $(VENV)/site
 

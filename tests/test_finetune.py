@@ -25,21 +25,37 @@ from marl_uav.training.config import compose_config, validate_config
 from marl_uav.training.trainer import build_algorithm, make_train_env, train
 
 COMMON = [
-    "scenario=small", "trainer=tiny", "scenario.episode_length=20", "env.num_envs=4",
-    "trainer.num_threads=1", "device=cpu",
-]  # fmt: skip
+    "scenario=small",
+    "trainer=tiny",
+    "scenario.episode_length=20",
+    "env.num_envs=4",
+    "trainer.num_threads=1",
+    "device=cpu",
+]
 # A tiny DAgger student: 2 rounds of 40 states, a tiny planner.
 DAGGER = [
-    "algorithm=dagger", *COMMON, "trainer.total_frames=80", "trainer.frames_per_batch=40",
-    "trainer.eval_every_frames=80", "trainer.checkpoint_every_frames=80",
-    "algorithm.samples=8", "algorithm.horizon=4", "algorithm.elites=4", "algorithm.chunk=16",
-    "algorithm.bc_updates=20", "algorithm.updates_per_round=10", "algorithm.batch_size=32",
-]  # fmt: skip
+    "algorithm=dagger",
+    *COMMON,
+    "trainer.total_frames=80",
+    "trainer.frames_per_batch=40",
+    "trainer.eval_every_frames=80",
+    "trainer.checkpoint_every_frames=80",
+    "algorithm.samples=8",
+    "algorithm.horizon=4",
+    "algorithm.elites=4",
+    "algorithm.chunk=16",
+    "algorithm.bc_updates=20",
+    "algorithm.updates_per_round=10",
+    "algorithm.batch_size=32",
+]
 # Tiny demonstrations: 2 shards of 4 episodes of 20 slots, a tiny teacher.
 DEMOS = [
-    "algorithm.demo_frames=160", "algorithm.demo_envs=4", "algorithm.teacher_samples=8",
-    "algorithm.teacher_horizon=4", "algorithm.batch_size=32",
-]  # fmt: skip
+    "algorithm.demo_frames=160",
+    "algorithm.demo_envs=4",
+    "algorithm.teacher_samples=8",
+    "algorithm.teacher_horizon=4",
+    "algorithm.batch_size=32",
+]
 
 
 def _finetune(name: str, *overrides: str) -> FinetuneAlgorithm:
@@ -188,9 +204,12 @@ def test_a_killed_demonstration_collection_resumes_without_repeats(tmp_path: Pat
 def test_tiny_finetune_starts_at_the_student_and_evaluates(tmp_path: Path, student: Path) -> None:
     run = tmp_path / "run"
     overrides = [
-        "algorithm=sac_critic_ln_finetune", *COMMON, *DEMOS, f"algorithm.init_actor={student}",
+        "algorithm=sac_critic_ln_finetune",
+        *COMMON,
+        *DEMOS,
+        f"algorithm.init_actor={student}",
         "algorithm.critic_warmup_updates=10",
-    ]  # fmt: skip
+    ]
     train(compose_config(overrides), run)
     with open(run / "metrics.csv") as f:
         rows = list(csv.DictReader(f))

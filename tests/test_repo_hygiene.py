@@ -127,3 +127,16 @@ def test_only_the_convert_path_loads_with_weights_only_false():
     source = (REPO / "marl_uav" / "training" / "checkpoint.py").read_text()
     calls = [line for line in source.splitlines() if f"load(path, {opt_out})" in line]
     assert len(calls) == 1 and "_torch_load" in calls[0]  # convert_checkpoint's --unsafe
+
+
+def test_code_is_formatted_without_opt_outs():
+    # ruff format --check runs in make test; an opt-out marker would hide a statement from it.
+    marker = "fmt: " + "skip"  # built from pieces: this file is scanned too
+    hits = [
+        f"{path.relative_to(REPO)}:{number}"
+        for path in tracked_files()
+        if path.suffix == ".py"
+        for number, line in enumerate(path.read_text(encoding="utf-8").splitlines(), 1)
+        if marker in line or "fmt: " + "off" in line
+    ]
+    assert not hits, f"formatter opt-outs: {hits}"

@@ -97,15 +97,19 @@ def make_encoder(model: ModelConfig, scenario: ScenarioConfig) -> nn.Module:
                     layer_norm=model.layer_norm,
                     attention=model.attention,
                     **options,
-                )  # fmt: skip
+                )
             )
     elif model.encoder == "mlp":
         encoder = MLPEncoder(scenario.obs_dim, model.mlp_hidden, model.activation)
     else:
         tla = TLAEncoder(
-            scenario.obs_dim, model.hidden_size, model.window, model.layer_norm,
-            model.attention, activation=model.activation,
-        )  # fmt: skip
+            scenario.obs_dim,
+            model.hidden_size,
+            model.window,
+            model.layer_norm,
+            model.attention,
+            activation=model.activation,
+        )
         encoder = WindowEncoder(tla)
     return WithAgentId(encoder, scenario.n_uav) if model.agent_id else encoder
 
@@ -189,9 +193,14 @@ def build_networks(
 
     if model.centralised_critic:
         critic_net = CentralisedQNet(
-            scenario.state_dim, ACTION_DIM, scenario.n_uav, model.critic_hidden, n_outputs,
-            model.activation, layer_norm=model.critic_layer_norm,
-        )  # fmt: skip
+            scenario.state_dim,
+            ACTION_DIM,
+            scenario.n_uav,
+            model.critic_hidden,
+            n_outputs,
+            model.activation,
+            layer_norm=model.critic_layer_norm,
+        )
         critic_keys: list[NestedKey] = [STATE, ACTION]
     else:
         critic_encoder = (
@@ -270,8 +279,9 @@ def build_actor_critic(
     encoder_module = shared_encoder(model, scenario)
     if encoder_module is not None:
         encoder = encoder_module.module
-        actor_net = ActorNet(Identity(encoder.out_dim), ACTION_DIM, model.actor_hidden,
-                             model.activation)  # fmt: skip
+        actor_net = ActorNet(
+            Identity(encoder.out_dim), ACTION_DIM, model.actor_hidden, model.activation
+        )
         head = TensorDictModule(actor_net, in_keys=[EMBEDDING], out_keys=[LOC, SCALE])
         actor_module: TensorDictModule = TensorDictSequential(encoder_module, head)
         value_head = TensorDictModule(
@@ -281,8 +291,9 @@ def build_actor_critic(
         )
         value: TensorDictModule = TensorDictSequential(encoder_module, value_head)
     else:
-        actor_net = ActorNet(make_encoder(model, scenario), ACTION_DIM, model.actor_hidden,
-                             model.activation)  # fmt: skip
+        actor_net = ActorNet(
+            make_encoder(model, scenario), ACTION_DIM, model.actor_hidden, model.activation
+        )
         actor_module = TensorDictModule(actor_net, in_keys=keys, out_keys=[LOC, SCALE])
         if model.centralised_critic:
             value_net: nn.Module = make_centralised_value(model, scenario)

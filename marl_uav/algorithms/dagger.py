@@ -123,18 +123,30 @@ class DAggerConfig(AlgorithmConfig):
             if not 0.0 <= getattr(self, key) <= 1.0:
                 raise ValueError(f"algorithm.{key} must be in [0, 1], got {getattr(self, key)}")
         check_planner_settings(
-            self.samples, self.horizon, self.iterations, self.temperature, self.noise_std,
-            self.gamma, self.method, self.elites, section="algorithm",
-        )  # fmt: skip
+            self.samples,
+            self.horizon,
+            self.iterations,
+            self.temperature,
+            self.noise_std,
+            self.gamma,
+            self.method,
+            self.elites,
+            section="algorithm",
+        )
         if self.num_threads is not None and self.num_threads < 1:
             raise ValueError(f"algorithm.num_threads must be >= 1 or null, got {self.num_threads}")
 
     def planner_settings(self) -> PlannerSettings:
         return PlannerSettings(
-            samples=self.samples, horizon=self.horizon, iterations=self.iterations,
-            temperature=self.temperature, noise_std=self.noise_std, discount=self.gamma,
-            method=self.method, elites=self.elites,
-        )  # fmt: skip
+            samples=self.samples,
+            horizon=self.horizon,
+            iterations=self.iterations,
+            temperature=self.temperature,
+            noise_std=self.noise_std,
+            discount=self.gamma,
+            method=self.method,
+            elites=self.elites,
+        )
 
 
 class PlannerMixture(TensorDictModuleBase):
@@ -226,9 +238,13 @@ class DAgger(Algorithm):
             if c.student_proposal:
                 proposal = LearnedPolicy(self.actor, self.model.window, deterministic=True)
             self._labeller = Labeller(
-                self.scenario, c.planner_settings(), chunk=c.chunk, seed=c.seed,
-                num_threads=c.num_threads, proposal=proposal,
-            )  # fmt: skip
+                self.scenario,
+                c.planner_settings(),
+                chunk=c.chunk,
+                seed=c.seed,
+                num_threads=c.num_threads,
+                proposal=proposal,
+            )
         return self._labeller
 
     def label_dir(self) -> Path:

@@ -47,9 +47,19 @@ from marl_uav.policies.labeller import PlannerSettings
 DEMO = "demo"
 # What decides the actor's parameters: a student must match the run's model in these.
 ACTOR_MODEL_KEYS = (
-    "encoder", "window", "hidden_size", "layer_norm", "attention", "mlp_hidden",
-    "actor_hidden", "activation", "agent_id", "obs_encoder", "set_embed_dim", "set_pooling",
-)  # fmt: skip
+    "encoder",
+    "window",
+    "hidden_size",
+    "layer_norm",
+    "attention",
+    "mlp_hidden",
+    "actor_hidden",
+    "activation",
+    "agent_id",
+    "obs_encoder",
+    "set_embed_dim",
+    "set_pooling",
+)
 
 
 @dataclass
@@ -224,10 +234,16 @@ class FinetuneAlgorithm(SACAlgorithm):
         if self._demos is None:
             cfg: FinetuneConfig = self.cfg
             shards = collect_demonstrations(
-                self._demo_dir(), cfg.demo_frames, self.scenario, cfg.teacher(),
-                self.stored_keys(), num_envs=cfg.demo_envs, seed=cfg.teacher_seed,
-                num_threads=cfg.teacher_num_threads, device=self.device,
-            )  # fmt: skip
+                self._demo_dir(),
+                cfg.demo_frames,
+                self.scenario,
+                cfg.teacher(),
+                self.stored_keys(),
+                num_envs=cfg.demo_envs,
+                seed=cfg.teacher_seed,
+                num_threads=cfg.teacher_num_threads,
+                device=self.device,
+            )
             capacity = sum(s.numel() for s in shards)
             self._demos = self._window_buffer(capacity, cfg.demo_envs, None)
             for shard in shards:
@@ -246,10 +262,15 @@ class FinetuneAlgorithm(SACAlgorithm):
     ) -> WindowReplayBuffer:
         cfg: FinetuneConfig = self.cfg
         return WindowReplayBuffer(
-            capacity=capacity, num_envs=num_envs, window=self.model.window,
-            batch_size=batch_size, keys=self.stored_keys(), device=self.device,
-            n_steps=cfg.n_steps, gamma=cfg.gamma,
-        )  # fmt: skip
+            capacity=capacity,
+            num_envs=num_envs,
+            window=self.model.window,
+            batch_size=batch_size,
+            keys=self.stored_keys(),
+            device=self.device,
+            n_steps=cfg.n_steps,
+            gamma=cfg.gamma,
+        )
 
     # ----------------------------------------------------------------- hooks of a learner
     def samples(self, batch: TensorDictBase) -> Iterator[TensorDictBase]:

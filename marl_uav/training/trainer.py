@@ -164,13 +164,19 @@ def git_provenance() -> dict[str, Any]:
     repo = Path(__file__).resolve().parents[2]
     try:
         commit = subprocess.run(
-            ["git", "-C", str(repo), "rev-parse", "HEAD"], capture_output=True, text=True,
-            check=True, timeout=10,
-        ).stdout.strip()  # fmt: skip
+            ["git", "-C", str(repo), "rev-parse", "HEAD"],
+            capture_output=True,
+            text=True,
+            check=True,
+            timeout=10,
+        ).stdout.strip()
         status = subprocess.run(
             ["git", "-C", str(repo), "status", "--porcelain", "--untracked-files=no"],
-            capture_output=True, text=True, check=True, timeout=10,
-        ).stdout  # fmt: skip
+            capture_output=True,
+            text=True,
+            check=True,
+            timeout=10,
+        ).stdout
     except (OSError, subprocess.SubprocessError):
         return {"commit": None, "dirty": None}
     return {"commit": commit, "dirty": bool(status.strip())}
@@ -296,9 +302,13 @@ def _train(
                 algo, settings, trainer_cfg.eval_episodes, trainer_cfg.eval_seed
             )
             row = _metrics_row(
-                run.frames, settings.scenario.n_uav, run.last_eval, update_metrics, train_returns,
+                run.frames,
+                settings.scenario.n_uav,
+                run.last_eval,
+                update_metrics,
+                train_returns,
                 clock.total(),
-            )  # fmt: skip
+            )
             _log_row(row, metrics_csv, logger, run.frames)
             update_metrics, train_returns = [], []
             if progress is not None:
@@ -347,9 +357,11 @@ class StopNotice:
     def say(self, reason: str) -> None:
         from tqdm import tqdm
 
-        saved = "" if self.checkpoint_frames is None else (
-            f"; last checkpoint at {self.checkpoint_frames:,} frames (resume=true continues)"
-        )  # fmt: skip
+        saved = (
+            ""
+            if self.checkpoint_frames is None
+            else (f"; last checkpoint at {self.checkpoint_frames:,} frames (resume=true continues)")
+        )
         line = f"[train] stopped by {reason} at {self.frames:,} of {self.total:,} frames{saved}"
         tqdm.write(line, file=sys.stderr)  # above a bar still drawn
 
@@ -585,9 +597,12 @@ def _finish(algo: Algorithm, settings: Settings, run_dir: Path) -> dict[str, flo
     """The final evaluation on held-out episodes into ``evaluation.json`` (and the GIF)."""
     trainer_cfg = settings.trainer
     result = evaluate_policy(
-        algo, settings, trainer_cfg.final_eval_episodes, trainer_cfg.final_eval_seed,
+        algo,
+        settings,
+        trainer_cfg.final_eval_episodes,
+        trainer_cfg.final_eval_seed,
         progress=trainer_cfg.progress,
-    )  # fmt: skip
+    )
     result = {**result, "seed": trainer_cfg.final_eval_seed}
     (run_dir / EVALUATION).write_text(json.dumps(result, indent=2))
     if trainer_cfg.gif:
@@ -600,10 +615,12 @@ def _write_gif(algo: Algorithm, settings: Settings, run_dir: Path, progress: boo
     from marl_uav.training.gif import save_episode_gif
 
     return save_episode_gif(
-        run_dir / "episode.gif", scenario=settings.scenario,
-        policy=algo.evaluation_policy(deterministic=True), seed=settings.trainer.eval_seed,
+        run_dir / "episode.gif",
+        scenario=settings.scenario,
+        policy=algo.evaluation_policy(deterministic=True),
+        seed=settings.trainer.eval_seed,
         progress=progress,
-    )  # fmt: skip
+    )
 
 
 def _metrics_row(
