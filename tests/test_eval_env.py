@@ -101,3 +101,7 @@ def test_the_eval_path_bench_prints_the_ratio(capsys):
     )
     out = capsys.readouterr().out
     assert "| greedy |" in out and "env / old" in out
+    breakdown = out.split("| stack | ms / slot |")[1].splitlines()[2:]
+    costs = {row.split("|")[1].strip(): float(row.split("|")[2]) for row in breakdown if row}
+    assert list(costs) == ["simulator", "native env", "+ StepCounter", "+ RewardSum"]
+    assert all(ms > 0 for ms in costs.values())

@@ -11,7 +11,8 @@ from each slot's ``SlotResult``. Both run the same episodes (one batched env of
 ``--episodes``); the bench checks that their summaries agree and prints, per method, the
 median seconds of each over ``--repeats`` alternating runs and the ratio new / old (below 1:
 the env path is faster). A learner is a fresh, untrained build of its config: the cost of a
-step does not depend on the weights.
+step does not depend on the weights. Then the env path's fixed cost, layer by layer, with
+a zero action (``stack_costs``).
 """
 
 from __future__ import annotations
@@ -23,11 +24,16 @@ import platform
 import statistics
 import time
 import warnings
+from collections.abc import Callable
 from typing import Any
 
 import torch
+from torchrl.envs import Compose, RewardSum, StepCounter, TransformedEnv
 
+from marl_uav.core.config import make_scenario
 from marl_uav.core.simulator import Simulator
+from marl_uav.envs.keys import ACTION, EPISODE_REWARD, REWARD
+from marl_uav.envs.torchrl_env import NativeUAVEnv
 from marl_uav.training.config import compose_config, validate_config
 from marl_uav.training.episodes import (
     EpisodeStats,
@@ -96,6 +102,46 @@ def time_method(name: str, scenario: str, episodes: int, repeats: int, seed: int
     return {"method": name, "old_s": old_s, "new_s": new_s, "ratio": new_s / old_s}
 
 
+def stack_costs(scenario: str, episodes: int, repeats: int, seed: int) -> dict[str, float]:
+    """Milliseconds per slot of stepping ``episodes`` environments with a zero action (no
+    policy cost), layer by layer: the bare simulator, the native TorchRL env under
+    ``env.rollout``, then with ``StepCounter``, then with ``RewardSum`` as well (the
+    evaluation env of a model without a window)."""
+    cfg = make_scenario(scenario)
+    steps = cfg.episode_length
+    zeros = torch.zeros(episodes, cfg.n_uav, 2)
+
+    def act(td: Any) -> Any:
+        return td.set(ACTION, zeros)
+
+    def simulator() -> None:
+        sim = Simulator(cfg, episodes, seed=seed)
+        for _ in range(steps):
+            sim.step(zeros)
+            sim.observations()
+
+    def rolled(*transforms: Any) -> Callable[[], None]:
+        env = NativeUAVEnv(cfg, episodes, seed=seed)
+        env = TransformedEnv(env, Compose(*transforms)) if transforms else env
+        return lambda: env.rollout(steps, act, break_when_any_done=False, trust_policy=True)
+
+    layers = {
+        "simulator": simulator,
+        "native env": rolled(),
+        "+ StepCounter": rolled(StepCounter()),
+        "+ RewardSum": rolled(
+            StepCounter(), RewardSum(in_keys=[REWARD], out_keys=[EPISODE_REWARD])
+        ),
+    }
+    times: dict[str, list[float]] = {name: [] for name in layers}
+    for _ in range(repeats):  # alternating, so a change of load touches every layer
+        for name, run in layers.items():
+            start = time.perf_counter()
+            run()
+            times[name].append((time.perf_counter() - start) * 1e3 / steps)
+    return {name: statistics.median(t) for name, t in times.items()}
+
+
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scenario", default="paper")
@@ -118,6 +164,11 @@ def main(argv: list[str] | None = None) -> None:
     for name in args.methods.split(","):
         row = time_method(name, args.scenario, args.episodes, args.repeats, args.seed)
         print(f"| {name} | {row['old_s']:.3f} | {row['new_s']:.3f} | {row['ratio']:.2f} |")
+    print("\nWhere the env path's fixed cost is (zero action, ms per slot):\n")
+    print("| stack | ms / slot |")
+    print("|---|---|")
+    for name, ms in stack_costs(args.scenario, args.episodes, args.repeats, args.seed).items():
+        print(f"| {name} | {ms:.2f} |")
 
 
 if __name__ == "__main__":
