@@ -1,0 +1,4 @@
+- algorithm=ippo
+- budget=onpolicy_10m
+- seed=2
+- trainer.num_threads=1
