@@ -11,8 +11,9 @@ from marl_uav.core.observation import PART_NAMES, ObservationLayout, Observation
 from marl_uav.core.simulator import Simulator
 from marl_uav.envs import make_torchrl_env
 from marl_uav.envs.keys import ACTION, OBSERVATION, OBSERVATION_PARTS, STEP_COUNT
-from marl_uav.policies.heuristics import GreedyPolicy, ObservationView, StaticPolicy
+from marl_uav.policies.heuristics import GreedyPolicy, ObservationView, RandomPolicy, StaticPolicy
 from marl_uav.policies.modules import ObservationPolicy
+from marl_uav.policies.mppi import MPPIPlanner
 
 
 def played(name: str = "small", steps: int = 7, **overrides) -> Simulator:
@@ -98,3 +99,13 @@ def test_the_torchrl_heuristic_reads_parts_and_acts_as_on_the_flat_vector():
     # without the flat vector: the module reads only the parts
     acted = module(td.exclude(OBSERVATION).set(STEP_COUNT, torch.ones(2, 1, dtype=torch.long)))
     torch.testing.assert_close(acted[ACTION], greedy(td[OBSERVATION]))
+
+
+def test_the_planner_and_random_read_the_flat_vector():
+    # The planner has an ``act`` too (from a simulator): only the heuristics marked
+    # ``acts_on_parts`` get the parts.
+    cfg = make_scenario("small")
+    for policy in (MPPIPlanner(cfg), RandomPolicy(cfg)):
+        module = ObservationPolicy(policy)
+        assert OBSERVATION in module.in_keys, type(policy).__name__
+        assert not module.reads_parts

@@ -183,6 +183,9 @@ class StaticPolicy:
         max_iter: bound on Lloyd iterations per call.
     """
 
+    # ``act(view)`` takes the observation's named parts (``ObservationPolicy`` feeds them)
+    acts_on_parts = True
+
     def __init__(self, config: ScenarioConfig, max_iter: int = 100) -> None:
         self.config = config
         self.max_iter = max_iter
@@ -214,6 +217,9 @@ class GreedyPolicy:
         config: the scenario.
         epsilon: weight added to every AoI, in slots.
     """
+
+    # ``act(view)`` takes the observation's named parts (``ObservationPolicy`` feeds them)
+    acts_on_parts = True
 
     def __init__(self, config: ScenarioConfig, epsilon: float = 1e-3) -> None:
         self.config = config

@@ -4,7 +4,7 @@ A heuristic or the MPPI planner is an ``obs -> action`` callable over the flat o
 (``(B, N_UAV, obs_dim) -> (B, N_UAV, 2)``). ``ObservationPolicy`` wraps one as a
 ``TensorDictModuleBase`` that reads the env's ``STEP_COUNT`` and the observation (by its
 named parts, ``OBSERVATION_PARTS``, for a policy that acts on them: the heuristics'
-``act(view)``; else the flat ``OBSERVATION``) and writes ``ACTION``, so
+``act(view)``, marked ``acts_on_parts``; else the flat ``OBSERVATION``) and writes ``ACTION``, so
 ``env.rollout(steps, ObservationPolicy(greedy))`` runs it on the same env
 (``marl_uav.training.environment``) a learned policy trains and is scored on. A policy
 with memory (the planner's warm start and slot count) is told where episodes start: its
@@ -37,7 +37,7 @@ class ObservationPolicy(TensorDictModuleBase):
         super().__init__()
         self.policy = policy
         # A heuristic acts on the named parts (and its config undoes their normalisation).
-        self.reads_parts = callable(getattr(policy, "act", None)) and hasattr(policy, "config")
+        self.reads_parts = bool(getattr(policy, "acts_on_parts", False))
         parts = [(*OBSERVATION_PARTS, name) for name in PART_NAMES]
         self.in_keys = [*(parts if self.reads_parts else [OBSERVATION]), STEP_COUNT]
         self.out_keys = [ACTION]
