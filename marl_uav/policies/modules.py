@@ -25,6 +25,16 @@ from marl_uav.envs.keys import ACTION, OBSERVATION, OBSERVATION_PARTS, STEP_COUN
 from marl_uav.policies.heuristics import ObservationView
 
 
+def acts_on_parts(policy: object) -> bool:
+    """Whether ``policy`` is fed the named parts: a heuristic marked ``acts_on_parts`` whose
+    ``__call__`` is the one of the class that set the mark (a subclass that overrides
+    ``__call__`` wants to be called)."""
+    mro = type(policy).__mro__
+    marked = next((c for c in mro if "acts_on_parts" in vars(c)), None)
+    called = next((c for c in mro if "__call__" in vars(c)), None)
+    return bool(getattr(policy, "acts_on_parts", False)) and marked is called
+
+
 class ObservationPolicy(TensorDictModuleBase):
     """An ``obs -> action`` callable as a TorchRL policy.
 
@@ -37,7 +47,7 @@ class ObservationPolicy(TensorDictModuleBase):
         super().__init__()
         self.policy = policy
         # A heuristic acts on the named parts (and its config undoes their normalisation).
-        self.reads_parts = bool(getattr(policy, "acts_on_parts", False))
+        self.reads_parts = acts_on_parts(policy)
         parts = [(*OBSERVATION_PARTS, name) for name in PART_NAMES]
         self.in_keys = [*(parts if self.reads_parts else [OBSERVATION]), STEP_COUNT]
         self.out_keys = [ACTION]
