@@ -191,9 +191,10 @@ def rollout(
 
     def after_step(_env: EnvBase, step: TensorDictBase) -> None:
         # ``step`` is the stored step; the next step's tensordict has its own containers.
+        nxt = step.get("next")
         for key in UNSTORED:
             step.pop(key, None)
-            step.pop(("next", *((key,) if isinstance(key, str) else key)), None)
+            nxt.pop(key, None)
         if callback is not None:
             callback(sim)
 
