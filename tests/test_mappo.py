@@ -366,3 +366,26 @@ def test_onpolicy_figure_and_summary_come_from_the_run_folders(tmp_path):
     assert set(rows) == {"mappo", "sac_tla", "greedy"}
     assert rows["mappo"]["seeds"] == "2" and float(rows["mappo"]["frames"]) == 10_000_000
     assert float(rows["mappo"]["time_avg_aoi_ci_low"]) <= float(rows["mappo"]["time_avg_aoi"])
+
+
+@pytest.mark.parametrize("hidden_sizes", [(16, 16), ()])
+def test_set_value_head_is_the_mlp_on_own_and_pooled_embeddings(hidden_sizes):
+    # The head's first layer is split (the pooled part once per state): it must equal the
+    # plain MLP on [own embedding, pooled vectors] for every UAV, and so must its gradients.
+    torch.manual_seed(0)
+    n_uav, n_sn = 3, 7
+    net = CentralisedSetValueNet(n_uav, comm_radius=0.3, embed_dim=8, hidden_sizes=hidden_sizes)
+    state = torch.rand(5, 2 * n_uav + 3 * n_sn)
+    captured = {}
+    net.uav_embed.register_forward_hook(lambda m, i, o: captured.__setitem__("uavs", o))
+    net.sn_embed.register_forward_hook(lambda m, i, o: captured.__setitem__("sns", o))
+    out = net(state)
+    uavs, sns = captured["uavs"], captured["sns"]
+    pooled = torch.cat([uavs.mean(-2), uavs.amax(-2), sns.mean(-2), sns.amax(-2)], -1)
+    joint = torch.cat([uavs, pooled.unsqueeze(-2).expand(-1, n_uav, -1)], -1)
+    expected = net.head(joint)
+    torch.testing.assert_close(out, expected)
+    weights = torch.rand_like(out)
+    (grad,) = torch.autograd.grad((out * weights).sum(), net.head[0].weight, retain_graph=True)
+    (expected_grad,) = torch.autograd.grad((expected * weights).sum(), net.head[0].weight)
+    torch.testing.assert_close(grad, expected_grad)

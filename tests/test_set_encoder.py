@@ -215,6 +215,14 @@ def test_element_mlp_is_the_mlp_on_the_features_without_the_ones_column():
     features = torch.randn(4, 10, 6)
     with_ones = torch.cat([features, torch.ones(4, 10, 1)], -1)
     torch.testing.assert_close(element(with_ones), reference(features))
+    # and the same gradients (its weight operand is laid out unlike nn.Linear's)
+    weights = torch.rand(4, 10, 8)
+    grads = torch.autograd.grad((element(with_ones) * weights).sum(), list(element.parameters()))
+    expected = torch.autograd.grad(
+        (reference(features) * weights).sum(), list(reference.parameters())
+    )
+    for grad, want in zip(grads, expected, strict=True):
+        torch.testing.assert_close(grad, want)
     with pytest.raises(ValueError, match="ones column"):
         element(features)
 

@@ -127,7 +127,11 @@ class ElementMLP(nn.Module):
     ``nn.Linear`` on a ``(rows, in)`` input runs ``addmm``, which first copies the broadcast
     bias into its output, one more pass over the largest tensor of the set encoder (and its
     backward another, summing the bias gradient). ReLU runs in place for the same reason.
-    Parameters are an ``nn.Linear``'s, so the module reads like ``mlp``.
+    The matmul's weight operand is a contiguous ``(in + 1, out)`` tensor, not the transposed
+    view ``nn.Linear`` uses: for a transposed operand autograd forms the weight gradient as
+    ``grad^T x``, a reduction over the ~30,000 element rows with 7 output columns that
+    MKL runs ~5x slower than ``x^T grad`` (the element MLP's forward and backward measured
+    2.2x faster). Parameters are an ``nn.Linear``'s, so the module reads like ``mlp``.
 
     Args:
         in_features: feature columns, without the ones column.
@@ -154,8 +158,8 @@ class ElementMLP(nn.Module):
                 f"expected (..., {self.in_features} features + a ones column), "
                 f"got {tuple(features.shape)}"
             )
-        weight = torch.cat([self.first.weight, self.first.bias.unsqueeze(-1)], dim=-1)
-        return self.rest(self.first_activation(features @ weight.T))
+        weight = torch.cat([self.first.weight.T, self.first.bias.unsqueeze(0)])
+        return self.rest(self.first_activation(features @ weight))
 
 
 class AttentionPool(nn.Module):

@@ -23,10 +23,12 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import torch
+import torch.nn.functional as F
 from torch import Tensor, nn
 
 from marl_uav.core.observation import ObservationLayout, StateParts
 from marl_uav.models.encoders import Activation, mlp
+from marl_uav.models.set_encoder import ElementMLP
 
 __all__ = ["SN_STATE_FEATURES", "UAV_STATE_FEATURES", "CentralisedSetValueNet"]
 
@@ -44,6 +46,9 @@ class CentralisedSetValueNet(nn.Module):
         embed_dim: size of every element embedding.
         hidden_sizes: hidden layers of the per-UAV value head.
         activation: activation name or class of every MLP.
+        chunk_size: states whose SN sets are embedded and pooled at a time (``None``: all at
+            once), as ``SetEncoder`` does: the ``(states, N_SN, embed_dim)`` tensors stay a
+            few MB and in cache. The result does not depend on it.
     """
 
     def __init__(
@@ -53,14 +58,20 @@ class CentralisedSetValueNet(nn.Module):
         embed_dim: int = 32,
         hidden_sizes: Sequence[int] = (256,),
         activation: Activation = "relu",
+        chunk_size: int | None = 512,
     ) -> None:
         super().__init__()
         if n_uav < 1:
             raise ValueError(f"n_uav must be >= 1, got {n_uav}")
+        if chunk_size is not None and chunk_size < 1:
+            raise ValueError(f"chunk_size must be >= 1 or None, got {chunk_size!r}")
+        self.chunk_size = chunk_size
         self.n_uav = n_uav
         self.comm_radius = float(comm_radius)  # a float: the weights load at any size
-        self.sn_embed = mlp(len(SN_STATE_FEATURES), (embed_dim,), activation=activation)
-        self.uav_embed = mlp(len(UAV_STATE_FEATURES), (embed_dim,), activation=activation)
+        # Features end in a ones column (ElementMLP: ~122,000 SN rows of 5 features a minibatch).
+        self.sn_embed = ElementMLP(len(SN_STATE_FEATURES), (embed_dim,), activation)
+        self.uav_embed = ElementMLP(len(UAV_STATE_FEATURES), (embed_dim,), activation)
+        self.embed_dim = embed_dim
         # own embedding + mean and max of the UAV set + mean and max of the SN set
         self.head = mlp(5 * embed_dim, hidden_sizes, 1, activation)
 
@@ -86,7 +97,8 @@ class CentralisedSetValueNet(nn.Module):
         if self.n_uav == 1:  # no other UAV: a distance of one side of the field
             uav_uav = torch.ones_like(uav_uav)
         sn_features = torch.stack(
-            [sn[..., 0], sn[..., 1], aoi, sn_uav.amin(-1), in_range.mean(-1)], dim=-1
+            [sn[..., 0], sn[..., 1], aoi, sn_uav.amin(-1), in_range.mean(-1), torch.ones_like(aoi)],
+            dim=-1,
         )
         uav_features = torch.stack(
             [
@@ -95,13 +107,31 @@ class CentralisedSetValueNet(nn.Module):
                 uav_uav,
                 in_range.mean(-2),
                 (in_range * aoi.unsqueeze(-1)).sum(-2) / in_range.sum(-2).clamp(min=1.0),
+                torch.ones_like(uav_uav),
             ],
             dim=-1,
         )
-        sns = self.sn_embed(sn_features)  # (..., N, E)
         uavs = self.uav_embed(uav_features)  # (..., U, E)
-        pooled = torch.cat(
-            [uavs.mean(-2), uavs.amax(-2), sns.mean(-2), sns.amax(-2)], dim=-1
-        ).unsqueeze(-2)
-        joint = torch.cat([uavs, pooled.expand(*uavs.shape[:-1], pooled.shape[-1])], dim=-1)
-        return self.head(joint)
+        pooled = torch.cat([uavs.mean(-2), uavs.amax(-2), self._pool_sns(sn_features)], dim=-1)
+        # The head's first layer on [own, pooled]: the pooled part is the same for every UAV
+        # of a state, so it is projected once per state, not once per UAV (exactly the layer;
+        # with no hidden layer it is the output layer and head[1:] is empty).
+        first = self.head[0]
+        own_weight, pooled_weight = first.weight.split([self.embed_dim, 4 * self.embed_dim], 1)
+        hidden = (
+            F.linear(uavs, own_weight) + F.linear(pooled, pooled_weight, first.bias)[..., None, :]
+        )
+        return self.head[1:](hidden)
+
+    def _pool_sns(self, features: Tensor) -> Tensor:
+        """SN features ``(..., N, 6)`` to the mean and max of their embeddings ``(..., 2 E)``."""
+        rows = features.reshape(-1, *features.shape[-2:])
+        if self.chunk_size is None or rows.shape[0] <= self.chunk_size:
+            chunks = [rows]
+        else:
+            chunks = rows.split(self.chunk_size)
+        pooled = []
+        for chunk in chunks:
+            sns = self.sn_embed(chunk)  # (rows, N, E)
+            pooled.append(torch.cat([sns.mean(-2), sns.amax(-2)], dim=-1))
+        return torch.cat(pooled).reshape(*features.shape[:-2], 2 * self.embed_dim)
