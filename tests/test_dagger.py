@@ -175,3 +175,29 @@ def test_a_killed_round_labels_the_states_it_saved(tmp_path: Path) -> None:
     assert torch.equal(resumed["uav_pos"], whole["uav_pos"])
     assert torch.equal(resumed[LABEL_ACTION], whole[LABEL_ACTION])
     assert len(other._dataset()) == 10 and other.rounds == 1
+
+
+def test_dagger_figure_and_summary_keep_the_students_apart(tmp_path):
+    # flat, tla and set students are rows of their own (method suffixes), beside the
+    # standard runs' SAC-TLA and greedy; other methods of those folders are left out.
+    from test_plots import write_run
+
+    from marl_uav.results.plots import make_dagger_results
+
+    runs, standard = tmp_path / "dagger", tmp_path / "standard"
+    for seed in (0, 1):
+        write_run(runs, "dagger", seed, [(4_000, 6.0, -70.0), (48_000, 2.7 + seed, -55.0)])
+        write_run(standard, "sac_tla", seed, [(10_000, 12.0, -80.0), (200_000, 5.0, -40.0)])
+    write_run(runs, "dagger", 0, [(48_000, 2.5, -50.0)], model={"obs_encoder": "set"})
+    tla = {"encoder": "tla", "window": 8, "layer_norm": True, "attention": True}
+    write_run(runs, "dagger", 0, [(48_000, 3.1, -60.0)], model=tla)
+    write_run(standard, "greedy", 0, [(0, 4.0, -30.0)])
+    write_run(standard, "td3", 0, [(200_000, 20.0, -90.0)])
+    files = make_dagger_results(runs, standard, tmp_path / "out")
+    assert files["curves"].stat().st_size > 10_000
+    with open(files["summary"], newline="") as f:
+        rows = {r["algorithm"]: r for r in csv.DictReader(f)}
+    assert set(rows) == {"dagger", "dagger_set", "dagger_tla", "sac_tla", "greedy"}
+    assert rows["dagger"]["seeds"] == "2" and float(rows["dagger"]["frames"]) == 48_000
+    assert float(rows["dagger_set"]["time_avg_aoi"]) == pytest.approx(2.5)
+    assert float(rows["dagger_tla"]["time_avg_aoi"]) == pytest.approx(3.1)

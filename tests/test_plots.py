@@ -145,6 +145,11 @@ def test_method_names_from_configs():
     )
     cfg = {"algorithm": {"name": "greedy"}, "scenario": {"beamforming": "single"}}
     assert run_lib.method_name(cfg) == "greedy_single_bf"
+    cfg = {"algorithm": {"name": "mappo"}, "model": {"encoder": "mlp", "obs_encoder": "set"}}
+    assert run_lib.method_name(cfg) == "mappo_set"
+    student = {"encoder": "tla", "window": 8, "obs_encoder": "flat"}
+    assert run_lib.method_name({"algorithm": {"name": "dagger"}, "model": student}) == "dagger_tla"
+    assert run_lib.method_name({"algorithm": {"name": "sac_tla"}, "model": student}) == "sac_tla"
 
 
 def test_find_runs_skips_hydra_dirs_and_unfinished_jobs(sweep):

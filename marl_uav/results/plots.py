@@ -649,12 +649,22 @@ def make_result_figures(results_dir: str | Path, dpi: int = 120) -> dict[str, Pa
             root / "generalisation" / "heuristics_paper.json",
         )
         files.update({f"onpolicy/{name}": path for name, path in made.items()})
+    dagger = root / "dagger"
+    if (dagger / "runs").is_dir():
+        made = make_dagger_results(
+            dagger / "runs",
+            root / "standard" / "runs" / "paper_figs",
+            dagger,
+            root / "generalisation" / "heuristics_paper.json",
+        )
+        files.update({f"dagger/{name}": path for name, path in made.items()})
 
     bench = root / "generalisation"
     layouts = [
         *_bench_entries(bench, "SAC-TLA, one layout", "sac_tla_fixed"),
         *_bench_entries(bench, "SAC-TLA flat, across layouts", "flat_resample"),
         *_bench_entries(bench, "SAC-TLA set, across layouts", "set_resample"),
+        *_bench_entries(bench, "DAgger student set, across layouts", "dagger_set_resample"),
         *(f"{m}={bench / 'heuristics_paper.json'}:{m}" for m in ("greedy", "static")),
         f"mppi (privileged)={bench / 'heuristics_paper.json'}:mppi",
     ]
@@ -676,11 +686,19 @@ def make_result_figures(results_dir: str | Path, dpi: int = 120) -> dict[str, Pa
     return files
 
 
-# --- On-policy at scale (docs/onpolicy.md) ------------------------------------------
+# --- On-policy at scale (docs/onpolicy.md), distillation (docs/distillation.md) --------
 
-ONPOLICY_METHODS = ("mappo", "ippo")
+ONPOLICY_METHODS = ("mappo", "ippo", "mappo_set")
 ONPOLICY_BASELINES = ("sac_tla", "sac_critic_ln", "ppo")
 ONPOLICY_HEURISTIC = "greedy"
+DAGGER_METHODS = (
+    "dagger",
+    "dagger_tla",
+    "dagger_set",
+    "sac_tla_finetune",
+    "sac_critic_ln_finetune",
+)
+DAGGER_BASELINES = ("sac_tla", "sac_critic_ln")
 
 
 def make_onpolicy_results(
@@ -703,23 +721,78 @@ def make_onpolicy_results(
         planner_json: the generalisation bench's heuristics JSON (``mppi`` ->
             ``training_layout`` -> ``time_avg_aoi``); none: no planner line.
     """
+    return _curves_results(
+        runs_dir,
+        ONPOLICY_METHODS,
+        baselines_dirs,
+        ONPOLICY_BASELINES,
+        out_dir,
+        planner_json,
+        ("AoI by training frames", "training frames (env steps of all envs)"),
+        log_x=True,
+    )
+
+
+def make_dagger_results(
+    runs_dir: str | Path,
+    baselines_dirs: str | Path | list[str | Path],
+    out_dir: str | Path,
+    planner_json: str | Path | None = None,
+) -> dict[str, Path]:
+    """``summary.csv`` and ``curves.png`` of the distillation runs (docs/distillation.md):
+    the DAgger students (flat, ``model=tla``, set encoder across layouts) and the
+    planner-guided fine-tunes, beside SAC-TLA and SAC + critic LN from scratch, greedy
+    dashed and the planner dotted. The curves are the periodic evaluation's AoI against
+    frames (a DAgger run's frames are its labels: every visited state is labelled) and
+    against wall time, labelling included.
+
+    Args:
+        runs_dir: the distillation run folders (``paper_flat_seed0``, ...).
+        baselines_dirs: folders of the standard runs (SAC-TLA, SAC + critic LN, greedy).
+        out_dir: where the two files go.
+        planner_json: as ``make_onpolicy_results``'s.
+    """
+    return _curves_results(
+        runs_dir,
+        DAGGER_METHODS,
+        baselines_dirs,
+        DAGGER_BASELINES,
+        out_dir,
+        planner_json,
+        ("AoI by labels (DAgger) or frames (RL)", "planner labels (DAgger) / training frames"),
+        log_x=False,
+        log_y=True,
+    )
+
+
+def _curves_results(
+    runs_dir: str | Path,
+    methods_drawn: Sequence[str],
+    baselines_dirs: str | Path | list[str | Path],
+    baseline_methods: Sequence[str],
+    out_dir: str | Path,
+    planner_json: str | Path | None,
+    frames_axis: tuple[str, str],
+    log_x: bool,
+    log_y: bool = False,
+) -> dict[str, Path]:
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     notes: list[str] = []
-    onpolicy = find_runs(runs_dir, notes)
+    own = find_runs(runs_dir, notes)
     if isinstance(baselines_dirs, str | Path):
         baselines_dirs = [baselines_dirs]
     baselines = [
         r
         for folder in baselines_dirs
         for r in find_runs(folder, notes)
-        if r.method in (*ONPOLICY_BASELINES, ONPOLICY_HEURISTIC)
+        if r.method in (*baseline_methods, ONPOLICY_HEURISTIC)
     ]
-    runs = [*onpolicy, *baselines]
+    runs = [*own, *baselines]
     summary = summarize_runs(runs, notes)
     summary.to_csv(out / "summary.csv", index=False)
     groups = group_runs(runs)
-    methods = [m for m in (*ONPOLICY_METHODS, *ONPOLICY_BASELINES) if m in groups]
+    methods = [m for m in (*methods_drawn, *baseline_methods) if m in groups]
     fig = Figure(figsize=(11.5, 4.0), layout="constrained")
     axes = fig.subplots(1, 2, sharey=True)
     planner = None
@@ -744,12 +817,21 @@ def make_onpolicy_results(
                 linewidth=1.4,
                 label=f"MPPI planner ({planner['episodes']} episodes, privileged)",
             )
-        ax.set_xscale("log")
-    axes[0].xaxis.set_major_formatter(_frames_formatter())
+        if log_x:
+            ax.set_xscale("log")
+    if log_y:  # the students start where RL ends: the low range is the one to read
+        axes[0].set_yscale("log")
+        low, high = axes[0].get_ylim()
+        ticks = [t for t in (2, 3, 4, 5, 6, 8, 10, 15, 20, 30) if low <= t <= high]
+        axes[0].set_yticks(ticks, [str(t) for t in ticks])
+        axes[0].minorticks_off()
+    if log_x:
+        axes[0].xaxis.set_major_formatter(_frames_formatter())
+    axes[0].set_xlabel(frames_axis[1])
     if axes[0].get_legend() is not None:  # one legend for both panels, beside the right one
         axes[0].get_legend().remove()
     axes[1].legend(fontsize="small", loc="upper left", bbox_to_anchor=(1.01, 1.0))
-    axes[0].set_title("AoI by training frames")
+    axes[0].set_title(frames_axis[0])
     axes[1].set_title("AoI by training wall time")
     path = out / "curves.png"
     fig.savefig(path, dpi=110)

@@ -5,9 +5,10 @@ evaluation on held-out episodes), ``git.json`` and ``checkpoints/last.pt`` (a co
 run folder under ``docs/results`` keeps no checkpoint: its policy, where kept, is an
 export). A run's *method* is its algorithm's name plus a suffix per ablation read from its config
 (``model.window=1`` -> ``_no_window``, ``model.layer_norm=false`` -> ``_no_layer_norm``,
-``model.attention=false`` -> ``_no_attention`` for the temporal encoder, and
-``scenario.beamforming=single`` -> ``_single_bf``), so ``sac_tla_no_window`` and
-``greedy_single_bf`` are rows of their own.
+``model.attention=false`` -> ``_no_attention`` for the temporal encoder,
+``model.obs_encoder=set`` -> ``_set``, ``scenario.beamforming=single`` -> ``_single_bf``,
+and ``_tla`` for a DAgger student with ``model=tla``), so ``sac_tla_no_window``,
+``mappo_set`` and ``greedy_single_bf`` are rows of their own.
 
 Statistics: a method's number is the mean over its seeds with a 95 % bootstrap confidence
 interval (``scipy.stats.bootstrap``, percentile method, 10,000 resamples, a fixed RNG).
@@ -86,6 +87,8 @@ def method_name(config: dict[str, Any]) -> str:
     model = config.get("model") or {}
     scenario = config.get("scenario") or {}
     suffixes = []
+    if name == "dagger" and model.get("encoder") == "tla":  # its student is an mlp by default
+        suffixes.append("tla")
     if model.get("encoder") == "tla":  # the MLP baselines have window 1 by design
         if int(model.get("window", 8)) == 1:
             suffixes.append("no_window")
@@ -93,6 +96,8 @@ def method_name(config: dict[str, Any]) -> str:
             suffixes.append("no_layer_norm")
         if model.get("attention", True) is False:
             suffixes.append("no_attention")
+    if model.get("obs_encoder", "flat") == "set":
+        suffixes.append("set")
     if scenario.get("beamforming", "coherent") == "single":
         suffixes.append("single_bf")
     return "_".join([name, *suffixes])
