@@ -150,6 +150,10 @@ def test_method_names_from_configs():
     student = {"encoder": "tla", "window": 8, "obs_encoder": "flat"}
     assert run_lib.method_name({"algorithm": {"name": "dagger"}, "model": student}) == "dagger_tla"
     assert run_lib.method_name({"algorithm": {"name": "sac_tla"}, "model": student}) == "sac_tla"
+    planner = {"name": "mppi", "samples": 256, "horizon": 30, "iterations": 3, "proposal": None}
+    assert run_lib.method_name({"algorithm": planner}) == "mppi"
+    cheap = {**planner, "samples": 64, "iterations": 1, "proposal": "runs/dagger/seed0"}
+    assert run_lib.method_name({"algorithm": cheap}) == "mppi_64x30x1_student"
 
 
 def test_find_runs_skips_hydra_dirs_and_unfinished_jobs(sweep):

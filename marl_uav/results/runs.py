@@ -7,8 +7,9 @@ export). A run's *method* is its algorithm's name plus a suffix per ablation rea
 (``model.window=1`` -> ``_no_window``, ``model.layer_norm=false`` -> ``_no_layer_norm``,
 ``model.attention=false`` -> ``_no_attention`` for the temporal encoder,
 ``model.obs_encoder=set`` -> ``_set``, ``scenario.beamforming=single`` -> ``_single_bf``,
-and ``_tla`` for a DAgger student with ``model=tla``), so ``sac_tla_no_window``,
-``mappo_set`` and ``greedy_single_bf`` are rows of their own.
+``_tla`` for a DAgger student with ``model=tla``, and for the planner ``_KxHxI`` away
+from its default budget and ``_student`` with a proposal), so ``sac_tla_no_window``,
+``mappo_set``, ``mppi_64x30x1_student`` and ``greedy_single_bf`` are rows of their own.
 
 Statistics: a method's number is the mean over its seeds with a 95 % bootstrap confidence
 interval (``scipy.stats.bootstrap``, percentile method, 10,000 resamples, a fixed RNG).
@@ -62,6 +63,9 @@ AXIS_LABELS = {
     "return_mean": "episode reward",
 }
 CONFIDENCE = 0.95
+# The planner's candidates, horizon and iterations at conf/algorithm/mppi.yaml's defaults:
+# another budget is a method of its own (``mppi_64x30x1``), and so is a student proposal.
+MPPI_DEFAULTS = {"samples": 256, "horizon": 30, "iterations": 3}
 RUN_FILES = ("metrics.csv", "evaluation.json")
 _SKIP_DIRS = {"checkpoints", "logs", "figures"}
 
@@ -89,6 +93,13 @@ def method_name(config: dict[str, Any]) -> str:
     suffixes = []
     if name == "dagger" and model.get("encoder") == "tla":  # its student is an mlp by default
         suffixes.append("tla")
+    if name == "mppi":
+        algorithm = config["algorithm"]
+        budget = tuple(int(algorithm.get(k, d)) for k, d in MPPI_DEFAULTS.items())
+        if budget != tuple(MPPI_DEFAULTS.values()):
+            suffixes.append("x".join(map(str, budget)))
+        if algorithm.get("proposal") is not None:
+            suffixes.append("student")
     if model.get("encoder") == "tla":  # the MLP baselines have window 1 by design
         if int(model.get("window", 8)) == 1:
             suffixes.append("no_window")
