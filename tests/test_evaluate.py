@@ -61,7 +61,7 @@ def test_checkpoint_evaluation_writes_json_and_gif(tiny_run: Path, tmp_path: Pat
     checkpoint = load_checkpoint(tiny_run)
     out = tmp_path / "eval"
     overrides = [f"checkpoint={tiny_run}", "episodes=2", "gif_steps=3", "gif_dpi=30"]
-    result = _evaluate_app(overrides + ["device=cpu"], out)
+    result = _evaluate_app(overrides + ["device=cpu", "scenario.resample_sns=true"], out)
 
     written = json.loads((out / EVALUATION).read_text())
     assert written == result
@@ -76,6 +76,10 @@ def test_checkpoint_evaluation_writes_json_and_gif(tiny_run: Path, tmp_path: Pat
     assert written["frames"] == checkpoint["frames"] > 0
     assert written["checkpoint"] == str(tiny_run / "checkpoints" / "last.pt")
     assert written["scenario"] == "small" and written["episodes"] == 2
+    # the override is on record; the rest is the run's own scenario
+    saved = checkpoint["config"]["scenario"]
+    assert written["scenario_config"]["resample_sns"] is True and not saved["resample_sns"]
+    assert written["scenario_config"]["n_sn"] == saved["n_sn"]
     assert Path(written["gif"]) == out / GIF
     assert _gif_frames(out / GIF) == 4  # the start and 3 slots
 

@@ -26,7 +26,7 @@ import json
 import logging
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -252,7 +252,8 @@ def run_evaluation(
         What ``evaluation.json`` holds: the metrics of ``marl_uav.training.episodes.summarize``
         (``time_avg_aoi``, ``energy_kj``, ``q_fraction``, ``coverage``, ``return_mean``,
         ``return_uav_{j}``, ...), plus ``algorithm``, ``frames`` (0 for a heuristic),
-        ``checkpoint``, ``scenario``, ``seed`` and ``gif`` (the GIF's path or ``None``).
+        ``checkpoint``, ``scenario`` (its name), ``scenario_config`` (every scenario value,
+        command-line overrides applied), ``seed`` and ``gif`` (the GIF's path or ``None``).
     """
     from marl_uav.console.progress import plain_torchrl_log
     from marl_uav.training.episodes import evaluate
@@ -292,6 +293,8 @@ def run_evaluation(
         "algorithm": algo.name,
         **source,
         "scenario": scenario.name,
+        # every value, so that scenario.KEY=VALUE overrides (a layout, a size) are on record
+        "scenario_config": asdict(scenario),
         "seed": options.seed,
         **metrics,
         "gif": None,
