@@ -1,0 +1,8 @@
+- algorithm=mppi
+- algorithm.samples=16
+- algorithm.iterations=1
+- algorithm.proposal=null
+- scenario=paper
+- budget=standard
+- seed=0
+- trainer.progress=false

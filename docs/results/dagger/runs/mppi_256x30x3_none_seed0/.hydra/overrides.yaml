@@ -1,0 +1,8 @@
+- algorithm=mppi
+- algorithm.samples=256
+- algorithm.iterations=3
+- algorithm.proposal=null
+- scenario=paper
+- budget=standard
+- seed=0
+- trainer.progress=false
