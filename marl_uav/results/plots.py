@@ -598,16 +598,21 @@ def plot_checks(run_dirs: list[Path], out: Path) -> Path:
     )
     ax.set_xlabel("training wall time (minutes)")
     ax.set_ylabel(AXIS_LABELS["time_avg_aoi"])
-    ax.set_yscale("log")
-    low, high = ax.get_ylim()
-    ticks = [t for t in (2, 3, 4, 5, 6, 8, 10, 15, 20, 30) if low <= t <= high]
-    ax.set_yticks(ticks, [str(t) for t in ticks])
-    ax.minorticks_off()
+    _log_aoi_axis(ax)
     ax.grid(alpha=0.3)
     ax.legend(fontsize="small")
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out, dpi=120)
     return out
+
+
+def _log_aoi_axis(ax: Axes) -> None:
+    """A log AoI axis with plain ticks at round slot counts (2, 3, ..., 30) in its range."""
+    ax.set_yscale("log")
+    low, high = ax.get_ylim()
+    ticks = [t for t in (2, 3, 4, 5, 6, 8, 10, 15, 20, 30) if low <= t <= high]
+    ax.set_yticks(ticks, [str(t) for t in ticks])
+    ax.minorticks_off()
 
 
 def make_result_figures(results_dir: str | Path, dpi: int = 120) -> dict[str, Path]:
@@ -820,11 +825,7 @@ def _curves_results(
         if log_x:
             ax.set_xscale("log")
     if log_y:  # the students start where RL ends: the low range is the one to read
-        axes[0].set_yscale("log")
-        low, high = axes[0].get_ylim()
-        ticks = [t for t in (2, 3, 4, 5, 6, 8, 10, 15, 20, 30) if low <= t <= high]
-        axes[0].set_yticks(ticks, [str(t) for t in ticks])
-        axes[0].minorticks_off()
+        _log_aoi_axis(axes[0])
     if log_x:
         axes[0].xaxis.set_major_formatter(_frames_formatter())
     axes[0].set_xlabel(frames_axis[1])

@@ -25,7 +25,7 @@ import math
 import os
 import re
 from collections.abc import Iterable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
@@ -63,9 +63,9 @@ AXIS_LABELS = {
     "return_mean": "episode reward",
 }
 CONFIDENCE = 0.95
-# The planner's candidates, horizon and iterations at conf/algorithm/mppi.yaml's defaults:
-# another budget is a method of its own (``mppi_64x30x1``), and so is a student proposal.
-MPPI_DEFAULTS = {"samples": 256, "horizon": 30, "iterations": 3}
+# The planner's budget keys: away from MPPIConfig's defaults a method of its own
+# (``mppi_64x30x1``), and so is a student proposal.
+MPPI_BUDGET = ("samples", "horizon", "iterations")
 RUN_FILES = ("metrics.csv", "evaluation.json")
 _SKIP_DIRS = {"checkpoints", "logs", "figures"}
 
@@ -94,9 +94,12 @@ def method_name(config: dict[str, Any]) -> str:
     if name == "dagger" and model.get("encoder") == "tla":  # its student is an mlp by default
         suffixes.append("tla")
     if name == "mppi":
+        from marl_uav.algorithms.heuristic import MPPIConfig
+
         algorithm = config["algorithm"]
-        budget = tuple(int(algorithm.get(k, d)) for k, d in MPPI_DEFAULTS.items())
-        if budget != tuple(MPPI_DEFAULTS.values()):
+        defaults = {f.name: f.default for f in fields(MPPIConfig)}
+        budget = [int(algorithm.get(k, defaults[k])) for k in MPPI_BUDGET]
+        if budget != [defaults[k] for k in MPPI_BUDGET]:
             suffixes.append("x".join(map(str, budget)))
         if algorithm.get("proposal") is not None:
             suffixes.append("student")
