@@ -1,14 +1,17 @@
 """Do a cheap teacher's labels give the same student as the default planner's?
 
     python -m marl_uav.bench.teacher_labels RUN_DIR --out DIR [--states 8192]
-        [--teachers run 256x30x3 64x30x1] [--steps 3000] [--episodes 64] [--seed 999]
+        [--teachers 256x30x3 run 64x30x1 64x30x1@8] [--steps 3000]
+        [--student-seeds 0 1 2] [--episodes 64] [--seed 999]
 
 Takes ``--states`` states (a fixed random subset) of a DAgger run's labelled states
 (``RUN_DIR/labels``: those the run's rounds visited), labels the same states again with
 each ``KxHxI`` teacher (candidates, horizon, iterations; greedy as the only proposal, the
-planner's defaults otherwise) into resumable shards under ``--out`` (outside git), and
-trains one fresh student of the run's model per teacher on the same states: same seed,
-same minibatches drawn by index, ``--steps`` steps of 256, the run's loss. ``run`` is the
+planner's defaults otherwise; ``@SEED`` gives a teacher its own noise seed, so the same
+setting twice measures the teacher's own label noise) into resumable shards under
+``--out`` (outside git), and trains fresh students of the run's model per teacher on the
+same states: one per ``--student-seeds`` seed (its initialisation and minibatches), the
+same seeds for every teacher, ``--steps`` steps of 256, the run's loss. ``run`` is the
 labels the run itself trained on (its teacher, with its student's proposal). Each student
 is scored on ``--episodes`` deterministic held-out episodes (seed ``--seed``, the standard
 evaluation's 64 from seed 999 by default). The labels' distance to the first teacher's
@@ -29,7 +32,13 @@ from tensordict import TensorDict
 
 from marl_uav.bench.dagger_loss import run_labels
 from marl_uav.bench.labeller import parse_settings
-from marl_uav.policies.labeller import LABEL_ACTION, SNAPSHOT_KEYS, Labeller, label_states
+from marl_uav.policies.labeller import (
+    LABEL_ACTION,
+    SNAPSHOT_KEYS,
+    Labeller,
+    PlannerSettings,
+    label_states,
+)
 from marl_uav.training.episodes import evaluate
 
 RUN = "run"  # the labels the DAgger run trained on
@@ -42,33 +51,58 @@ def subset(data: TensorDict, n: int, seed: int = 0) -> TensorDict:
     return data[order[: min(n, data.shape[0])].sort().values]
 
 
+def parse_teacher(text: str) -> tuple[PlannerSettings, int | None]:
+    """``KxHxI`` or ``KxHxI@SEED`` (a noise seed of its own, e.g. the same teacher twice)."""
+    setting, _, seed = text.partition("@")
+    return parse_settings(setting), (int(seed) if seed else None)
+
+
 def teacher_labels(
     states: TensorDict, teacher: str, out: Path, scenario, seed: int
 ) -> tuple[torch.Tensor, float]:
-    """``states``' labels by ``teacher`` (``RUN``: the stored ones) and the labels/s (0 when
-    stored or already on disk from an earlier, resumed call)."""
+    """``states``' labels by ``teacher`` (``RUN``: the stored ones) and its labels/s (0 for
+    ``RUN``; measured when the shards were written, kept in ``rate.json`` beside them)."""
     if teacher == RUN:
         return states.get(LABEL_ACTION), 0.0
-    labeller = Labeller(scenario, parse_settings(teacher), chunk=64, seed=seed, num_threads=1)
-    folder = out / f"labels_{teacher}"
+    settings, own_seed = parse_teacher(teacher)
+    seed = seed if own_seed is None else own_seed
+    settings.elites = min(settings.elites, settings.samples)
+    labeller = Labeller(scenario, settings, chunk=64, seed=seed, num_threads=1)
+    folder = out / f"labels_{teacher.replace('@', '_seed')}"
+    rate_file = folder / "rate.json"
     done = len(list(folder.glob("shard_*"))) if folder.exists() else 0
     start = time.perf_counter()
     labels = label_states(states.select(*SNAPSHOT_KEYS), folder, labeller)
-    seconds = time.perf_counter() - start
     fresh = states.shape[0] - done * labeller.chunk
-    return labels.get(LABEL_ACTION), (fresh / seconds if fresh > 0 else 0.0)
+    if fresh > 0:  # a resumed job's rate counts the states it labelled itself
+        rate = fresh / (time.perf_counter() - start)
+        rate_file.write_text(json.dumps({"labels_per_second": rate, "states": fresh}))
+    return labels.get(LABEL_ACTION), json.loads(rate_file.read_text())["labels_per_second"]
+
+
+def train_student(settings, data: TensorDict, steps: int, seed: int):
+    """A fresh student of the run's model after ``steps`` minibatches of ``data``'s labels
+    (the seed decides its initialisation and its minibatches), and its last step's metrics."""
+    from marl_uav.training.trainer import build_algorithm
+
+    torch.manual_seed(seed)
+    algo = build_algorithm(settings)
+    gen = torch.Generator().manual_seed(seed)
+    for _ in range(steps):
+        metrics = algo.gradient_step(data[torch.randint(0, data.shape[0], (BATCH,), generator=gen)])
+    return algo, metrics
 
 
 def main(argv: list[str] | None = None) -> None:
     from marl_uav.training.checkpoint import load_trained
-    from marl_uav.training.trainer import build_algorithm
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("run_dir", type=Path)
     parser.add_argument("--out", type=Path, required=True, help="label shards and results")
     parser.add_argument("--states", type=int, default=8192)
-    parser.add_argument("--teachers", nargs="+", default=[RUN, "256x30x3", "64x30x1"])
+    parser.add_argument("--teachers", nargs="+", default=["256x30x3", RUN, "64x30x1"])
     parser.add_argument("--steps", type=int, default=3000)
+    parser.add_argument("--student-seeds", type=int, nargs="+", default=[0, 1, 2])
     parser.add_argument("--episodes", type=int, default=64)
     parser.add_argument("--seed", type=int, default=999)
     parser.add_argument("--label-seed", type=int, default=7, help="the teachers' noise seed")
@@ -76,9 +110,11 @@ def main(argv: list[str] | None = None) -> None:
     for teacher in args.teachers:
         if teacher != RUN:
             try:
-                parse_settings(teacher)
+                parse_teacher(teacher)
             except ValueError:
-                parser.error(f"--teachers: {teacher!r} is neither {RUN!r} nor KxHxI (e.g. 64x30x1)")
+                parser.error(
+                    f"--teachers: {teacher!r} is neither {RUN!r} nor KxHxI[@SEED] (e.g. 64x30x1)"
+                )
     torch.set_num_threads(1)
     args.out.mkdir(parents=True, exist_ok=True)
 
@@ -87,9 +123,10 @@ def main(argv: list[str] | None = None) -> None:
     states = subset(run_labels(args.run_dir, keys), args.states)
     scenario = settings.scenario
     print(
-        f"# {states.shape[0]} of the states of {args.run_dir} ({scenario.name}); students: "
-        f"{args.steps} steps of {BATCH}, loss {settings.algorithm.loss}; "
-        f"{args.episodes} episodes from seed {args.seed}; {platform.processor() or 'cpu'}"
+        f"# {states.shape[0]} of the states of {args.run_dir.name} ({scenario.name}); students: "
+        f"{args.steps} steps of {BATCH}, loss {settings.algorithm.loss}, seeds "
+        f"{args.student_seeds}; {args.episodes} episodes from seed {args.seed}; "
+        f"{platform.processor() or 'cpu'}"
     )
     labels = {
         t: teacher_labels(states, t, args.out, scenario, args.label_seed) for t in args.teachers
@@ -97,31 +134,39 @@ def main(argv: list[str] | None = None) -> None:
     reference = labels[args.teachers[0]][0]
     print(
         f"| teacher | labels/s | label distance to {args.teachers[0]} | student action error | "
-        "time-avg AoI | energy kJ | return |"
+        "time-avg AoI (mean; per student seed) | energy kJ | return |"
     )
     print("|---|---|---|---|---|---|---|")
     rows = []
     for teacher, (action, rate) in labels.items():
         data = states.select(*trained.input_keys).set(LABEL_ACTION, action)
-        torch.manual_seed(0)
-        algo = build_algorithm(settings)
-        gen = torch.Generator().manual_seed(0)
-        for _ in range(args.steps):
-            metrics = algo.gradient_step(
-                data[torch.randint(0, data.shape[0], (BATCH,), generator=gen)]
+        students = []
+        for seed in args.student_seeds:
+            algo, metrics = train_student(settings, data, args.steps, seed)
+            result = evaluate(algo, scenario, episodes=args.episodes, seed=args.seed)
+            students.append(
+                {
+                    "student_seed": seed,
+                    "action_error": float(metrics["action_error"]),
+                    **{k: float(result[k]) for k in ("time_avg_aoi", "energy_kj", "return_mean")},
+                }
             )
-        result = evaluate(algo, scenario, episodes=args.episodes, seed=args.seed)
         row = {
             "teacher": teacher,
             "labels_per_second": rate,
             "label_distance": (action - reference).norm(dim=-1).mean().item(),
-            "action_error": float(metrics["action_error"]),
-            **{k: float(result[k]) for k in ("time_avg_aoi", "energy_kj", "return_mean")},
+            **{
+                k: sum(s[k] for s in students) / len(students)
+                for k in ("action_error", "time_avg_aoi", "energy_kj", "return_mean")
+            },
+            "students": students,
         }
         rows.append(row)
+        per_seed = " / ".join(f"{s['time_avg_aoi']:.2f}" for s in students)
         print(
             f"| {teacher} | {rate:.1f} | {row['label_distance']:.3f} | {row['action_error']:.3f} | "
-            f"{row['time_avg_aoi']:.2f} | {row['energy_kj']:.1f} | {row['return_mean']:.1f} |",
+            f"{row['time_avg_aoi']:.2f} ({per_seed}) | {row['energy_kj']:.1f} | "
+            f"{row['return_mean']:.1f} |",
             flush=True,
         )
     # names, not this machine's paths: the JSON is committed beside the table
