@@ -43,9 +43,14 @@ def test_each_teacher_labels_the_same_states_and_trains_a_student(
     # they were written), the same students.
     shard = next((out / "labels_16x4x1").glob("shard_*"))
     written = shard.stat().st_mtime_ns
+    student = out / "students" / "16x4x1_student1.json"
+    trained = student.stat().st_mtime_ns
     teacher_labels.main(argv)
     again = {r["teacher"]: r for r in json.loads((out / "teacher_labels.json").read_text())["rows"]}
-    assert shard.stat().st_mtime_ns == written
+    assert shard.stat().st_mtime_ns == written and student.stat().st_mtime_ns == trained
+    assert len(list((out / "students").glob("*.json"))) == 4  # 2 teachers x 2 seeds, kept
+    distances = json.loads((out / "teacher_labels.json").read_text())["label_distances"]
+    assert distances["run"]["run"] == 0.0 and distances["run"]["16x4x1"] > 0
     assert again["16x4x1"] == rows["16x4x1"]
 
 

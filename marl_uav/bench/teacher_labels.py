@@ -93,6 +93,30 @@ def train_student(settings, data: TensorDict, steps: int, seed: int):
     return algo, metrics
 
 
+def student_result(settings, data, scenario, teacher: str, seed: int, args) -> dict:
+    """One student's scores, kept under ``--out/students`` so that a killed or repeated
+    call trains only the students it has not (keyed by everything that decides them)."""
+    key = {k: getattr(args, k) for k in ("states", "steps", "episodes", "seed")}
+    key.update(teacher=teacher, student_seed=seed)
+    path = args.out / "students" / f"{teacher.replace('@', '_seed')}_student{seed}.json"
+    if path.exists():
+        saved = json.loads(path.read_text())
+        if saved["key"] == key:
+            return saved["result"]
+    algo, metrics = train_student(settings, data, args.steps, seed)
+    result = evaluate(algo, scenario, episodes=args.episodes, seed=args.seed)
+    out = {
+        "student_seed": seed,
+        "action_error": float(metrics["action_error"]),
+        **{k: float(result[k]) for k in ("time_avg_aoi", "energy_kj", "return_mean")},
+    }
+    path.parent.mkdir(exist_ok=True)
+    tmp = path.with_suffix(".tmp")
+    tmp.write_text(json.dumps({"key": key, "result": out}))
+    tmp.replace(path)
+    return out
+
+
 def main(argv: list[str] | None = None) -> None:
     from marl_uav.training.checkpoint import load_trained
 
@@ -132,6 +156,16 @@ def main(argv: list[str] | None = None) -> None:
         t: teacher_labels(states, t, args.out, scenario, args.label_seed) for t in args.teachers
     }
     reference = labels[args.teachers[0]][0]
+    # every pair: the same setting under two noise seeds is the teachers' own label noise
+    distances = {
+        a: {b: (labels[a][0] - labels[b][0]).norm(dim=-1).mean().item() for b in labels}
+        for a in labels
+    }
+    print("| label distance | " + " | ".join(labels) + " |")
+    print("|---|" + "---|" * len(labels))
+    for a, row in distances.items():
+        print(f"| {a} | " + " | ".join(f"{d:.3f}" for d in row.values()) + " |")
+    print()
     print(
         f"| teacher | labels/s | label distance to {args.teachers[0]} | student action error | "
         "time-avg AoI (mean; per student seed) | energy kJ | return |"
@@ -140,17 +174,10 @@ def main(argv: list[str] | None = None) -> None:
     rows = []
     for teacher, (action, rate) in labels.items():
         data = states.select(*trained.input_keys).set(LABEL_ACTION, action)
-        students = []
-        for seed in args.student_seeds:
-            algo, metrics = train_student(settings, data, args.steps, seed)
-            result = evaluate(algo, scenario, episodes=args.episodes, seed=args.seed)
-            students.append(
-                {
-                    "student_seed": seed,
-                    "action_error": float(metrics["action_error"]),
-                    **{k: float(result[k]) for k in ("time_avg_aoi", "energy_kj", "return_mean")},
-                }
-            )
+        students = [
+            student_result(settings, data, scenario, teacher, seed, args)
+            for seed in args.student_seeds
+        ]
         row = {
             "teacher": teacher,
             "labels_per_second": rate,
@@ -173,7 +200,7 @@ def main(argv: list[str] | None = None) -> None:
     meta = {**vars(args), "run_dir": args.run_dir.name, "out": args.out.name}
     meta["states"] = states.shape[0]
     (args.out / "teacher_labels.json").write_text(
-        json.dumps({"settings": meta, "rows": rows}, indent=2)
+        json.dumps({"settings": meta, "rows": rows, "label_distances": distances}, indent=2)
     )
 
 

@@ -670,6 +670,7 @@ def make_result_figures(results_dir: str | Path, dpi: int = 120) -> dict[str, Pa
         *_bench_entries(bench, "SAC-TLA flat, across layouts", "flat_resample"),
         *_bench_entries(bench, "SAC-TLA set, across layouts", "set_resample"),
         *_bench_entries(bench, "DAgger student set, across layouts", "dagger_set_resample"),
+        *_bench_entries(bench, "MAPPO set, across layouts", "mappo_set_resample"),
         *(f"{m}={bench / 'heuristics_paper.json'}:{m}" for m in ("greedy", "static")),
         f"mppi (privileged)={bench / 'heuristics_paper.json'}:mppi",
     ]
