@@ -1,0 +1,12 @@
+- algorithm=dagger
+- model=tla
+- scenario=paper
+- seed=2
+- trainer.num_threads=1
+- trainer.total_frames=48000
+- trainer.frames_per_batch=4000
+- trainer.eval_every_frames=4000
+- trainer.checkpoint_every_frames=4000
+- algorithm.student_proposal=true
+- algorithm.bc_updates=3000
+- algorithm.updates_per_round=1500
