@@ -21,6 +21,8 @@ from tensordict import TensorDict
 from marl_uav.policies.labeller import LABEL_ACTION, load_labels
 from marl_uav.training.episodes import evaluate
 
+BATCH = 256  # labels per gradient step of an offline student
+
 
 def run_labels(run_dir: Path, keys: list) -> TensorDict:
     """Every label of a DAgger run directory, with the student's inputs."""
@@ -34,9 +36,22 @@ def run_labels(run_dir: Path, keys: list) -> TensorDict:
     return torch.cat([p.select(*keys) for p in parts], 0)
 
 
+def train_student(settings, data: TensorDict, steps: int, seed: int):
+    """A fresh student of the run's model after ``steps`` minibatches of ``BATCH`` of ``data``'s
+    labels (the seed decides its initialisation and its minibatches), and its last step's
+    metrics."""
+    from marl_uav.training.trainer import build_algorithm
+
+    torch.manual_seed(seed)
+    algo = build_algorithm(settings)
+    gen = torch.Generator().manual_seed(seed)
+    for _ in range(steps):
+        metrics = algo.gradient_step(data[torch.randint(0, data.shape[0], (BATCH,), generator=gen)])
+    return algo, metrics
+
+
 def main(argv: list[str] | None = None) -> None:
     from marl_uav.training.checkpoint import load_trained
-    from marl_uav.training.trainer import build_algorithm
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("run_dir", type=Path)
@@ -55,14 +70,9 @@ def main(argv: list[str] | None = None) -> None:
     print("| loss | action error (last step) | time-avg AoI | energy kJ | return | seconds |")
     print("|---|---|---|---|---|---|")
     for loss in ("nll", "mse"):
-        torch.manual_seed(0)
         settings.algorithm.loss = loss
-        algo = build_algorithm(settings)
-        gen = torch.Generator().manual_seed(0)
         start = time.perf_counter()
-        for _ in range(args.steps):
-            rows = torch.randint(0, data.shape[0], (256,), generator=gen)
-            metrics = algo.gradient_step(data[rows])
+        algo, metrics = train_student(settings, data, args.steps, seed=0)
         result = evaluate(algo, settings.scenario, episodes=args.episodes, seed=args.seed)
         print(
             f"| {loss} | {metrics['action_error']:.3f} | {result['time_avg_aoi']:.2f} | "

@@ -54,7 +54,9 @@ def greedy_states(scenario: ScenarioConfig, n: int, episodes: int = 8, seed: int
 
 def parse_settings(text: str) -> PlannerSettings:
     samples, horizon, iterations = (int(v) for v in text.lower().split("x"))
-    return PlannerSettings(samples=samples, horizon=horizon, iterations=iterations)
+    # at most the default 16 elites, as algorithm=dagger's and the fine-tune's teachers
+    elites = min(PlannerSettings.elites, samples)
+    return PlannerSettings(samples=samples, horizon=horizon, iterations=iterations, elites=elites)
 
 
 def planner_today(scenario: ScenarioConfig, rows: TensorDict, settings: PlannerSettings) -> float:

@@ -30,7 +30,7 @@ from pathlib import Path
 import torch
 from tensordict import TensorDict
 
-from marl_uav.bench.dagger_loss import run_labels
+from marl_uav.bench.dagger_loss import BATCH, run_labels, train_student
 from marl_uav.bench.labeller import parse_settings
 from marl_uav.policies.labeller import (
     LABEL_ACTION,
@@ -42,7 +42,6 @@ from marl_uav.policies.labeller import (
 from marl_uav.training.episodes import evaluate
 
 RUN = "run"  # the labels the DAgger run trained on
-BATCH = 256
 
 
 def subset(data: TensorDict, n: int, seed: int = 0) -> TensorDict:
@@ -66,7 +65,6 @@ def teacher_labels(
         return states.get(LABEL_ACTION), 0.0
     settings, own_seed = parse_teacher(teacher)
     seed = seed if own_seed is None else own_seed
-    settings.elites = min(settings.elites, settings.samples)
     labeller = Labeller(scenario, settings, chunk=64, seed=seed, num_threads=1)
     folder = out / f"labels_{teacher.replace('@', '_seed')}"
     rate_file = folder / "rate.json"
@@ -78,19 +76,6 @@ def teacher_labels(
         rate = fresh / (time.perf_counter() - start)
         rate_file.write_text(json.dumps({"labels_per_second": rate, "states": fresh}))
     return labels.get(LABEL_ACTION), json.loads(rate_file.read_text())["labels_per_second"]
-
-
-def train_student(settings, data: TensorDict, steps: int, seed: int):
-    """A fresh student of the run's model after ``steps`` minibatches of ``data``'s labels
-    (the seed decides its initialisation and its minibatches), and its last step's metrics."""
-    from marl_uav.training.trainer import build_algorithm
-
-    torch.manual_seed(seed)
-    algo = build_algorithm(settings)
-    gen = torch.Generator().manual_seed(seed)
-    for _ in range(steps):
-        metrics = algo.gradient_step(data[torch.randint(0, data.shape[0], (BATCH,), generator=gen)])
-    return algo, metrics
 
 
 def student_result(settings, data, scenario, teacher: str, seed: int, args) -> dict:
