@@ -7,12 +7,15 @@ dataclasses hold the types and the checks, so a bad value fails at start-up nami
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 
 from omegaconf import MISSING
 
 from marl_uav.checks import check_choice, check_positive
 from marl_uav.models.encoders import ACTIVATIONS
+from marl_uav.policies.labeller import PlannerSettings
+from marl_uav.policies.mppi import check_planner_settings
 
 ENCODERS = ("tla", "mlp")
 OBS_ENCODERS = ("flat", "set")
@@ -106,3 +109,42 @@ class AlgorithmConfig:
         check_positive("algorithm", "lr", self.lr)
         if self.max_grad_norm is not None:
             check_positive("algorithm", "max_grad_norm", self.max_grad_norm)
+
+
+@dataclass
+class PlannerConfig(AlgorithmConfig):
+    """The MPPI planner's keys, for the algorithms that plan (``mppi``) or label (``dagger``).
+
+    ``gamma`` is the discount of the planning return (1: the plain sum, like the episode
+    return); ``seed`` seeds the planner's noise, apart from the run's seed of the episodes.
+    """
+
+    gamma: float = 1.0
+    samples: int = 256
+    horizon: int = 30
+    iterations: int = 3
+    temperature: float = 0.5
+    noise_std: float = 0.3
+    method: str = "mppi"
+    elites: int = 16
+    seed: int = 0
+    num_threads: int | None = 1
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        check_planner_settings(**dataclasses.asdict(self.planner_settings()), section="algorithm")
+        if self.num_threads is not None and self.num_threads < 1:
+            raise ValueError(f"algorithm.num_threads must be >= 1 or null, got {self.num_threads}")
+
+    def planner_settings(self) -> PlannerSettings:
+        """``MPPIPlanner``'s settings (its ``discount`` is ``gamma``)."""
+        return PlannerSettings(
+            samples=self.samples,
+            horizon=self.horizon,
+            iterations=self.iterations,
+            temperature=self.temperature,
+            noise_std=self.noise_std,
+            discount=self.gamma,
+            method=self.method,
+            elites=self.elites,
+        )

@@ -48,7 +48,7 @@ from torchrl.data.replay_buffers import RandomSampler
 
 from marl_uav.algorithms.actor_critic import ACTION_DIM, make_encoder, tanh_normal_actor
 from marl_uav.algorithms.base import Algorithm, Losses
-from marl_uav.algorithms.config import AlgorithmConfig, ModelConfig
+from marl_uav.algorithms.config import ModelConfig, PlannerConfig
 from marl_uav.algorithms.policy_callable import LearnedPolicy
 from marl_uav.algorithms.registry import register_algorithm
 from marl_uav.checks import check_choice, check_positive
@@ -60,14 +60,13 @@ from marl_uav.policies.labeller import (
     LABEL_ACTION,
     LABEL_VALUE,
     Labeller,
-    PlannerSettings,
     label_states,
     load_labels,
     load_states,
     save_states,
     snapshot_rows,
 )
-from marl_uav.policies.mppi import check_planner_settings, state_from_observations
+from marl_uav.policies.mppi import state_from_observations
 
 LOSSES = ("nll", "mse")
 # Which rows of a collected batch the planner acted in (their labels came with them).
@@ -80,10 +79,10 @@ _ACTION_EPS = 1e-3
 
 
 @dataclass
-class DAggerConfig(AlgorithmConfig):
-    """DAgger on MPPI labels; ``gamma`` is the planner's discount (1: the plain sum)."""
+class DAggerConfig(PlannerConfig):
+    """DAgger on MPPI labels; the planner's keys are ``PlannerConfig``'s (``gamma``: its
+    discount, 1 the plain sum)."""
 
-    gamma: float = 1.0
     lr: float = 1e-3
     max_grad_norm: float | None = 10.0
     compile: bool | None = False
@@ -99,16 +98,9 @@ class DAggerConfig(AlgorithmConfig):
     # The cheap teacher (64 x 1 iteration): 12x the labels/s of algorithm=mppi's 256 x 3,
     # at the same closed-loop AoI (docs/distillation.md).
     samples: int = 64
-    horizon: int = 30
     iterations: int = 1
-    temperature: float = 0.5
-    noise_std: float = 0.3
-    method: str = "mppi"
-    elites: int = 16
     student_proposal: bool = False
     chunk: int = 64
-    seed: int = 0
-    num_threads: int | None = 1
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -122,31 +114,6 @@ class DAggerConfig(AlgorithmConfig):
         for key in ("beta", "beta_decay"):
             if not 0.0 <= getattr(self, key) <= 1.0:
                 raise ValueError(f"algorithm.{key} must be in [0, 1], got {getattr(self, key)}")
-        check_planner_settings(
-            self.samples,
-            self.horizon,
-            self.iterations,
-            self.temperature,
-            self.noise_std,
-            self.gamma,
-            self.method,
-            self.elites,
-            section="algorithm",
-        )
-        if self.num_threads is not None and self.num_threads < 1:
-            raise ValueError(f"algorithm.num_threads must be >= 1 or null, got {self.num_threads}")
-
-    def planner_settings(self) -> PlannerSettings:
-        return PlannerSettings(
-            samples=self.samples,
-            horizon=self.horizon,
-            iterations=self.iterations,
-            temperature=self.temperature,
-            noise_std=self.noise_std,
-            discount=self.gamma,
-            method=self.method,
-            elites=self.elites,
-        )
 
 
 class PlannerMixture(TensorDictModuleBase):

@@ -8,6 +8,7 @@ privileged reference (it plans with the simulator itself), not a heuristic basel
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, ClassVar
@@ -16,10 +17,10 @@ import torch
 from tensordict import TensorDictBase
 
 from marl_uav.algorithms.base import Algorithm
-from marl_uav.algorithms.config import AlgorithmConfig
+from marl_uav.algorithms.config import AlgorithmConfig, PlannerConfig
 from marl_uav.algorithms.registry import register_algorithm
 from marl_uav.policies.heuristics import HEURISTICS, make_heuristic
-from marl_uav.policies.mppi import MPPIPlanner, check_planner_settings
+from marl_uav.policies.mppi import MPPIPlanner
 
 
 @dataclass
@@ -52,42 +53,12 @@ for _name in HEURISTICS:
 
 
 @dataclass
-class MPPIConfig(AlgorithmConfig):
-    """Settings of the MPPI planner (``marl_uav.policies.mppi.MPPIPlanner``).
+class MPPIConfig(PlannerConfig):
+    """Settings of the MPPI planner (``marl_uav.policies.mppi.MPPIPlanner``)."""
 
-    ``gamma`` is the discount of the planning return (1: the plain sum, like the episode
-    return); ``seed`` seeds the planner's noise, apart from the run's seed of the episodes.
-    """
-
-    gamma: float = 1.0
-    samples: int = 256
-    horizon: int = 30
-    iterations: int = 3
-    temperature: float = 0.5
-    noise_std: float = 0.3
-    method: str = "mppi"
-    elites: int = 16
-    seed: int = 0
-    num_threads: int | None = 1
     # A trained checkpoint or run directory (e.g. algorithm=dagger's) whose policy's
     # closed-loop sequence is a candidate beside greedy's; None: greedy only.
     proposal: str | None = None
-
-    def __post_init__(self) -> None:
-        super().__post_init__()
-        check_planner_settings(
-            self.samples,
-            self.horizon,
-            self.iterations,
-            self.temperature,
-            self.noise_std,
-            self.gamma,
-            self.method,
-            self.elites,
-            section="algorithm",
-        )
-        if self.num_threads is not None and self.num_threads < 1:
-            raise ValueError(f"algorithm.num_threads must be >= 1 or null, got {self.num_threads}")
 
 
 @register_algorithm("mppi", MPPIConfig)
@@ -110,14 +81,7 @@ class MPPIReference(HeuristicAlgorithm):
         proposal = self.proposal_policy if c.proposal is not None else None
         return MPPIPlanner(
             self.scenario,
-            samples=c.samples,
-            horizon=c.horizon,
-            iterations=c.iterations,
-            temperature=c.temperature,
-            noise_std=c.noise_std,
-            discount=c.gamma,
-            method=c.method,
-            elites=c.elites,
+            **dataclasses.asdict(c.planner_settings()),
             seed=c.seed,
             num_threads=c.num_threads,
             proposal=proposal,
