@@ -1,0 +1,5 @@
+- algorithm=sac_critic_ln_finetune
+- budget=standard
+- scenario=paper
+- seed=0
+- algorithm.init_actor=runs/dagger/paper_flat_seed0
