@@ -132,8 +132,15 @@ def test_export_evaluates_to_its_runs_final_evaluation(name, tmp_path):
     evaluation = export["evaluation"]
     algo, settings = load_trained(export)
     result = evaluate_policy(algo, settings, evaluation["episodes"], evaluation["seed"])
-    for key in KEYS:  # the runs trained at older commits, 1 thread: last digits differ
-        assert result[key] == pytest.approx(evaluation[key], rel=1e-4), key
+    for key in KEYS:
+        # Within three standard errors of the run's 64-episode mean, or rel 1e-4 (runs of
+        # older commits differ in the last digits). A CPU with other kernels (AVX-512 against
+        # AVX2) rounds differently, and a closed loop can grow that: the DAgger set
+        # student's 2.6154 / 61.731 is 2.6289 / 61.791 on AVX2 (0.2 / 1.1 standard errors).
+        # A wrong or partly loaded policy, or changed physics, is many standard errors off.
+        error = evaluation[f"{key}_std"] / evaluation["episodes"] ** 0.5
+        tolerance = max(3 * error, 1e-4 * abs(evaluation[key]))
+        assert result[key] == pytest.approx(evaluation[key], abs=tolerance), key
 
 
 def test_export_dir_is_in_the_repository():
