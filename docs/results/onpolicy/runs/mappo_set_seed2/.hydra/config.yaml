@@ -1,0 +1,110 @@
+seed: 2
+device: auto
+resume: false
+checkpoint: null
+scenario:
+  name: paper_resample
+  n_sn: 60
+  n_uav: 4
+  area_size: 400.0
+  bs_position:
+  - 1000.0
+  - 1000.0
+  - 0.0
+  altitude: 100.0
+  slot_length: 1.0
+  move_time: 0.5
+  v_max: 20.0
+  d_min: 10.0
+  comm_radius: 100.0
+  episode_length: 100
+  data_bits: 100000.0
+  carrier_hz: 2400000000.0
+  noise_dbm: -110.0
+  bandwidth_sn: 1000000.0
+  bandwidth_uav: 1000000.0
+  bandwidth_bs: 1000000.0
+  power_sn: 0.1
+  power_uav: 0.1
+  los_a: 9.61
+  los_b: 0.16
+  eta_los_db: 1.0
+  eta_nlos_db: 20.0
+  path_loss_exponent: 2.0
+  w_aoi: 0.1
+  w_energy: null
+  w_coverage: 0.05
+  penalty_oob: 1.0
+  penalty_collision: 1.0
+  layout_seed: 0
+  resample_sns: true
+  beamforming: coherent
+  g2a_timing: sum
+  blade_power: 79.86
+  induced_power: 88.63
+  tip_speed: 120.0
+  rotor_induced_velocity: 4.03
+  fuselage_drag_ratio: 0.6
+  air_density: 1.225
+  rotor_solidity: 0.05
+  rotor_disc_area: 0.503
+env:
+  num_envs: 1024
+  backend: native
+model:
+  encoder: mlp
+  window: 1
+  hidden_size: 64
+  layer_norm: true
+  attention: true
+  shared_encoder: false
+  mlp_hidden:
+  - 128
+  - 128
+  actor_hidden: []
+  critic_hidden:
+  - 256
+  - 256
+  critic_layer_norm: false
+  activation: relu
+  centralised_critic: true
+  agent_id: false
+  compile: false
+  obs_encoder: set
+  set_embed_dim: 32
+  set_pooling: attention
+trainer:
+  total_frames: 10027008
+  frames_per_batch: 32768
+  init_random_frames: 0
+  eval_every_frames: 327680
+  eval_episodes: 8
+  eval_seed: 12345
+  final_eval_episodes: 64
+  final_eval_seed: 999
+  checkpoint_every_frames: 327680
+  max_wall_seconds: null
+  progress: false
+  gif: false
+  num_threads: 2
+logger:
+  backend: csv
+  project: marl-uav
+  wandb_mode: offline
+algorithm:
+  name: mappo
+  gamma: 0.95
+  lr: 0.0005
+  max_grad_norm: 0.5
+  compile: false
+  gae_lambda: 0.95
+  clip_epsilon: 0.2
+  entropy_coef: 0.01
+  critic_coef: 0.5
+  critic_loss: smooth_l1
+  normalize_advantage: true
+  ppo_epochs: 5
+  minibatch_size: 2048
+  reward_scale: 1.0
+  value_norm: true
+  value_norm_decay: 0.99

@@ -1,0 +1,6 @@
+- algorithm=mappo
+- model.obs_encoder=set
+- scenario=paper_resample
+- budget=onpolicy_10m
+- seed=2
+- trainer.num_threads=2
