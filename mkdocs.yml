@@ -36,6 +36,7 @@ nav:
       - Modelling decisions: decisions.md
       - Architecture: architecture.md
   - Evidence:
+      - Leaderboard: results/leaderboard.md
       - Results: results.md
       - "The paper's claims, checked": results/standard/claims.md
       - Learning check and tuning journal: tuning.md

@@ -24,6 +24,9 @@ device: auto
 resume: false
 # or continue from this checkpoint file (or run directory)
 checkpoint: null
+# modules to import first, which register algorithms from outside marl_uav
+# (plugins=[my_pkg.redq]; installed packages register through entry points instead)
+plugins: []
 
 hydra:
   run:

@@ -28,6 +28,9 @@ gif_fps: 8
 gif_dpi: 100
 # auto: CUDA when present, else CPU
 device: auto
+# modules to import first, which register algorithms from outside marl_uav (a checkpoint's
+# recorded plugin is never imported by itself)
+plugins: []
 # tqdm bars over the evaluation's slots and the GIF's frames (on a terminal only)
 progress: true
 

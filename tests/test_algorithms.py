@@ -384,16 +384,17 @@ def test_an_algorithm_registered_outside_the_package_trains_without_a_yaml(tmp_p
 
 
 def test_an_external_algorithm_runs_from_the_command_line(tmp_path):
-    """The launcher of docs/adding_an_algorithm.md: import the module, then marl_uav.train."""
-    launcher = (
-        "import sys, runpy; sys.path.insert(0, 'tests'); import test_algorithms; "
-        "runpy.run_module('marl_uav.train', run_name='__main__')"
-    )
-    args = [*TINY, f"algorithm={EXTERNAL}", "+model=mlp", "trainer.total_frames=400"]
-    args += ["trainer.eval_every_frames=400", f"hydra.run.dir={tmp_path}"]
+    """The plain command with plugins=[module] (docs/adding_an_algorithm.md): no launcher."""
+    args = ["plugins=[test_algorithms]", *TINY, f"algorithm={EXTERNAL}", "+model=mlp"]
+    args += [
+        "trainer.total_frames=400",
+        "trainer.eval_every_frames=400",
+        f"hydra.run.dir={tmp_path}",
+    ]
     env = {**os.environ, "OMP_NUM_THREADS": "1", "PYTHONWARNINGS": "ignore"}
+    env["PYTHONPATH"] = os.pathsep.join([str(REPO / "tests"), str(REPO)])
     proc = subprocess.run(
-        [sys.executable, "-c", launcher, *args],
+        [sys.executable, "-m", "marl_uav.train", *args],
         cwd=REPO,
         env=env,
         capture_output=True,
@@ -403,6 +404,7 @@ def test_an_external_algorithm_runs_from_the_command_line(tmp_path):
     assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-3000:]
     assert read_rows(tmp_path / "metrics.csv")[-1]["frames"] == "400.0"
     assert f"name: {EXTERNAL}" in (tmp_path / "config.yaml").read_text()
+    assert "algorithm_plugin: test_algorithms" in (tmp_path / "config.yaml").read_text()
 
 
 @pytest.mark.parametrize(

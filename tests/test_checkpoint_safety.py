@@ -18,14 +18,15 @@ from conftest import REPO
 from marl_uav.training.checkpoint import (
     CHECKPOINT_DIR,
     LAST,
+    CorruptCheckpointError,
     UnsafeCheckpointError,
     atomic_torch_save,
     convert_checkpoint,
     load_checkpoint,
-    main,
     rng_state,
     set_rng_state,
 )
+from marl_uav.training.export import main
 
 
 class CreatesMarker:
@@ -159,3 +160,80 @@ def test_unsafe_conversion_never_writes_a_file_that_would_be_refused(tmp_path):
     old = tmp_path / "old.pt"
     torch.save(old_checkpoint()[0], old)
     assert load_checkpoint(convert_checkpoint(old, unsafe=True))["frames"] == 400
+
+
+@pytest.mark.parametrize("key", ["checkpoint", "policy"])
+def test_evaluate_refuses_pickled_code_in_one_line_naming_the_file(tmp_path, key):
+    marker = tmp_path / "marker"
+    path = tmp_path / "shared.pt"
+    torch.save({"frames": 1, "config": {}, "evil": CreatesMarker(marker)}, path)
+    env = {**os.environ, "OMP_NUM_THREADS": "1", "PYTHONPATH": str(REPO)}
+    env.pop("HYDRA_FULL_ERROR", None)
+    cmd = [sys.executable, "-m", "marl_uav.evaluate", f"{key}={path}", "gif=false"]
+    proc = subprocess.run(
+        [*cmd, f"hydra.run.dir={tmp_path / 'eval'}"],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert proc.returncode != 0
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1, proc.stderr[-3000:]
+    assert lines[0].startswith("marl_uav.evaluate: error: ")
+    assert str(path) in lines[0] and "io.open" in lines[0] and "could run code" in lines[0]
+    assert not marker.exists() and not (tmp_path / "eval" / "evaluation.json").exists()
+
+
+def test_random_bytes_are_not_a_checkpoint_and_not_told_to_convert(tmp_path):
+    """Three kinds of unreadable file, each told what it is: not a torch file, a torch file
+    cut off, an old checkpoint that ``convert`` fixes."""
+    import zipfile
+
+    noise = tmp_path / "noise.pt"
+    noise.write_bytes(bytes(range(7, 256)) * 20)  # no zip, no pickle (0x07 is no opcode)
+    archive = tmp_path / "notes.pt"
+    with zipfile.ZipFile(archive, "w") as z:
+        z.writestr("notes/readme.txt", "a zip, but not torch's")
+    for path, kind in [
+        (noise, "neither a zip archive nor a pickle"),
+        (archive, "a zip archive without data.pkl"),
+    ]:
+        for load in (load_checkpoint, convert_checkpoint):
+            with pytest.raises(CorruptCheckpointError) as refused:
+                load(path)
+            message = str(refused.value)
+            assert f"{path} is not a torch file ({kind}" in message
+            assert "convert" not in message and "older" not in message
+        with pytest.raises(SystemExit) as exit_:
+            main(["convert", str(path)])
+        assert "is not a torch file" in str(exit_.value.code)
+    whole = tmp_path / "whole.pt"
+    torch.save({"frames": 3, "weights": torch.zeros(1000)}, whole)
+    cut = tmp_path / "cut.pt"
+    cut.write_bytes(whole.read_bytes()[: whole.stat().st_size // 2])
+    with pytest.raises(CorruptCheckpointError, match=f"checkpoint {cut} is corrupt or truncated"):
+        convert_checkpoint(cut)
+    old = tmp_path / "old.pt"
+    torch.save(old_checkpoint()[0], old)
+    with pytest.raises(UnsafeCheckpointError, match=r"saved by an older marl_uav \(it holds numpy"):
+        load_checkpoint(old)
+    assert load_checkpoint(convert_checkpoint(old))["frames"] == 400
+
+
+def test_a_plain_pickle_with_code_is_refused_naming_what_it_calls(tmp_path):
+    """``pickle.dump`` (protocol 5: the name on the stack) and torch's legacy format."""
+    marker = tmp_path / "marker"
+    for name, save in [
+        ("plain.pt", lambda obj, f: pickle.dump(obj, f)),
+        ("legacy.pt", lambda obj, f: torch.save(obj, f, _use_new_zipfile_serialization=False)),
+    ]:
+        path = tmp_path / name
+        with open(path, "wb") as f:
+            save({"frames": 1, "evil": CreatesMarker(marker)}, f)
+        with pytest.raises(
+            UnsafeCheckpointError,
+            match=f"checkpoint {path} was not loaded: it holds io.open besides",
+        ):
+            load_checkpoint(path)
+    assert not marker.exists()

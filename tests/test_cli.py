@@ -85,6 +85,8 @@ def test_help_shows_the_configs_defaults(app, config_name):
     assert len(shown) >= 6
     for key, value in shown:
         expected = OmegaConf.select(cfg, key, throw_on_missing=True)
+        if OmegaConf.is_config(expected):  # plugins=[]
+            expected = OmegaConf.to_container(expected)
         assert value == yaml.safe_dump(expected).removesuffix("\n...\n").strip(), key
 
 

@@ -35,7 +35,7 @@ def test_native_env_steps_on_the_gpu():
     ids=["sac_tla", "td3", "tqc", "ppo"],
 )
 def test_training_and_evaluation_run_on_the_gpu(tmp_path, overrides):
-    from marl_uav.training.checkpoint import load_trained
+    from marl_uav.training.factory import load_trained
     from marl_uav.training.trainer import train
 
     result = train(compose([*TINY, *overrides]), tmp_path)

@@ -3,19 +3,21 @@
 from __future__ import annotations
 
 import csv
+import json
 import math
 import shutil
 from pathlib import Path
 
 import pytest
 import torch
+from conftest import evaluate_run
 from tensordict import TensorDict
 
 from marl_uav.algorithms.dagger import DAgger
+from marl_uav.checks import ConfigError
 from marl_uav.core import make_scenario
 from marl_uav.core.simulator import Simulator
 from marl_uav.envs.keys import OBSERVATION
-from marl_uav.experiments.evaluate import run_evaluation
 from marl_uav.policies.heuristics import GreedyPolicy
 from marl_uav.policies.labeller import LABEL_ACTION, load_labels, shard_paths
 from marl_uav.policies.mppi import MPPIPlanner
@@ -124,11 +126,7 @@ def test_tiny_train_writes_metrics_and_a_checkpoint_that_evaluates(
     assert rounds == [f"round_{r:05d}" for r in range(4)]
     checkpoint = load_checkpoint(tmp_path / "checkpoints" / "last.pt")
     assert checkpoint["algorithm"]["rounds"] == 4
-    result = run_evaluation(
-        compose_config([f"checkpoint={tmp_path}", "episodes=2", "gif=false"], "evaluate"),
-        tmp_path / "eval",
-    )
-    assert result["time_avg_aoi"] > 0
+    evaluate_run(tmp_path, tmp_path / "eval")  # the run's numbers again, in range
     # The student as the planner's proposal (algorithm=mppi algorithm.proposal=RUN_DIR).
     planner = build_algorithm(
         validate_config(
@@ -201,3 +199,70 @@ def test_dagger_figure_and_summary_keep_the_students_apart(tmp_path):
     assert rows["dagger"]["seeds"] == "2" and float(rows["dagger"]["frames"]) == 48_000
     assert float(rows["dagger_set"]["time_avg_aoi"]) == pytest.approx(2.5)
     assert float(rows["dagger_tla"]["time_avg_aoi"]) == pytest.approx(3.1)
+
+
+def test_the_teacher_budget_grows_by_round(tmp_path: Path) -> None:
+    """Rounds 0-1 labelled by 8 x 1, rounds 2-3 by 16 x 2 (the schedule's second stage)."""
+    schedule = [
+        "algorithm.teacher_rounds=[0,2]",
+        "algorithm.teacher_samples=[8,16]",
+        "algorithm.teacher_iterations=[1,2]",
+    ]
+    train(compose_config([*TINY, *schedule]), tmp_path)
+    with open(tmp_path / "metrics.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert [float(r["teacher_samples"]) for r in rows] == [8.0, 16.0]
+    assert [float(r["teacher_iterations"]) for r in rows] == [1.0, 2.0]
+    for r, (samples, iterations) in enumerate([(8, 1), (8, 1), (16, 2), (16, 2)]):
+        job = json.loads(
+            (tmp_path / "labels" / f"round_{r:05d}" / "labels" / "job.json").read_text()
+        )
+        assert (job["settings"]["samples"], job["settings"]["iterations"]) == (samples, iterations)
+
+
+@pytest.mark.parametrize(
+    "schedule",
+    [
+        ["algorithm.teacher_rounds=[0,2]", "algorithm.teacher_samples=[8]"],
+        ["algorithm.teacher_rounds=[1]", "algorithm.teacher_samples=[8]"],
+        ["algorithm.teacher_rounds=[0,0]", "algorithm.teacher_samples=[8,8]"],
+        ["algorithm.teacher_rounds=[0]", "algorithm.teacher_samples=[1]"],
+    ],
+)
+def test_a_bad_teacher_schedule_names_its_keys(schedule: list[str]) -> None:
+    n = len(schedule[0].split(","))
+    iterations = f"algorithm.teacher_iterations=[{','.join(['1'] * n)}]"
+    with pytest.raises(ConfigError, match=r"algorithm\.teacher_"):
+        validate_config(compose_config([*TINY, *schedule, iterations]))
+
+
+def test_a_second_round_starts_from_a_trained_actor(tmp_path: Path) -> None:
+    """init_actor: the student starts as a fine-tune's actor (here SAC + critic LN's, the
+    same flat model), through the trainer from a DAgger run; its frame-0 row is the start."""
+    torch.manual_seed(0)
+    small = ["scenario=small", "scenario.episode_length=20", "device=cpu"]
+    finetune = build_algorithm(
+        validate_config(compose_config(["algorithm=sac_critic_ln_finetune", *small]))
+    )
+    algo = _algorithm()
+    obs = _greedy_dataset().get(OBSERVATION)
+    assert not torch.equal(algo.evaluation_policy()(obs), finetune.evaluation_policy()(obs))
+    algo.load_actor(finetune)
+    assert torch.equal(algo.evaluation_policy()(obs), finetune.evaluation_policy()(obs))
+
+    first = tmp_path / "first"
+    train(compose_config([*TINY, "trainer.total_frames=80"]), first)
+    second = tmp_path / "second"
+    overrides = [f"algorithm.init_actor={first}", "algorithm.student_proposal=true"]
+    train(compose_config([*TINY, "trainer.total_frames=80", *overrides]), second)
+    with open(first / "metrics.csv") as f:
+        start = list(csv.DictReader(f))[-1]
+    with open(second / "metrics.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert [float(r["frames"]) for r in rows] == [0.0, 80.0]
+    assert rows[0]["time_avg_aoi"] == start["time_avg_aoi"]
+    with pytest.raises(ConfigError, match=r"model\.obs_encoder: student 'flat', this run 'set'"):
+        train(
+            compose_config([*TINY, f"algorithm.init_actor={first}", "model.obs_encoder=set"]),
+            tmp_path / "bad",
+        )

@@ -9,6 +9,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pandas as pd
 import pytest
 from hydra.errors import ConfigCompositionException
 from PIL import Image
@@ -194,6 +195,21 @@ def test_quickstart_tiny(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> 
     printed = capsys.readouterr().out
     assert "sac_tla" in printed and "greedy" in printed and "time_avg_aoi" in printed
     assert str(out / "eval_sac_tla" / EVALUATION) in printed
+
+
+def test_quickstart_scores_the_leaderboards_best_export_on_its_layout() -> None:
+    from marl_uav.experiments.quickstart import _layout, best_export
+    from marl_uav.experiments.records import EXPORTS
+    from marl_uav.results.leaderboard import LEADERBOARD
+
+    board = pd.read_csv(Path("docs/results") / LEADERBOARD)
+    name, row = best_export()
+    # the highest row of the leaderboard that has an export
+    ranks = [board.index[board["name"] == rec][0] for rec, _ in EXPORTS.values()]
+    assert row["rank"] == min(ranks) + 1 and EXPORTS[name][0] == row["name"]
+    assert name == "dagger_set_layouts"  # trained across layouts: scored on the paper one
+    assert _layout(name, "paper") == ["scenario.resample_sns=false"]
+    assert _layout(name, "small") is None and _layout("sac_tla_paper", "paper") == []
 
 
 def test_quickstart_budget_overrides() -> None:

@@ -5,11 +5,14 @@ warm-up, and a tiny run through the trainer from a tiny DAgger run."""
 from __future__ import annotations
 
 import csv
+import json
 import shutil
 from pathlib import Path
 
 import pytest
 import torch
+from conftest import evaluate_run
+from omegaconf import OmegaConf
 from tensordict import TensorDict
 from torchrl.collectors import Collector
 
@@ -19,9 +22,9 @@ from marl_uav.checks import ConfigError
 from marl_uav.core import make_scenario
 from marl_uav.core.simulator import Simulator
 from marl_uav.envs.keys import ACTION
-from marl_uav.experiments.evaluate import run_evaluation
-from marl_uav.training.checkpoint import load_checkpoint, load_trained
+from marl_uav.training.checkpoint import load_checkpoint
 from marl_uav.training.config import compose_config, validate_config
+from marl_uav.training.factory import load_trained
 from marl_uav.training.trainer import build_algorithm, make_train_env, train
 
 COMMON = [
@@ -222,11 +225,7 @@ def test_tiny_finetune_starts_at_the_student_and_evaluates(tmp_path: Path, stude
     assert float(rows[1]["demo_share"]) == 0.5
     assert len(shard_paths(run / "demos")) == 2
     assert load_checkpoint(run)["algorithm"]["warmed_up"] is True
-    result = run_evaluation(
-        compose_config([f"checkpoint={run}", "episodes=2", "gif=false"], "evaluate"),
-        tmp_path / "eval",
-    )
-    assert result["time_avg_aoi"] > 0
+    evaluate_run(run, tmp_path / "eval")  # the run's numbers again, in range
     # The run can be repeated without the student (the checkpoint holds the actor) and
     # resumes from its checkpoint with the demonstrations it collected.
     shutil.move(student, tmp_path / "student_moved")
@@ -248,6 +247,12 @@ def test_tiny_finetune_starts_at_the_student_and_evaluates(tmp_path: Path, stude
         ("algorithm.demo_envs=0", "algorithm.demo_envs"),
         ("algorithm.teacher_samples=0", "algorithm.teacher_samples"),
         ("algorithm.teacher_num_threads=0", "algorithm.teacher_num_threads"),
+        ("algorithm.bc_coef=-0.1", "algorithm.bc_coef"),
+        ("algorithm.bc_coef=nan", "algorithm.bc_coef"),
+        ("algorithm.bc_coef=inf", "algorithm.bc_coef"),
+        ("algorithm.bc_schedule=cosine", "algorithm.bc_schedule"),
+        ("algorithm.bc_frames=0", "algorithm.bc_frames"),
+        ("algorithm.teacher_proposal=true", "algorithm.teacher_proposal"),  # no init_actor
     ],
 )
 def test_bad_values_name_the_key(override: str, key: str) -> None:
@@ -262,3 +267,124 @@ def test_a_missing_init_actor_names_the_key(tmp_path: Path) -> None:
             compose_config([*overrides, f"algorithm.init_actor={tmp_path / 'nothing'}"]),
             tmp_path / "run",
         )
+
+
+def test_behaviour_cloning_needs_demonstration_rows() -> None:
+    overrides = [
+        "algorithm.bc_coef=1",
+        "algorithm.demo_ratio=0",
+        "algorithm.critic_warmup_updates=0",
+    ]
+    with pytest.raises(ConfigError, match=r"algorithm\.bc_coef.*algorithm\.demo_ratio"):
+        validate_config(compose_config(["algorithm=sac_tla_finetune", *COMMON, *overrides]))
+
+
+def test_a_bad_bc_coef_is_refused_before_any_file_is_written(tmp_path: Path) -> None:
+    overrides = ["algorithm=sac_critic_ln_finetune", *COMMON, "algorithm.bc_coef=-1"]
+    with pytest.raises(ConfigError, match=r"algorithm\.bc_coef"):
+        train(compose_config(overrides), tmp_path / "run")
+    # Only the lock the trainer holds while it checks: no config, metrics or demonstrations.
+    assert [p.name for p in (tmp_path / "run").iterdir()] == [".train.lock"]
+
+
+def test_the_behaviour_cloning_term_fades_and_is_logged(tmp_path: Path) -> None:
+    """linear over 80 frames from 2: weight 1 after the first 40-frame batch, 0 after the
+    second; the term is the weight times the NLL of the demonstration rows' actions, and a
+    constant weight pulls the actor to the planner's actions."""
+    torch.manual_seed(0)
+    algo = _finetune(
+        "sac_critic_ln_finetune",
+        "algorithm.bc_coef=2",
+        "algorithm.bc_frames=80",
+        "algorithm.critic_warmup_updates=0",
+        "algorithm.utd_ratio=0.05",  # 2 gradient steps a batch
+    )
+    algo.run_dir = tmp_path
+    batch = _collected_batch(algo)
+    first = [algo.gradient_step(s) for s in algo.samples(batch)]
+    assert [m["bc_coef"] for m in first] == [1.0, 1.0]
+    assert first[0]["loss_bc"] == pytest.approx(first[0]["bc_nll"])
+    second = [algo.gradient_step(s) for s in algo.samples(batch)]
+    assert [m["bc_coef"] for m in second] == [0.0, 0.0] and second[0]["loss_bc"] == 0.0
+    assert algo.state_dict()["online_frames"] == 80
+
+    torch.manual_seed(0)
+    cloning = _finetune(
+        "sac_critic_ln_finetune",
+        "algorithm.bc_coef=10",
+        "algorithm.bc_schedule=constant",
+        "algorithm.critic_warmup_updates=0",
+    )
+    cloning.run_dir = tmp_path
+    sample = next(iter(cloning.samples(batch)))
+    nll = [cloning.gradient_step(sample.clone())["bc_nll"] for _ in range(40)]
+    assert nll[-1] < nll[0] - 0.5
+
+
+def test_bc_coef_zero_adds_nothing(tmp_path: Path) -> None:
+    algo = _finetune("sac_critic_ln_finetune", "algorithm.critic_warmup_updates=0")
+    algo.run_dir = tmp_path
+    metrics = algo.gradient_step(next(iter(algo.samples(_collected_batch(algo)))))
+    assert "loss_actor" in metrics
+    assert not {"loss_bc", "bc_coef", "bc_nll"} & set(metrics)
+
+
+# A tiny set-encoder student across layouts (a new SN layout every episode).
+SET = ["model.obs_encoder=set", "scenario.resample_sns=true"]
+
+
+def test_a_set_student_finetunes_across_layouts(tmp_path: Path) -> None:
+    """A model.obs_encoder=set DAgger student on resampled layouts, then SAC + critic LN
+    from it with the set encoder, the student as the demonstrations' proposal and the
+    fading behaviour-cloning term."""
+    student = tmp_path / "student"
+    train(compose_config([*DAGGER, *SET]), student)
+    trained, _ = load_trained(student)
+    algo = _finetune("sac_critic_ln_finetune", *SET, f"algorithm.init_actor={student}")
+    algo.load_actor(trained)
+    obs = _observations()
+    assert torch.equal(algo.evaluation_policy()(obs), trained.evaluation_policy()(obs))
+
+    run = tmp_path / "run"
+    overrides = [
+        "algorithm=sac_critic_ln_finetune",
+        *COMMON,
+        *DEMOS,
+        *SET,
+        f"algorithm.init_actor={student}",
+        "algorithm.critic_warmup_updates=10",
+        "algorithm.teacher_proposal=true",
+        "algorithm.bc_coef=1",
+        "algorithm.bc_frames=700",
+    ]
+    train(compose_config(overrides), run)
+    with open(run / "metrics.csv") as f:
+        rows = list(csv.DictReader(f))
+    with open(student / "metrics.csv") as f:
+        student_rows = list(csv.DictReader(f))
+    assert rows[0]["time_avg_aoi"] == student_rows[-1]["time_avg_aoi"]
+    # Batches end at 200 and 400 frames (weights 5/7, 3/7), then 600 and 800 (1/7, 0).
+    assert float(rows[1]["bc_coef"]) == pytest.approx(4 / 7, abs=1e-6)
+    assert float(rows[2]["bc_coef"]) == pytest.approx(1 / 14, abs=1e-6)
+    assert float(rows[1]["bc_nll"]) > 0
+    job = json.loads((run / "demos" / "demos.json").read_text())
+    assert job["proposal"] == f"init_actor={student}"
+
+
+def test_a_student_of_another_shape_is_refused_at_start_up(tmp_path: Path, student: Path) -> None:
+    """One line naming each differing key, before any demonstration or metric is written."""
+    run = tmp_path / "run"
+    overrides = ["algorithm=sac_critic_ln_finetune", *COMMON, *DEMOS, *SET]
+    with pytest.raises(ConfigError) as error:
+        train(compose_config([*overrides, f"algorithm.init_actor={student}"]), run)
+    message = str(error.value)
+    assert "\n" not in message and "model.obs_encoder: student 'flat', this run 'set'" in message
+    assert not (run / "demos").exists() and not (run / "metrics.csv").exists()
+    # A flat student is sized by its layout; a window student by its window.
+    algo = _finetune("sac_critic_ln_finetune", "scenario.n_sn=10")
+    with pytest.raises(ConfigError, match=r"scenario\.n_sn: student 12, this run 10"):
+        algo.check_student(load_checkpoint(student)["config"])
+    tla = OmegaConf.to_container(compose_config([*DAGGER, "model=tla", "model.window=2"]))
+    with pytest.raises(ConfigError, match=r"model\.window: student 2, this run 8") as error:
+        _finetune("sac_tla_finetune").check_student(tla)
+    assert "model.encoder" not in str(error.value)

@@ -13,14 +13,14 @@ import torch
 import yaml
 from conftest import CONF
 
-from marl_uav.bench.generalisation import (
+from marl_uav.core.config import ScenarioConfig, make_scenario
+from marl_uav.experiments.research.generalisation import (
     UNSEEN_LAYOUT_SEEDS,
     layout_positions,
     main,
     parse_overrides,
     score_layouts,
 )
-from marl_uav.core.config import ScenarioConfig, make_scenario
 from marl_uav.policies.heuristics import GreedyPolicy, parse_observation
 from marl_uav.results.runs import load_policy, load_run
 from marl_uav.training.config import compose_config as compose

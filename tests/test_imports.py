@@ -7,6 +7,10 @@ A part is a subpackage (``core``, ``envs``, ``models``, ``algorithms``, ``polici
 ``TYPE_CHECKING`` blocks, which a run-time check would not see). The graph of parts must
 have no cycle, and each part imports only from its own layer or lower ones (``LAYERS``, the
 order ``docs/architecture.md`` draws): no function-level import climbs back up.
+
+Inside a part, the modules' own graph has no cycle either: none at module level anywhere,
+and none at all (function-level imports counted) but the one listed in ``KNOWN_LOOPS``. No
+module is over ``MAX_LINES`` lines (a file of one job).
 """
 
 from __future__ import annotations
@@ -45,6 +49,9 @@ LAYERS = {
     "results": 6,
 }
 MAX_LOOSE_MODULES = 4
+MAX_LINES = 600
+# Module loops through function-level imports that are still to break (each a frozenset).
+KNOWN_LOOPS: set[frozenset[str]] = set()
 
 
 def module_name(path: Path, root: Path) -> str:
@@ -61,11 +68,30 @@ def part_of(module: str, root: Path) -> str:
     return parts[1] if len(parts) > 1 else root.name
 
 
-def imported_modules(path: Path, module: str, root: Path) -> list[tuple[str, int]]:
-    """``(module, line)`` of every import of ``root``'s package anywhere in ``path``."""
+def module_level(tree: ast.Module) -> list[ast.AST]:
+    """The statements that run when the module is imported: all but function and class
+    bodies (``if``, ``try`` and ``with`` blocks included)."""
+    found: list[ast.AST] = []
+    todo = list(tree.body)
+    while todo:
+        node = todo.pop()
+        if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef | ast.ClassDef):
+            continue
+        found.append(node)
+        for name in ("body", "orelse", "finalbody", "handlers"):
+            todo += getattr(node, name, None) or []
+    return found
+
+
+def imported_modules(
+    path: Path, module: str, root: Path, top_only: bool = False
+) -> list[tuple[str, int]]:
+    """``(module, line)`` of every import of ``root``'s package anywhere in ``path`` (with
+    ``top_only``, only those that run when it is imported)."""
     package = module if path.name == "__init__.py" else module.rpartition(".")[0]
     found = []
-    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    for node in module_level(tree) if top_only else ast.walk(tree):
         if isinstance(node, ast.Import):
             names = [alias.name for alias in node.names]
         elif isinstance(node, ast.ImportFrom):
@@ -100,6 +126,38 @@ def part_graph(root: Path) -> dict[str, dict[str, str]]:
                 where = f"{path.relative_to(root.parent)}:{line}"
                 graph[src].setdefault(dst, where)
     return graph
+
+
+def module_graph(root: Path, top_only: bool) -> dict[str, dict[str, str]]:
+    """``{module: {imported module of the same part: "file:line"}}``; ``from a import b``
+    counts as an import of ``a.b`` when that is a module. A package's ``__init__`` and its
+    own modules are not edges (Python runs the package first)."""
+    modules = {module_name(p, root): p for p in sorted(root.rglob("*.py"))}
+    graph: dict[str, dict[str, str]] = {}
+    for module, path in modules.items():
+        graph[module] = {}
+        for name, line in imported_modules(path, module, root, top_only):
+            while name not in modules and "." in name:
+                name = name.rpartition(".")[0]
+            same_part = part_of(name, root) == part_of(module, root)
+            nested = module.startswith(name + ".") or name.startswith(module + ".")
+            if name in modules and name != module and same_part and not nested:
+                graph[module].setdefault(name, f"{path.relative_to(root.parent)}:{line}")
+    return graph
+
+
+def module_loops(graph: dict[str, dict[str, str]]) -> list[frozenset[str]]:
+    """The modules of each loop of ``graph`` (its strongly connected parts of two or more)."""
+    reach = {m: set() for m in graph}
+    for start in graph:
+        todo = list(graph[start])
+        while todo:
+            node = todo.pop()
+            if node not in reach[start]:
+                reach[start].add(node)
+                todo += graph.get(node, {})
+    loops = {frozenset({m, *(n for n in reach[m] if m in reach.get(n, ()))}) for m in graph}
+    return sorted((loop for loop in loops if len(loop) > 1), key=sorted)
 
 
 def find_cycle(graph: dict[str, dict[str, str]]) -> list[str] | None:
@@ -172,6 +230,46 @@ def test_the_layers_point_one_way():
     assert not set(graph["console"]) - {"checks", "paths"}
     # The entry points are thin: the apps are in experiments.
     assert set(graph["train"]) == {"experiments"} and set(graph["evaluate"]) == {"experiments"}
+
+
+def test_no_module_level_import_cycle_between_modules():
+    graph = module_graph(PACKAGE, top_only=True)
+    cycle = find_cycle(graph)
+    assert cycle is None, f"module-level import cycle: {describe(graph, cycle)}"
+
+
+def test_no_import_loop_between_modules_of_a_part():
+    """Function-level imports counted (the trainer and the checkpoints once called each
+    other through them): only ``KNOWN_LOOPS`` remain, and each of them is still a loop."""
+    loops = module_loops(module_graph(PACKAGE, top_only=False))
+    assert not set(loops) - KNOWN_LOOPS, f"import loops: {[sorted(x) for x in loops]}"
+    assert not KNOWN_LOOPS - set(loops), "a known loop is gone: take it out of KNOWN_LOOPS"
+
+
+def test_no_module_is_over_max_lines():
+    long = {
+        str(p.relative_to(PACKAGE.parent)): n
+        for p in sorted(PACKAGE.rglob("*.py"))
+        if (n := len(p.read_text(encoding="utf-8").splitlines())) > MAX_LINES
+    }
+    assert not long, f"modules over {MAX_LINES} lines (split them by job): {long}"
+
+
+def test_a_fake_module_loop_is_found(tmp_path):
+    files = {
+        "__init__.py": "",
+        "a/__init__.py": "from fake.a.one import thing\n",  # a package and its modules: no loop
+        "a/one.py": "from fake.a.two import other\nthing = 1\n",
+        "a/two.py": "def f():\n    from fake.a import one\nother = 2\n",  # in a function
+        "a/three.py": "from fake.a import two\n",
+    }
+    root = write_package(tmp_path, files)
+    assert find_cycle(module_graph(root, top_only=True)) is None
+    loops = module_loops(module_graph(root, top_only=False))
+    assert loops == [frozenset({"fake.a.one", "fake.a.two"})]
+    (root / "a" / "two.py").write_text("from fake.a.one import thing\nother = 2\n")
+    cycle = find_cycle(module_graph(root, top_only=True))
+    assert cycle is not None and set(cycle) == {"fake.a.one", "fake.a.two"}
 
 
 def test_a_fake_import_up_a_layer_is_found(tmp_path):

@@ -20,12 +20,12 @@ from marl_uav.experiments.evaluate import run_evaluation
 from marl_uav.training.checkpoint import (
     EXPORT_DIR,
     EXPORT_FORMAT,
-    export_policy,
     exported_policies,
     load_policy_export,
-    load_trained,
 )
 from marl_uav.training.config import compose_config
+from marl_uav.training.export import export_policy
+from marl_uav.training.factory import load_trained
 from marl_uav.training.trainer import evaluate_policy, train
 
 TINY_TRAIN = [

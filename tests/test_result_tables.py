@@ -101,38 +101,6 @@ def _check_comparison_row(cells: list[str], row: pd.Series, columns: list[list[s
             assert shows(text, float(row[name])), f"{cell!r}: {text} is not {name}={row[name]}"
 
 
-def test_readme_comparison_table_is_summary_csv(summary):
-    readme = (REPO / "README.md").read_text(encoding="utf-8")
-    rows = table(readme, "| method | seeds | time-averaged")
-    assert len(rows) >= 9
-    for label, seeds, aoi, energy in rows:
-        row = summary.loc[LABELS[label]]
-        assert int(seeds) == row["seeds"], label
-        _check_comparison_row([aoi, energy], row, [AOI_COLUMNS, ["energy_kj"]])
-
-
-def test_results_page_comparison_table_is_summary_csv(summary):
-    markdown = (REPO / "docs" / "results.md").read_text(encoding="utf-8")
-    rows = [r for r in table(markdown, "| method | seeds | frames |") if r[1]]  # skip headings
-    assert {LABELS[label_of(r[0])] for r in rows} == set(summary.index), (
-        "every summary.csv row is in the table, and nothing else"
-    )
-    for label, seeds, frames, aoi, energy, q, coverage in rows:
-        row = summary.loc[LABELS[label_of(label)]]
-        assert int(seeds) == row["seeds"], label
-        _check_comparison_row(
-            [frames, aoi, energy, q, coverage],
-            row,
-            [
-                ["frames"],
-                AOI_COLUMNS,
-                ["energy_kj", "energy_kj_ci_low", "energy_kj_ci_high"],
-                ["q_fraction"],
-                ["coverage"],
-            ],
-        )
-
-
 def test_generalisation_page_table_is_the_bench_table():
     bench = {r[0]: r for r in table(LAYOUTS_TABLE.read_text(encoding="utf-8"), "| method |")}
     markdown = (REPO / "docs" / "generalisation.md").read_text(encoding="utf-8")

@@ -13,12 +13,12 @@ from torchrl.collectors import Collector
 from torchrl.envs.utils import ExplorationType
 
 from marl_uav.algorithms.actor_critic import make_encoder
-from marl_uav.bench.generalisation import main as bench_main
 from marl_uav.core import make_scenario
 from marl_uav.experiments.evaluate import EVALUATION, run_evaluation
+from marl_uav.experiments.research.generalisation import main as bench_main
 from marl_uav.models import SetEncoder, SetTLAEncoder, WindowEncoder
-from marl_uav.training.checkpoint import load_trained
 from marl_uav.training.config import compose_config, validate_config
+from marl_uav.training.factory import load_trained
 from marl_uav.training.trainer import build_algorithm, make_train_env, train
 
 TINY = [

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from marl_uav.bench import teacher_labels
+from marl_uav.experiments.research import teacher_labels
 from marl_uav.policies.labeller import LABEL_ACTION, load_labels
 from marl_uav.training.config import compose_config
 from marl_uav.training.trainer import train

@@ -471,7 +471,7 @@ def test_team_reward_gives_every_uav_the_mean_of_the_scaled_rewards():
 
 @pytest.mark.slow  # minutes: the bench script trains, then scores 3 heuristics
 def test_learning_check_script_trains_then_compares_with_the_heuristics(tmp_path):
-    from marl_uav.bench.learning_check import PER_EPISODE, aoi_gap, check, verdict
+    from marl_uav.experiments.research.learning_check import PER_EPISODE, aoi_gap, check, verdict
     from marl_uav.policies import HEURISTICS
 
     overrides = ["trainer=tiny", "device=cpu", "env.num_envs=4", "trainer.num_threads=1"]
@@ -499,7 +499,7 @@ def test_learning_check_script_trains_then_compares_with_the_heuristics(tmp_path
 
 
 def test_learning_check_aoi_gap_is_paired_over_the_same_episodes():
-    from marl_uav.bench.learning_check import PER_EPISODE, aoi_gap
+    from marl_uav.experiments.research.learning_check import PER_EPISODE, aoi_gap
 
     # Hard episodes are hard for both methods: the other is 1 slot worse in every episode.
     learner = [4.0, 9.0, 5.0, 12.0]

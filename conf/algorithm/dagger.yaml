@@ -57,3 +57,13 @@ chunk: 64
 seed: 0
 # intra-op threads while planning (null: torch's setting)
 num_threads: 1
+# the student's start: a trained actor (run dir, checkpoint or export; e.g. a fine-tune's for
+# a second DAgger round, with student_proposal=true as its teacher's proposal); null: fresh
+init_actor: null
+# teacher budget by round: stage i starts at round teacher_rounds[i] (first 0); [] = the
+# samples/iterations above every round. e.g. [0, 10] with samples [64, 256], iterations [1, 3]
+teacher_rounds: []
+# teacher budget by round: candidates K of each stage
+teacher_samples: []
+# teacher budget by round: iterations of each stage
+teacher_iterations: []

@@ -58,3 +58,12 @@ teacher_iterations: 1
 teacher_seed: 0
 # intra-op threads while planning (null: torch's setting)
 teacher_num_threads: 1
+# the student (init_actor) as the demonstrations' planner's proposal (one more candidate)
+teacher_proposal: false
+# weight of the behaviour-cloning term (NLL of the planner's actions on the demonstration
+# rows, added to the actor's loss; TD3+BC / AWAC style); 0: off, SAC's actor loss alone
+bc_coef: 0.0
+# constant (bc_coef throughout) or linear (from bc_coef to 0 over bc_frames online frames)
+bc_schedule: linear
+# online frames over which the linear schedule fades the term to 0
+bc_frames: 50000

@@ -5,7 +5,7 @@
 # paper_figs' sac_tla row. The variants are the configs of conf/experiment/layouts/.
 #   python -m marl_uav.train -m experiment=layouts budget=standard \
 #       hydra.sweep.dir=multirun/layouts/standard
-#   python -m marl_uav.bench.generalisation --checkpoint multirun/layouts/standard/set_seed0
+#   python -m marl_uav.experiments.research.generalisation --checkpoint multirun/layouts/standard/set_seed0
 # A killed sweep: the same command with resume=true skips finished jobs and resumes the
 # others from their last checkpoint.
 defaults:

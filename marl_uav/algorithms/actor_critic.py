@@ -52,6 +52,9 @@ from marl_uav.models.set_encoder import normalised_comm_radius
 from marl_uav.models.set_value import CentralisedSetValueNet
 
 ACTION_DIM = 2
+# Target actions are clamped this far inside the tanh's open interval before their
+# log-likelihood (a planner's action may sit on the bound, where it is -inf).
+ACTION_EPS = 1e-3
 
 
 @dataclass
@@ -135,6 +138,13 @@ def tanh_normal_actor(module: TensorDictModule, action_spec: object) -> Probabil
         return_log_prob=True,
         log_prob_key=LOG_PROB,
     )
+
+
+def tanh_normal_nll(dist: TanhNormal, action: torch.Tensor) -> torch.Tensor:
+    """The mean negative log-likelihood of target ``action`` s (a teacher's) under a
+    ``TanhNormal`` policy's ``dist``: DAgger's loss and the fine-tunes' behaviour cloning."""
+    inside = action.clamp(-1.0 + ACTION_EPS, 1.0 - ACTION_EPS)
+    return -dist.log_prob(inside).mean()
 
 
 def build_networks(

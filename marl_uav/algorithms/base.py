@@ -27,6 +27,7 @@ from torchrl.objectives import SoftUpdate
 
 from marl_uav.algorithms.config import AlgorithmConfig, ModelConfig
 from marl_uav.algorithms.policy_callable import LearnedPolicy
+from marl_uav.checks import ConfigError
 from marl_uav.core.config import ScenarioConfig
 from marl_uav.envs.keys import ACTION, DONE, REWARD, STATE_ACTION_VALUE, TERMINATED
 
@@ -40,6 +41,33 @@ GROUP_KEYS = {
 }
 
 Losses = tuple[dict[str, torch.Tensor], dict[str, torch.Tensor]]
+_ABSENT = object()
+
+
+def load_module_state(module: nn.Module, state: dict[str, torch.Tensor], what: str) -> None:
+    """``module.load_state_dict(state)``, first making the buffers it creates lazily.
+
+    Some TorchRL losses register a buffer on first use only (``REDQLoss``'s
+    ``target_entropy_buffer`` is ``None`` until the alpha loss asks for it), so a freshly
+    built loss lacks a key that its trained twin saved. Such a key, whose attribute is
+    ``None``, is registered as a buffer of the saved shape, then loaded.
+
+    Raises:
+        ConfigError: other keys do not match (``what`` and the keys are named).
+    """
+    for key in state.keys() - module.state_dict().keys():
+        path, _, name = key.rpartition(".")
+        owner = module.get_submodule(path) if path else module
+        if owner._buffers.get(name, _ABSENT) is None or vars(owner).get(name, _ABSENT) is None:
+            vars(owner).pop(name, None)
+            owner.register_buffer(name, torch.empty_like(state[key]))
+    try:
+        module.load_state_dict(state)
+    except RuntimeError as error:
+        raise ConfigError(
+            f"the checkpoint's {what} does not fit {type(module).__name__} (keys that are "
+            "neither built nor made lazily from a None attribute): " + " ".join(str(error).split())
+        ) from error
 
 
 class Algorithm(ABC):

@@ -31,12 +31,14 @@ round from the states the killed process saved, if it saved them (no label twice
 
 from __future__ import annotations
 
+import dataclasses
+import itertools
 import math
 import shutil
 import tempfile
 import time
 from collections.abc import Callable, Iterator
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, ClassVar
 
@@ -46,12 +48,18 @@ from tensordict.nn import TensorDictModule, TensorDictModuleBase, TensorDictSequ
 from torchrl.data import LazyMemmapStorage, TensorDictReplayBuffer
 from torchrl.data.replay_buffers import RandomSampler
 
-from marl_uav.algorithms.actor_critic import ACTION_DIM, make_encoder, tanh_normal_actor
+from marl_uav.algorithms.actor_critic import (
+    ACTION_DIM,
+    make_encoder,
+    tanh_normal_actor,
+    tanh_normal_nll,
+)
 from marl_uav.algorithms.base import Algorithm, Losses
 from marl_uav.algorithms.config import ModelConfig, PlannerConfig
+from marl_uav.algorithms.finetune import StartsFromTrained
 from marl_uav.algorithms.policy_callable import LearnedPolicy
 from marl_uav.algorithms.registry import register_algorithm
-from marl_uav.checks import check_choice, check_positive
+from marl_uav.checks import ConfigError, check_choice, check_positive
 from marl_uav.core.config import ScenarioConfig
 from marl_uav.envs.keys import ACTION, LOC, OBSERVATION, SCALE, STEP_COUNT, WINDOW, WINDOW_MASK
 from marl_uav.models import ActorNet
@@ -60,13 +68,14 @@ from marl_uav.policies.labeller import (
     LABEL_ACTION,
     LABEL_VALUE,
     Labeller,
+    PlannerSettings,
     label_states,
     load_labels,
     load_states,
     save_states,
     snapshot_rows,
 )
-from marl_uav.policies.mppi import state_from_observations
+from marl_uav.policies.mppi import check_planner_settings, state_from_observations
 
 LOSSES = ("nll", "mse")
 # Which rows of a collected batch the planner acted in (their labels came with them).
@@ -74,8 +83,6 @@ LABELLED = "labelled"
 # The planner noise of the collection's calls is seeded apart from the shards' seeds.
 _COLLECTION_SEED_OFFSET = 1_000_000_007
 _ROUND_SEED_STRIDE = 100_003
-# Labels are clamped inside the tanh's open interval before their log-likelihood.
-_ACTION_EPS = 1e-3
 
 
 @dataclass
@@ -101,9 +108,17 @@ class DAggerConfig(PlannerConfig):
     iterations: int = 1
     student_proposal: bool = False
     chunk: int = 64
+    # The student's start: a trained actor (a fine-tune's, for a second round), or None.
+    init_actor: str | None = None
+    # The teacher's budget by round: from round teacher_rounds[i] on, teacher_samples[i]
+    # candidates and teacher_iterations[i] iterations (empty: samples and iterations).
+    teacher_rounds: list[int] = field(default_factory=list)
+    teacher_samples: list[int] = field(default_factory=list)
+    teacher_iterations: list[int] = field(default_factory=list)
 
     def __post_init__(self) -> None:
         super().__post_init__()
+        self._check_teacher_schedule()
         check_choice("algorithm", "loss", self.loss, LOSSES)
         for key in ("batch_size", "updates_per_round", "dataset_size", "chunk"):
             check_positive("algorithm", key, getattr(self, key))
@@ -114,6 +129,43 @@ class DAggerConfig(PlannerConfig):
         for key in ("beta", "beta_decay"):
             if not 0.0 <= getattr(self, key) <= 1.0:
                 raise ValueError(f"algorithm.{key} must be in [0, 1], got {getattr(self, key)}")
+
+    def _check_teacher_schedule(self) -> None:
+        keys = ("teacher_rounds", "teacher_samples", "teacher_iterations")
+        lengths = {key: len(getattr(self, key)) for key in keys}
+        if len(set(lengths.values())) > 1:
+            raise ConfigError(
+                f"algorithm.teacher_rounds, teacher_samples and teacher_iterations must have "
+                f"one entry per stage each, got lengths {lengths}"
+            )
+        rounds = list(self.teacher_rounds)
+        if rounds and (rounds[0] != 0 or any(b <= a for a, b in itertools.pairwise(rounds))):
+            raise ConfigError(
+                f"algorithm.teacher_rounds must start at 0 and increase (the round each "
+                f"teacher stage starts at), got {rounds}"
+            )
+        for i in range(len(rounds)):
+            settings = self.teacher_at(rounds[i])
+            try:
+                check_planner_settings(**dataclasses.asdict(settings))
+            except ValueError as error:
+                raise ConfigError(f"algorithm.teacher_* stage {i}: {error}") from None
+
+    def teacher_at(self, round_index: int) -> PlannerSettings:
+        """The planner's settings in round ``round_index`` (the schedule's stage, or the
+        fixed ``samples`` / ``iterations``)."""
+        settings = self.planner_settings()
+        stages = [i for i, start in enumerate(self.teacher_rounds) if start <= round_index]
+        if not stages:
+            return settings
+        i = stages[-1]
+        samples = int(self.teacher_samples[i])
+        return dataclasses.replace(
+            settings,
+            samples=samples,
+            iterations=int(self.teacher_iterations[i]),
+            elites=min(self.elites, samples),
+        )
 
 
 class PlannerMixture(TensorDictModuleBase):
@@ -154,7 +206,7 @@ class PlannerMixture(TensorDictModuleBase):
 
 
 @register_algorithm("dagger", DAggerConfig)
-class DAgger(Algorithm):
+class DAgger(StartsFromTrained, Algorithm):
     """DAgger: the project's actor trained on the MPPI planner's actions at the states it
     visits (see the module docstring)."""
 
@@ -199,14 +251,18 @@ class DAgger(Algorithm):
 
     @property
     def labeller(self) -> Labeller:
+        """The current round's teacher (rebuilt where the schedule moves to a new stage)."""
+        c: DAggerConfig = self.cfg
+        settings = c.teacher_at(self.rounds)
+        if self._labeller is not None and self._labeller.settings != settings:
+            self._labeller = None
         if self._labeller is None:
-            c: DAggerConfig = self.cfg
             proposal = None
             if c.student_proposal:
                 proposal = LearnedPolicy(self.actor, self.model.window, deterministic=True)
             self._labeller = Labeller(
                 self.scenario,
-                c.planner_settings(),
+                settings,
                 chunk=c.chunk,
                 seed=c.seed,
                 num_threads=c.num_threads,
@@ -223,6 +279,10 @@ class DAgger(Algorithm):
         if not hasattr(self, "_scratch"):  # built outside a run (a bench, a notebook)
             self._scratch = Path(tempfile.mkdtemp(prefix="dagger_labels_"))
         return self._scratch
+
+    def _actor_targets(self) -> tuple[ActorNet, torch.nn.Module]:
+        net = self.actor.module[0].module
+        return net, net.encoder
 
     def update(self, batch: TensorDictBase) -> dict[str, float]:
         metrics = super().update(batch)
@@ -267,6 +327,10 @@ class DAgger(Algorithm):
             "label_seconds": seconds,
             "labels_per_second": labelled / seconds if seconds > 0 else math.nan,
         }
+        if self.cfg.teacher_rounds:  # which stage of the schedule labelled this round
+            teacher = self.labeller.settings
+            self._round_metrics["teacher_samples"] = float(teacher.samples)
+            self._round_metrics["teacher_iterations"] = float(teacher.iterations)
         self.rounds += 1
         self.beta *= self.cfg.beta_decay
         for _ in range(updates):
@@ -279,8 +343,7 @@ class DAgger(Algorithm):
         error = (mean - target).square().sum(-1).mean()
         entropy = torch.log(sample.get(SCALE)).sum(-1).mean()  # Gaussian's, up to a constant
         if self.cfg.loss == "nll":
-            inside = target.clamp(-1.0 + _ACTION_EPS, 1.0 - _ACTION_EPS)
-            losses = {"loss_bc": -dist.log_prob(inside).mean()}
+            losses = {"loss_bc": tanh_normal_nll(dist, target)}
         else:
             losses = {"loss_bc": error - self.cfg.entropy_coef * entropy}
         return losses, {"action_error": error.detach(), "log_scale": entropy.detach()}

@@ -71,15 +71,22 @@ class PlannerPolicy(TensorDictModuleBase):
 
 
 def demo_job(
-    scenario: ScenarioConfig, settings: PlannerSettings, num_envs: int, seed: int
+    scenario: ScenarioConfig,
+    settings: PlannerSettings,
+    num_envs: int,
+    seed: int,
+    proposal_id: str | None = None,
 ) -> dict[str, Any]:
     """What decides a demonstration set's shards: a resumed collection must match it."""
-    return {
+    job = {
         "scenario": dataclasses.asdict(scenario),
         "planner": dataclasses.asdict(settings),
         "num_envs": num_envs,
         "seed": seed,
     }
+    if proposal_id is not None:  # absent without one: older directories still match
+        job["proposal"] = proposal_id
+    return job
 
 
 def shard_paths(directory: str | Path) -> list[Path]:
@@ -98,6 +105,8 @@ def collect_demonstrations(
     num_threads: int | None = 1,
     device: str | torch.device = "cpu",
     on_shard: Callable[[int], None] | None = None,
+    proposal: Callable[[torch.Tensor], torch.Tensor] | None = None,
+    proposal_id: str | None = None,
 ) -> list[TensorDict]:
     """At least ``frames`` planner frames (whole shards, ``num_envs * T`` frames each) in
     ``directory``: the shards already there are kept, the missing ones collected.
@@ -113,6 +122,10 @@ def collect_demonstrations(
         num_threads: intra-op threads while planning.
         device: where the env steps.
         on_shard: called with ``i`` after shard ``i`` is written (a test stops there).
+        proposal: an ``obs -> action`` policy (with ``reset``) whose closed-loop sequence is
+            one more candidate of the planner (``MPPIPlanner``'s ``proposal``).
+        proposal_id: what the proposal is (e.g. the student's path), kept in ``demos.json``:
+            a resumed collection must have the same one.
 
     Returns:
         The shards, ``(num_envs, T)`` TensorDicts in memory, with ``TRAJ_IDS`` unique per
@@ -123,7 +136,9 @@ def collect_demonstrations(
     """
     directory = Path(directory)
     directory.mkdir(parents=True, exist_ok=True)
-    job = demo_job(scenario, settings, num_envs, seed)
+    if (proposal is None) != (proposal_id is None):
+        raise ValueError("collect_demonstrations: give proposal and proposal_id together")
+    job = demo_job(scenario, settings, num_envs, seed, proposal_id)
     job_path = directory / JOB
     if job_path.exists():
         saved = json.loads(job_path.read_text())
@@ -143,7 +158,7 @@ def collect_demonstrations(
         if not path.exists():
             if env is None:
                 env = demo_env(scenario, num_envs, device)
-            shard = _rollout_shard(env, scenario, settings, keys, i, seed, num_threads)
+            shard = _rollout_shard(env, scenario, settings, keys, i, seed, num_threads, proposal)
             _atomic_dir(lambda tmp, shard=shard: shard.memmap(tmp), path)
             if on_shard is not None:
                 on_shard(i)
@@ -168,10 +183,15 @@ def _rollout_shard(
     index: int,
     seed: int,
     num_threads: int | None,
+    proposal: Callable[[torch.Tensor], torch.Tensor] | None = None,
 ) -> TensorDict:
     """One episode of every environment under the closed-loop planner."""
     planner = MPPIPlanner(
-        scenario, **dataclasses.asdict(settings), seed=seed + index, num_threads=num_threads
+        scenario,
+        **dataclasses.asdict(settings),
+        seed=seed + index,
+        num_threads=num_threads,
+        proposal=proposal,
     )
     env.set_seed(seed + index * _SHARD_SEED_STRIDE)
     steps = scenario.episode_length

@@ -20,10 +20,23 @@ distilled actor, with the planner's transitions beside the agent's (RLPD).
   gradient steps of the Q loss alone on demonstration batches, the actor (and a shared
   encoder, which the actor reads) frozen and the entropy coefficient fixed; then every
   network trains as in SAC.
+* **A fading behaviour-cloning term** (``algorithm.bc_coef``, off at 0): the actor's loss
+  adds ``bc_coef(t)`` times the negative log-likelihood of the planner's actions under the
+  actor's tanh-Gaussian, on the demonstration rows of each mixed batch (TD3+BC, AWAC and
+  Nair et al.'s demonstration-regularised actor: the actor stays near the teacher while the
+  critic, trained on the planner's transitions only, catches up with the agent's). Its
+  weight is ``bc_coef`` throughout (``bc_schedule=constant``) or falls linearly to 0 over
+  the first ``bc_frames`` online frames (``linear``); ``metrics.csv`` logs it (``bc_coef``)
+  beside the term (``loss_bc``) and the plain likelihood (``bc_nll``).
+* **The student as the demonstrations' proposal** (``algorithm.teacher_proposal``): the
+  loaded actor's closed-loop sequence is one more candidate of the planner that plays the
+  demonstrations, as ``algorithm=dagger``'s ``student_proposal`` does for its labels.
 """
 
 from __future__ import annotations
 
+import dataclasses
+import math
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -33,13 +46,15 @@ import torch
 from tensordict import TensorDictBase
 from torch import nn
 
+from marl_uav.algorithms.actor_critic import tanh_normal_nll
 from marl_uav.algorithms.base import Algorithm, Losses
+from marl_uav.algorithms.config import ModelConfig
 from marl_uav.algorithms.demonstrations import collect_demonstrations
 from marl_uav.algorithms.registry import register_algorithm
 from marl_uav.algorithms.replay import WindowReplayBuffer
 from marl_uav.algorithms.sac import SACAlgorithm, SACConfig
-from marl_uav.checks import ConfigError, check_positive
-from marl_uav.envs.keys import EMBEDDING
+from marl_uav.checks import ConfigError, check_choice, check_positive
+from marl_uav.envs.keys import ACTION, EMBEDDING
 from marl_uav.models import ActorNet
 from marl_uav.policies.labeller import PlannerSettings
 
@@ -60,6 +75,8 @@ ACTOR_MODEL_KEYS = (
     "set_embed_dim",
     "set_pooling",
 )
+# How the behaviour-cloning weight moves over the online frames.
+BC_SCHEDULES = ("constant", "linear")
 
 
 @dataclass
@@ -89,9 +106,33 @@ class FinetuneConfig(SACConfig):
     teacher_seed: int = 0
     # intra-op threads while planning (null: torch's setting)
     teacher_num_threads: int | None = 1
+    # the student (init_actor) as the demonstrations' planner's proposal: its closed-loop
+    # sequence is one more candidate beside greedy's (algorithm=dagger's student_proposal)
+    teacher_proposal: bool = False
+    # weight of the behaviour-cloning term: the NLL of the planner's actions on the
+    # demonstration rows, added to the actor's loss (0: none, SAC's actor loss alone)
+    bc_coef: float = 0.0
+    # constant: bc_coef throughout; linear: from bc_coef to 0 over the first bc_frames
+    bc_schedule: str = "linear"
+    # online frames over which the linear schedule fades the term to 0
+    bc_frames: int = 50_000
 
     def __post_init__(self) -> None:
         super().__post_init__()
+        if isinstance(self.bc_coef, bool) or not math.isfinite(self.bc_coef) or self.bc_coef < 0:
+            raise ConfigError(f"algorithm.bc_coef must be finite and >= 0, got {self.bc_coef!r}")
+        check_choice("algorithm", "bc_schedule", self.bc_schedule, BC_SCHEDULES)
+        check_positive("algorithm", "bc_frames", self.bc_frames)
+        if self.bc_coef > 0 and self.demo_ratio == 0:
+            raise ConfigError(
+                f"algorithm.bc_coef={self.bc_coef} clones the demonstration rows of each batch: "
+                "it needs algorithm.demo_ratio > 0 (got 0)"
+            )
+        if self.teacher_proposal and self.init_actor is None:
+            raise ConfigError(
+                "algorithm.teacher_proposal=true makes the student the planner's proposal: it "
+                "needs algorithm.init_actor (got null)"
+            )
         if self.demo_frames < 0:
             raise ConfigError(f"algorithm.demo_frames must be >= 0, got {self.demo_frames!r}")
         check_positive("algorithm", "demo_envs", self.demo_envs)
@@ -138,6 +179,12 @@ class FinetuneConfig(SACConfig):
             elites=min(16, self.teacher_samples),
         )
 
+    def bc_weight(self, frames: int) -> float:
+        """The behaviour-cloning weight after ``frames`` online frames."""
+        if self.bc_schedule == "constant":
+            return self.bc_coef
+        return self.bc_coef * max(0.0, 1.0 - frames / self.bc_frames)
+
 
 class MixedReplayBuffer:
     """Each sample: ``demo_batch`` transitions of the demonstrations, then the rest from the
@@ -174,40 +221,37 @@ class MixedReplayBuffer:
         self.online.load_state_dict(state)
 
 
-class FinetuneAlgorithm(SACAlgorithm):
-    """SAC from a trained actor, with the planner's demonstrations (see the module docstring)."""
+class StartsFromTrained:
+    """What a learner whose actor can start from ``algorithm.init_actor`` shares (the
+    fine-tunes, and ``algorithm=dagger`` for a second round): the start-up check of the
+    student's shape and the copy of its weights. The trainer calls ``check_student`` with
+    the saved config, then ``load_actor`` with the loaded algorithm (``_start_from_trained``).
+    """
 
-    def __init__(self, cfg: FinetuneConfig, *args: Any, **kwargs: Any) -> None:
-        super().__init__(cfg, *args, **kwargs)
-        self.warmed_up = cfg.critic_warmup_updates == 0
-        self._warming_up = False
-        self._demos: WindowReplayBuffer | None = None
-        if cfg.demo_ratio > 0:
-            # The online part's batch: what the demonstrations leave (the buffer itself is
-            # built lazily by TorchRL, so replacing it here allocates nothing twice).
-            self.buffer = self._window_buffer(
-                cfg.buffer_size, self.buffer.num_envs, cfg.batch_size - cfg.demo_batch
-            )
+    cfg: Any
+    model: ModelConfig
+    scenario: Any
 
-    # ----------------------------------------------------------------- the start
+    def _actor_targets(self) -> tuple[ActorNet, nn.Module]:
+        """This run's actor network and the encoder it reads."""
+        raise NotImplementedError
+
+    def _actor_loaded(self) -> None:  # noqa: B027  (nothing more by default)
+        """After the copy (a fine-tune: the target encoder follows)."""
+
     def load_actor(self, trained: Algorithm) -> None:
         """Copy a trained algorithm's actor (``algorithm=dagger``'s student, or a SAC-family
-        actor) into this one; its encoder goes into the shared (and target) encoder where
-        this run has one.
+        actor) into this one (its encoder into a shared one, where this run has one).
 
         Raises:
             ConfigError: its actor does not fit this run's model (the keys that differ are
                 named: pass the student's model settings).
         """
         source_net, source_encoder = _actor_parts(trained)
-        target_net = self.nets.actor.module[0].module
-        shared = self.nets.encoder is not None
-        target_encoder = self.nets.encoder.module if shared else target_net.encoder
-        differ = [
-            f"model.{k}: student {getattr(trained.model, k)!r}, this run {getattr(self.model, k)!r}"
-            for k in ACTOR_MODEL_KEYS
-            if getattr(trained.model, k) != getattr(self.model, k)
-        ]
+        target_net, target_encoder = self._actor_targets()
+        differ = self.student_differences(
+            dataclasses.asdict(trained.model), dataclasses.asdict(trained.scenario)
+        )
         if not differ:
             try:
                 target_encoder.load_state_dict(source_encoder.state_dict())
@@ -220,12 +264,75 @@ class FinetuneAlgorithm(SACAlgorithm):
                 if unexpected or any(not k.startswith("encoder.") for k in missing):
                     differ = [f"parameters missing {missing}, unexpected {unexpected}"]
         if differ:
-            raise ConfigError(
-                f"algorithm.init_actor={self.cfg.init_actor!r}: its actor does not fit this "
-                f"run's model ({'; '.join(differ)}); pass the student's model settings (a "
-                "model=mlp student: algorithm=sac_critic_ln_finetune; a model=tla one: "
-                "algorithm=sac_tla_finetune)"
+            raise self._misfit(differ)
+        self._actor_loaded()
+
+    def check_student(self, config: dict[str, Any]) -> None:
+        """Refuse a student whose saved run ``config`` (a checkpoint's or an export's) gives
+        an actor of another shape than this run's, before anything is loaded or built.
+
+        Raises:
+            ConfigError: one line naming every key that differs.
+        """
+        differ = self.student_differences(config.get("model", {}), config.get("scenario", {}))
+        if differ:
+            raise self._misfit(differ)
+
+    def student_differences(self, model: dict[str, Any], scenario: dict[str, Any]) -> list[str]:
+        """``"key: student X, this run Y"`` for each actor-shaping key that differs: the
+        ``ACTOR_MODEL_KEYS`` and, for an actor sized by the layout (flat, or with the agent
+        one-hot), ``scenario.n_sn`` and ``n_uav``."""
+        defaults = ModelConfig()
+        differ = []
+        for key in ACTOR_MODEL_KEYS:
+            theirs, ours = model.get(key, getattr(defaults, key)), getattr(self.model, key)
+            if _plain(theirs) != _plain(ours):
+                differ.append(f"model.{key}: student {_plain(theirs)!r}, this run {_plain(ours)!r}")
+        sized = model.get("obs_encoder", defaults.obs_encoder) != "set" or model.get(
+            "agent_id", defaults.agent_id
+        )
+        if sized:
+            for key in ("n_sn", "n_uav"):
+                theirs, ours = scenario.get(key), getattr(self.scenario, key)
+                if theirs is not None and theirs != ours:
+                    differ.append(f"scenario.{key}: student {theirs!r}, this run {ours!r}")
+        return differ
+
+    def _misfit(self, differ: list[str]) -> ConfigError:
+        return ConfigError(
+            f"algorithm.init_actor={self.cfg.init_actor!r}: its actor does not fit this "
+            f"run's model ({'; '.join(differ)}); pass the student's model and scenario "
+            "settings (a model=mlp student: algorithm=sac_critic_ln_finetune; a model=tla "
+            "one: algorithm=sac_tla_finetune; a set student: model.obs_encoder=set)"
+        )
+
+
+class FinetuneAlgorithm(StartsFromTrained, SACAlgorithm):
+    """SAC from a trained actor, with the planner's demonstrations (see the module docstring)."""
+
+    def __init__(self, cfg: FinetuneConfig, *args: Any, **kwargs: Any) -> None:
+        super().__init__(cfg, *args, **kwargs)
+        self.warmed_up = cfg.critic_warmup_updates == 0
+        self._warming_up = False
+        self._demos: WindowReplayBuffer | None = None
+        # Online frames so far (the behaviour-cloning schedule's clock; a refill after a
+        # resume is not counted, as the trainer's frames are not).
+        self.online_frames = 0
+        # A tensor, so a compiled step reads the schedule's value instead of baking it in.
+        self._bc_weight = torch.zeros((), device=self.device)
+        if cfg.demo_ratio > 0:
+            # The online part's batch: what the demonstrations leave (the buffer itself is
+            # built lazily by TorchRL, so replacing it here allocates nothing twice).
+            self.buffer = self._window_buffer(
+                cfg.buffer_size, self.buffer.num_envs, cfg.batch_size - cfg.demo_batch
             )
+
+    # ----------------------------------------------------------------- the start
+    def _actor_targets(self) -> tuple[ActorNet, nn.Module]:
+        net = self.nets.actor.module[0].module
+        return net, net.encoder if self.nets.encoder is None else self.nets.encoder.module
+
+    def _actor_loaded(self) -> None:
         if self.target_encoder is not None:
             self.target_encoder.load_state_dict(self.nets.encoder.state_dict())
 
@@ -243,12 +350,24 @@ class FinetuneAlgorithm(SACAlgorithm):
                 seed=cfg.teacher_seed,
                 num_threads=cfg.teacher_num_threads,
                 device=self.device,
+                **self._teacher_proposal(),
             )
             capacity = sum(s.numel() for s in shards)
             self._demos = self._window_buffer(capacity, cfg.demo_envs, None)
             for shard in shards:
                 self._demos.extend(shard)
         return self._demos
+
+    def _teacher_proposal(self) -> dict[str, Any]:
+        """With ``algorithm.teacher_proposal``: the actor as the planner's proposal (at the
+        first update, where the demonstrations are collected: the student as loaded) and
+        what it is, for ``demos.json``; otherwise nothing."""
+        if not self.cfg.teacher_proposal:
+            return {}
+        return {
+            "proposal": self.evaluation_policy(deterministic=True),
+            "proposal_id": f"init_actor={self.cfg.init_actor}",
+        }
 
     def _demo_dir(self) -> Path:
         if self.cfg.demos is not None:
@@ -276,6 +395,8 @@ class FinetuneAlgorithm(SACAlgorithm):
     def samples(self, batch: TensorDictBase) -> Iterator[TensorDictBase]:
         """The critic warm-up on demonstrations (once), then SAC's samples, mixed."""
         cfg: FinetuneConfig = self.cfg
+        self.online_frames += batch.numel()
+        self._bc_weight.fill_(cfg.bc_weight(self.online_frames))
         if cfg.demo_ratio > 0 and not isinstance(self.buffer, MixedReplayBuffer):
             self.buffer = MixedReplayBuffer(self.buffer, self.demonstrations(), cfg.demo_batch)
         if not self.warmed_up:
@@ -299,7 +420,23 @@ class FinetuneAlgorithm(SACAlgorithm):
         demo = sample.get(DEMO, None)
         if demo is not None:
             extras["demo_share"] = demo.float().mean()
+        if self.cfg.bc_coef > 0:
+            # MixedReplayBuffer puts the demonstrations first: a slice, not a mask, keeps
+            # the shapes static for a compiled step.
+            nll = self._demo_nll(sample[: self.cfg.demo_batch])
+            losses["loss_bc"] = self._bc_weight * nll
+            extras["bc_nll"] = nll
+            extras["bc_coef"] = self._bc_weight.clone()
         return losses, extras
+
+    def _demo_nll(self, demos: TensorDictBase) -> torch.Tensor:
+        """The negative log-likelihood of the planner's actions under the actor, on its own
+        inputs: the loss's actor (SAC-TLA: on the shared encoder's embedding, which the
+        actor reads detached, so the term trains the actor's head and not the encoder)."""
+        actor = self.loss.actor_network
+        with self.loss.actor_network_params.to_module(actor):
+            dist = actor.get_dist(demos)
+        return tanh_normal_nll(dist, demos.get(ACTION))
 
     def _critic_warmup_losses(self, sample: TensorDictBase) -> Losses:
         """The Q loss alone; a shared encoder's output is detached (the actor reads it)."""
@@ -311,11 +448,13 @@ class FinetuneAlgorithm(SACAlgorithm):
 
     # ----------------------------------------------------------------- state
     def state_dict(self) -> dict[str, Any]:
-        return {**super().state_dict(), "warmed_up": self.warmed_up}
+        state = {**super().state_dict(), "warmed_up": self.warmed_up}
+        return {**state, "online_frames": self.online_frames}
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
         super().load_state_dict(state)
         self.warmed_up = bool(state.get("warmed_up", True))
+        self.online_frames = int(state.get("online_frames", 0))
 
 
 def _actor_parts(trained: Algorithm) -> tuple[ActorNet, nn.Module]:
@@ -333,6 +472,11 @@ def _actor_parts(trained: Algorithm) -> tuple[ActorNet, nn.Module]:
             "(algorithm=dagger's student, or a SAC-family run's actor)"
         )
     return net, net.encoder if encoder is None else encoder
+
+
+def _plain(value: Any) -> Any:
+    """A config value as plain Python (a tuple as a list: the saved config has lists)."""
+    return list(value) if isinstance(value, list | tuple) else value
 
 
 def _head_state(net: ActorNet) -> dict[str, torch.Tensor]:

@@ -67,7 +67,7 @@ class MPPIReference(HeuristicAlgorithm):
 
     description: ClassVar[str] = "privileged reference: plans with the simulator itself"
 
-    # algorithm.proposal's trained policy, loaded by training.trainer.build_algorithm (the
+    # algorithm.proposal's trained policy, loaded by training.factory.build_algorithm (the
     # algorithms import no checkpoint loader: the layers stay layers)
     proposal_policy: Any = None
 
@@ -76,7 +76,7 @@ class MPPIReference(HeuristicAlgorithm):
         if c.proposal is not None and self.proposal_policy is None:
             raise ValueError(
                 f"algorithm.proposal={c.proposal!r} is loaded by build_algorithm "
-                "(marl_uav.training.trainer); build the planner through it"
+                "(marl_uav.training.factory); build the planner through it"
             )
         proposal = self.proposal_policy if c.proposal is not None else None
         return MPPIPlanner(

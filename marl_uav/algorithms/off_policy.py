@@ -21,7 +21,7 @@ from torchrl.envs import EnvBase
 from torchrl.objectives import LossModule, SoftUpdate, ValueEstimators
 
 from marl_uav.algorithms.actor_critic import Networks, build_networks
-from marl_uav.algorithms.base import GROUP_KEYS, Algorithm, Losses
+from marl_uav.algorithms.base import GROUP_KEYS, Algorithm, Losses, load_module_state
 from marl_uav.algorithms.config import AlgorithmConfig, ModelConfig
 from marl_uav.algorithms.replay import WindowReplayBuffer
 from marl_uav.checks import check_positive
@@ -44,6 +44,9 @@ from marl_uav.envs.keys import (
 class OffPolicyConfig(AlgorithmConfig):
     """Replay-buffer algorithms (SAC, TD3, TQC)."""
 
+    # the tuned discount that every off-policy yaml sets (docs/tuning.md); an algorithm from
+    # outside inherits it without a yaml
+    gamma: float = 0.95
     # env frames (each holds every agent) per gradient step
     batch_size: int = 64
     # env frames kept in the replay buffer
@@ -234,7 +237,7 @@ class OffPolicyAlgorithm(Algorithm):
         return state
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
-        self.loss.load_state_dict(state["loss"])
+        load_module_state(self.loss, state["loss"], "loss")  # lazy buffers made first
         super().load_state_dict(state)
         self._owed_updates = state["owed_updates"]
         if self.nets.encoder is not None:

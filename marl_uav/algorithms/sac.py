@@ -17,11 +17,13 @@ from marl_uav.algorithms.actor_critic import ACTION_DIM, Networks
 from marl_uav.algorithms.base import Losses
 from marl_uav.algorithms.off_policy import OffPolicyAlgorithm, OffPolicyConfig
 from marl_uav.algorithms.registry import register_algorithm
+from marl_uav.checks import check_positive
 
 
 @dataclass
 class SACConfig(OffPolicyConfig):
-    """SAC hyperparameters."""
+    """SAC hyperparameters: the base of every soft actor-critic config (TQC's, an ensemble's
+    from outside the package), whose defaults such a subclass inherits."""
 
     # initial entropy coefficient
     alpha_init: float = 0.01
@@ -30,6 +32,16 @@ class SACConfig(OffPolicyConfig):
     # critics in the ensemble
     num_qvalue_nets: int = 2
 
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        check_positive("algorithm", "num_qvalue_nets", self.num_qvalue_nets)
+
+    @property
+    def entropy_target(self) -> float:
+        """The target entropy per agent the loss tunes alpha to: ``target_entropy``, or
+        ``-action_dim`` when it is null."""
+        return -float(ACTION_DIM) if self.target_entropy is None else self.target_entropy
+
 
 class SACAlgorithm(OffPolicyAlgorithm):
     critic_loss_keys = ("loss_qvalue",)
@@ -37,13 +49,12 @@ class SACAlgorithm(OffPolicyAlgorithm):
 
     def make_loss(self, nets: Networks, action_spec: Any) -> LossModule:
         cfg: SACConfig = self.cfg
-        target = -float(ACTION_DIM) if cfg.target_entropy is None else cfg.target_entropy
         return SACLoss(
             nets.actor,
             nets.critic,
             num_qvalue_nets=cfg.num_qvalue_nets,
             alpha_init=cfg.alpha_init,
-            target_entropy=target,
+            target_entropy=cfg.entropy_target,
             loss_function="l2",
         )
 

@@ -23,26 +23,21 @@ from tensordict import NestedKey, TensorDict, TensorDictBase
 from tensordict.nn import ProbabilisticTensorDictSequential, TensorDictModuleBase
 from torchrl.objectives import LossModule, TQCLoss
 
-from marl_uav.algorithms.actor_critic import ACTION_DIM, Networks
+from marl_uav.algorithms.actor_critic import Networks
 from marl_uav.algorithms.base import Losses
-from marl_uav.algorithms.off_policy import OffPolicyAlgorithm, OffPolicyConfig
+from marl_uav.algorithms.off_policy import OffPolicyAlgorithm
 from marl_uav.algorithms.registry import register_algorithm
-from marl_uav.algorithms.sac import soft_actor_critic_losses
+from marl_uav.algorithms.sac import SACConfig, soft_actor_critic_losses
 from marl_uav.checks import check_positive
 from marl_uav.envs.keys import GROUP
 
 
 @dataclass
-class TQCConfig(OffPolicyConfig):
-    """TQC hyperparameters (25 quantiles and 2 dropped per net as in Kuznetsov et al.; 2
-    critics, their N=2 setting, instead of 5: see conf/algorithm/tqc.yaml)."""
+class TQCConfig(SACConfig):
+    """TQC hyperparameters: SAC's (entropy tuning, ``num_qvalue_nets`` critics) and the
+    quantiles (25 quantiles and 2 dropped per net as in Kuznetsov et al.; 2 critics, their
+    N=2 setting, instead of 5: see conf/algorithm/tqc.yaml)."""
 
-    # initial entropy coefficient
-    alpha_init: float = 0.01
-    # target entropy per agent; null means -action_dim
-    target_entropy: float | None = None
-    # critics in the ensemble
-    num_qvalue_nets: int = 2
     # quantiles predicted by each critic
     n_quantiles: int = 25
     # largest target atoms dropped per critic (times num_qvalue_nets in all)
@@ -50,7 +45,6 @@ class TQCConfig(OffPolicyConfig):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        check_positive("algorithm", "num_qvalue_nets", self.num_qvalue_nets)
         check_positive("algorithm", "n_quantiles", self.n_quantiles)
         check_positive(
             "algorithm",
@@ -122,7 +116,6 @@ class TQC(OffPolicyAlgorithm):
 
     def make_loss(self, nets: Networks, action_spec: Any) -> LossModule:
         cfg: TQCConfig = self.cfg
-        target = -float(ACTION_DIM) if cfg.target_entropy is None else cfg.target_entropy
         # The same parameters as nets.actor / nets.critic (and so as the collector's policy).
         actor = ProbabilisticTensorDictSequential(GroupBatch(nets.actor[0]), nets.actor[1])
         return TQCLoss(
@@ -131,7 +124,7 @@ class TQC(OffPolicyAlgorithm):
             num_qvalue_nets=cfg.num_qvalue_nets,
             top_quantiles_to_drop_per_net=cfg.top_quantiles_to_drop_per_net,
             alpha_init=cfg.alpha_init,
-            target_entropy=target,
+            target_entropy=cfg.entropy_target,
         )
 
     def losses(self, sample: TensorDictBase, step_actor: bool) -> Losses:

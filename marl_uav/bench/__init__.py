@@ -1,6 +1,8 @@
-"""Benches (the experiments layer): timings and checks, each ``python -m marl_uav.bench.<name>``.
+"""Benches (the experiments layer): timings, each ``python -m marl_uav.bench.<name>``.
 
 ``throughput`` (training frames per second), ``env`` (env steps per second), ``startup``,
-``onpolicy``, ``algorithms``, ``generalisation``, ``learning_check``, ``labeller``,
-``proposal`` and ``dagger_loss``; ``docs/benchmarks.md`` gives their figures.
+``onpolicy``, ``algorithms``, ``labeller`` and ``eval_path``; ``docs/benchmarks.md`` gives
+their figures. The research experiments (``generalisation``, ``learning_check``,
+``proposal``, ``dagger_loss``, ``teacher_labels``) are in ``marl_uav.experiments.research``;
+their old paths here still run them.
 """

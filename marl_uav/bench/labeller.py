@@ -100,7 +100,7 @@ def main(argv: list[str] | None = None) -> None:
     rows = greedy_states(scenario, args.states)
     proposal = None
     if args.proposal is not None:
-        from marl_uav.training.checkpoint import load_trained
+        from marl_uav.training.factory import load_trained
 
         proposal = load_trained(args.proposal)[0].evaluation_policy(deterministic=True)
     print(

@@ -9,6 +9,9 @@ second:
 - a group override that names no option (``algorithm=sac_tl``) fails before Hydra composes,
   in one line with the closest name (``difflib``) and the group's user-facing options
   (the ConfigStore's ``*_schema`` and ``base_*`` entries are left out);
+- the modules of ``plugins=[...]`` and the installed entry points (``marl_uav.console.plugins``) are
+  imported first, so an outside algorithm is an option like the others (in ``--help``, the
+  check and its "did you mean"); only then is anything heavy imported, by the plugins;
 - ``one_line_errors`` prints a ``ConfigError`` (or a missing or occupied file) raised by the
   app as one line on stderr and exits with status 1; ``HYDRA_FULL_ERROR=1`` keeps the
   traceback.
@@ -25,6 +28,8 @@ from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 
 from marl_uav.checks import ConfigError
+from marl_uav.console.plugins import KEY as PLUGINS_KEY
+from marl_uav.console.plugins import load_plugins, plugins_in_overrides
 from marl_uav.paths import conf_dir
 
 # The help templates list a group's options with ${marl_uav_options:GROUP}.
@@ -77,6 +82,8 @@ def unknown_option_message(group: str, option: str) -> str:
     options = user_options(group)
     close = difflib.get_close_matches(option, options, n=1, cutoff=0.6)
     hint = f"; did you mean {group}={close[0]}?" if close else ""
+    if group == "algorithm":  # maybe one from outside whose module was not imported
+        hint += f"; an algorithm from outside marl_uav needs {PLUGINS_KEY}=[ITS_MODULE]"
     return f"{group}={option}: no such option{hint} ({group}: {', '.join(options)})"
 
 
@@ -163,11 +170,14 @@ def handle_command_line(app: str, argv: Sequence[str] | None = None) -> bool:
         ``True`` when the help page was printed (nothing left to do), else ``False``.
 
     Raises:
-        SystemExit: an unknown group option (one line on stderr; see ``one_line_errors``).
+        SystemExit: an unknown group option, or a plugin that does not import (one line on
+            stderr; see ``one_line_errors``).
     """
     flags = _flags(sys.argv[1:] if argv is None else argv)
     if flags is None:
         return False
+    with one_line_errors(app):  # an outside algorithm's options exist once it is imported
+        load_plugins(plugins_in_overrides(flags.overrides))
     # Another config, or Hydra's own information: Hydra composes and prints it.
     own = flags.config_name or flags.config_path or flags.config_dir or flags.info
     if flags.help and not (flags.hydra_help or own):

@@ -10,7 +10,8 @@ from __future__ import annotations
 
 import logging
 import sys
-from collections.abc import Iterable
+from collections.abc import Iterable, Iterator
+from contextlib import contextmanager
 from typing import Any
 
 
@@ -49,3 +50,32 @@ def plain_torchrl_log() -> None:
             handler.setFormatter(
                 logging.Formatter("%(asctime)s [%(name)s][%(levelname)s] %(message)s")
             )
+
+
+@contextmanager
+def torchrl_to_log_files() -> Iterator[None]:
+    """TorchRL's log lines also into the root logger's files while the block runs (Hydra's
+    ``<app>.log``): TorchRL's logger does not propagate to the root, so the run's log file
+    would lack them. Removed afterwards: the next Hydra job closes those files."""
+    torchrl = logging.getLogger("torchrl")
+    files = [
+        h
+        for h in logging.getLogger().handlers
+        if isinstance(h, logging.FileHandler) and h not in torchrl.handlers
+    ]
+    for handler in files:
+        torchrl.addHandler(handler)
+    try:
+        yield
+    finally:
+        for handler in files:
+            torchrl.removeHandler(handler)
+
+
+def to_log_files(logger: logging.Logger, message: str) -> None:
+    """``message`` into the root logger's files only (Hydra's ``<app>.log``), for a line
+    already printed on the console another way."""
+    record = logger.makeRecord(logger.name, logging.INFO, "", 0, message, None, None)
+    for handler in logging.getLogger().handlers:
+        if isinstance(handler, logging.FileHandler):
+            handler.handle(record)

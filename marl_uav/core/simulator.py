@@ -68,6 +68,24 @@ def _small_batch_single_thread(method: _F) -> _F:
     return wrapper  # type: ignore[return-value]
 
 
+def simulator_bytes(config: ScenarioConfig, num_envs: int) -> int:
+    """A lower bound of the memory ``num_envs`` environments of ``config`` need at once.
+
+    The ``(N_UAV, N_UAV)`` masks and observation order (10 bytes a pair), and per
+    environment the float32 tensors alive together at the peak of a slot: the observation
+    ``(B, N_UAV, 2 N_UAV + 3 N_SN)`` the policy acted on, plus either ``step``'s pairwise
+    ``(B, N_UAV, N_UAV)`` distances, gains and rates (or the distances and the
+    ``(B, N_UAV, N_SN)`` offsets of the association), or the next observation and the
+    ``(B, N_UAV, N_UAV, 2)`` ordered positions it is built from. Buffers and networks come
+    on top.
+    """
+    u, n = config.n_uav, config.n_sn
+    observation = u * (2 * u + 3 * n)
+    in_step = max(3 * u * u, u * u + 2 * u * n)
+    next_observation = observation + 2 * u * u
+    return 4 * num_envs * (observation + max(in_step, next_observation)) + 10 * u * u
+
+
 def uav_distances(pos: Tensor) -> Tensor:
     """``(B, N_UAV, N_UAV)`` distances between UAVs at ``pos`` ``(B, N_UAV, 2)``."""
     # Exact (no matmul trick): collisions compare these with d_min.

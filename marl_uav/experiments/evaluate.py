@@ -11,6 +11,7 @@ Examples::
     python -m marl_uav.evaluate algorithm=static scenario=paper episodes=20
     python -m marl_uav.evaluate algorithm=greedy scenario=small scenario.n_sn=30 gif=false
     python -m marl_uav.evaluate policy=sac_tla_paper gif=false   # a committed policy export
+    python -m marl_uav.evaluate checkpoint=<run> plugins=[my_pkg.redq]   # an outside algorithm
 
 A checkpoint brings its run's config: the policy is rebuilt from it and evaluated on the
 run's scenario. ``policy=NAME`` does the same for a policy export (``docs/results/policies/
@@ -25,6 +26,7 @@ from __future__ import annotations
 import json
 import logging
 import math
+import time
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -39,8 +41,9 @@ from omegaconf.errors import OmegaConfBaseException
 from marl_uav.algorithms.config import ModelConfig
 from marl_uav.checks import ConfigError
 from marl_uav.console.cli import handle_command_line, one_line_errors
+from marl_uav.console.plugins import load_plugins
 from marl_uav.core.config import ScenarioConfig, conf_dir, make_scenario
-from marl_uav.training.config import register_configs, resolve_device
+from marl_uav.training.config import check_memory, register_configs, resolve_device
 
 GIF = "episode.gif"
 EVALUATION = "evaluation.json"
@@ -65,6 +68,8 @@ class EvaluateConfig:
     gif_dpi: int = 100
     device: str = "auto"
     progress: bool = True
+    # Modules to import first: algorithms from outside marl_uav (never the checkpoint's own).
+    plugins: list[str] = field(default_factory=list)
     scenario: ScenarioConfig = field(default_factory=ScenarioConfig)
     # The algorithm group (a heuristic's yaml), or None to take it from the checkpoint.
     algorithm: Any = None
@@ -174,13 +179,9 @@ def algorithm_to_evaluate(
             checkpoint, an algorithm that disagrees with the checkpoint's, or a size change.
     """
     from marl_uav.algorithms import get_algorithm, registered_algorithms
-    from marl_uav.training.checkpoint import (
-        export_path,
-        load_policy_export,
-        load_source,
-        load_trained,
-    )
+    from marl_uav.training.checkpoint import export_path, load_policy_export, load_source
     from marl_uav.training.config import validate_config
+    from marl_uav.training.factory import load_trained
     from marl_uav.training.trainer import build_algorithm
 
     chosen = cfg.get("algorithm")
@@ -207,6 +208,7 @@ def algorithm_to_evaluate(
             overrides,
             ModelConfig(**OmegaConf.to_container(saved.model, resolve=True)),
         )
+        check_memory(scenario, {"episodes": options.episodes}, device)
         algo, settings = load_trained(checkpoint, device, scenario=scenario)
         source = {"checkpoint": str(path), "frames": algo.frames}
         return algo, settings.scenario, source
@@ -232,6 +234,7 @@ def algorithm_to_evaluate(
             "model": cfg.get("model") or {},
         }
     )
+    check_memory(settings.scenario, {"episodes": options.episodes}, device)
     return build_algorithm(settings), settings.scenario, {"checkpoint": None, "frames": 0}
 
 
@@ -260,11 +263,13 @@ def run_evaluation(
     from marl_uav.training.gif import save_episode_gif
 
     plain_torchrl_log()  # TorchRL is imported: no ANSI codes in logs
+    started = time.perf_counter()
     cfg = OmegaConf.create(cfg) if isinstance(cfg, dict) else cfg
     run_dir = Path(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
     try:  # a bad option or source: ConfigError, one line on the command line (marl_uav.console.cli)
         options = _options(cfg)
+        load_plugins(options.plugins)
         device = resolve_device(options.device)
         algo, scenario, source = algorithm_to_evaluate(cfg, options, device, overrides)
     except (ValueError, KeyError) as err:
@@ -315,12 +320,18 @@ def run_evaluation(
         )
         result["gif"] = str(path)
     (run_dir / EVALUATION).write_text(json.dumps(result, indent=2))
+    # The last line, with or without a terminal: the headline and where the files are.
     log.info(
-        "time_avg_aoi %.3f  energy_kj %.2f  q_fraction %.3f  coverage %.3f  return_mean %.2f",
-        *(result[k] for k in ("time_avg_aoi", "energy_kj", "q_fraction", "coverage")),
-        result["return_mean"],
+        "done: %s (%s frames), %d episodes in %.1f s: AoI %.3f, energy %.2f kJ, return %.2f "
+        "(q_fraction %.3f, coverage %.3f); run directory %s",
+        algo.name,
+        f"{source['frames']:,}",
+        options.episodes,
+        time.perf_counter() - started,
+        *(result[k] for k in ("time_avg_aoi", "energy_kj", "return_mean", "q_fraction")),
+        result["coverage"],
+        run_dir,
     )
-    log.info("wrote %s", run_dir / EVALUATION)
     return result
 
 

@@ -5,9 +5,11 @@ The README's main job (``make run``) until training is fast enough for a full ru
 1. trains SAC-TLA on the default (paper) scenario through ``marl_uav.training.trainer.train``
    with a small budget (by default 2000 env frames on one thread, capped at 4 minutes of
    training; README.md gives the time it took on the 2-core development machine);
-2. evaluates the trained policy and the ``greedy`` heuristic on the same deterministic
-   episodes with ``marl_uav.evaluate`` and writes a GIF of the trained policy;
-3. prints where the files are and a small table.
+2. evaluates the trained policy, the ``greedy`` heuristic and the best shipped policy export
+   (the export whose row leads the leaderboard, ``docs/results/leaderboard.csv``) on the
+   same deterministic episodes with ``marl_uav.evaluate`` and writes a GIF of the trained
+   policy;
+3. prints where the files are, a small table and where the leaderboard is.
 
 Examples::
 
@@ -16,7 +18,8 @@ Examples::
     python -m marl_uav.experiments.quickstart --scenario small env.num_envs=4 model.window=4
 
 Everything after the options is a Hydra override of the training config (``conf/config.yaml``).
-So few frames do not train a good policy: the greedy heuristic usually wins this table.
+So few frames do not train a good policy: the greedy heuristic usually wins this table, and
+the shipped export shows what the project's best learned policy reaches on those episodes.
 """
 
 from __future__ import annotations
@@ -33,6 +36,24 @@ from typing import Any
 ALGORITHM = "sac_tla"
 BASELINE = "greedy"
 COLUMNS = ("time_avg_aoi", "energy_kj", "q_fraction", "coverage", "return_mean")
+
+
+def best_export(results: Path | None = None) -> tuple[str, dict[str, Any]] | None:
+    """The shipped export whose row is highest on the leaderboard (by the paper layout's
+    return), with that row; ``None`` when no export has a row."""
+    import pandas as pd
+
+    from marl_uav.experiments.records import EXPORTS, LEADERBOARD
+
+    results = results or Path(__file__).resolve().parents[2] / "docs" / "results"
+    if not (results / LEADERBOARD).exists():
+        return None
+    board = pd.read_csv(results / LEADERBOARD)
+    for rank, row in board.iterrows():  # best first
+        for name, (record, _seed) in EXPORTS.items():
+            if record == row["name"] and (results / "policies" / f"{name}.pt").exists():
+                return name, {**row.to_dict(), "rank": int(rank) + 1}
+    return None
 
 
 def budget_overrides(frames: int, num_envs: int, max_train_seconds: float | None) -> list[str]:
@@ -69,11 +90,12 @@ def budget_overrides(frames: int, num_envs: int, max_train_seconds: float | None
 
 def format_table(results: dict[str, dict[str, Any]]) -> str:
     """A fixed-width table: one row per policy, the headline metrics as columns."""
-    header = f"{'policy':<10} {'frames':>7} " + " ".join(f"{c:>12}" for c in COLUMNS)
+    width = max(10, *(len(name) for name in results))
+    header = f"{'policy':<{width}} {'frames':>7} " + " ".join(f"{c:>12}" for c in COLUMNS)
     lines = [header, "-" * len(header)]
     for name, result in results.items():
         cells = " ".join(f"{float(result[c]):>12.3f}" for c in COLUMNS)
-        lines.append(f"{name:<10} {int(result['frames']):>7} {cells}")
+        lines.append(f"{name:<{width}} {int(result['frames']):>7} {cells}")
     return "\n".join(lines)
 
 
@@ -156,12 +178,19 @@ def main(argv: Sequence[str] | None = None) -> dict[str, dict[str, Any]]:
             "gif=false",
         ],
     }
+    best = best_export()
+    layout = None if best is None else _layout(best[0], args.scenario)
+    if best is not None and layout is None:
+        print(f"[quickstart] {best[0]} (the best shipped export) trained on another field: skipped")
+        best = None
+    if best is not None:
+        runs[f"{best[0]} (shipped)"] = [f"policy={best[0]}", "gif=false", *layout]
     results: dict[str, dict[str, Any]] = {}
     for name, overrides in runs.items():
         print(f"[quickstart] evaluating {name} on {args.episodes} episodes")
         overrides = [*overrides, *common]
         results[name] = run_evaluation(
-            compose_config(overrides, "evaluate"), out / f"eval_{name}", overrides
+            compose_config(overrides, "evaluate"), out / f"eval_{name.split()[0]}", overrides
         )
     (out / "quickstart.json").write_text(json.dumps(results, indent=2))
 
@@ -174,7 +203,8 @@ def main(argv: Sequence[str] | None = None) -> dict[str, dict[str, Any]]:
     print(f"  checkpoint        {train_dir / CHECKPOINT_DIR / LAST}")
     print(f"  training metrics  {train_dir / 'metrics.csv'}")
     for name in results:
-        print(f"  {name + ' eval':<17} {out / f'eval_{name}' / 'evaluation.json'}")
+        key = name.split()[0]
+        print(f"  {key + ' eval':<17} {out / f'eval_{key}' / 'evaluation.json'}")
     print(f"  GIF               {trained['gif']}")
     print(f"  both              {out / 'quickstart.json'}")
     if trained["time_avg_aoi"] < results[BASELINE]["time_avg_aoi"]:
@@ -184,9 +214,31 @@ def main(argv: Sequence[str] | None = None) -> dict[str, dict[str, Any]]:
             f"[quickstart] {ALGORITHM} does not beat {BASELINE} on time-averaged AoI yet; "
             "train longer with --frames N --max-train-seconds S"
         )
+    if best is not None:
+        name, row = best
+        print(
+            f"[quickstart] the best shipped policy, {name} ({row['label']}), is row "
+            f"{row['rank']} of docs/results/leaderboard.md: {row['paper_aoi']:.2f} AoI and "
+            f"return {row['paper_return']:.1f} over {int(row['seeds'])} seeds on the paper "
+            "layout's 64 held-out episodes (the table above: this policy's seed on yours)"
+        )
     if not math.isfinite(trained["time_avg_aoi"]):
         raise RuntimeError("the trained policy's evaluation is not finite")
     return results
+
+
+def _layout(export: str, scenario: str) -> list[str] | None:
+    """The overrides that score ``export`` on the quickstart's scenario (an export trained
+    across layouts on its fixed layout), or ``None`` when it trained on another field."""
+    from marl_uav.training.checkpoint import load_policy_export
+
+    trained = load_policy_export(export)["config"]["scenario"]
+    same = trained.get("name") == scenario or (
+        trained.get("resample_sns") and trained.get("name") == f"{scenario}_resample"
+    )
+    if not same:
+        return None
+    return ["scenario.resample_sns=false"] if trained.get("resample_sns") else []
 
 
 def _null(value: int | None) -> str:

@@ -7,6 +7,7 @@ Examples::
     python -m marl_uav.train model.window=1 model.attention=false   # ablations
     python -m marl_uav.train resume=true hydra.run.dir=outputs/<date>/<time>
     python -m marl_uav.train --help                            # groups, options, common keys
+    python -m marl_uav.train plugins=[my_pkg.redq] algorithm=redq   # an outside algorithm
 
 Importing this module imports neither torch nor TorchRL: ``--help`` and a mistyped group
 option (``marl_uav.console.cli``) are answered before the schemas are registered.

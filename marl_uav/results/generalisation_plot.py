@@ -2,11 +2,11 @@
 
     python -m marl_uav.results.generalisation_plot OUT.png LABEL=FILE[:METHOD] ...
 
-Each entry is one method of one ``marl_uav.bench.generalisation`` JSON file (``METHOD``
-defaults to ``checkpoint``). Entries with the same label are seeds of one method: the bar is
-their mean, the error bar their standard deviation over seeds (none for one seed). Labels
-keep the order of their first entry; a label containing "privileged" is hatched (the
-planner). The table of the plotted values is printed.
+Each entry is one method of one ``marl_uav.experiments.research.generalisation`` JSON file
+(``METHOD`` defaults to ``checkpoint``). Entries with the same label are seeds of one
+method: the bar is their mean, the error bar their standard deviation over seeds (none for
+one seed). Labels keep the order of their first entry; a label containing "privileged" is
+hatched (the planner). The table of the plotted values is printed.
 """
 
 from __future__ import annotations
@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
-from marl_uav.bench.generalisation import LAYOUT_GROUPS
+from marl_uav.experiments.research.generalisation import LAYOUT_GROUPS
 
 METRICS = {"time_avg_aoi": "time-averaged AoI (slots)", "energy_kj": "UAV energy (kJ / episode)"}
 GROUP_NAMES = {"training_layout": "training layout", "unseen_layouts": "unseen layouts"}

@@ -304,16 +304,9 @@ def mean_ci(values: Sequence[float], confidence: float = CONFIDENCE) -> tuple[fl
 def run_commit(run: Run) -> str:
     """The commit(s) a run's code came from (``git.json``): short hashes, ``+``-joined
     when resumed on another one, ``-dirty`` for a tree with changes; ``?`` unknown."""
-    path = run.path / "git.json"
-    if not path.exists():
-        return "?"
-    info = json.loads(path.read_text())
-    names = []
-    for entry in [info, *info.get("resumes", [])]:
-        name = (entry.get("commit") or "?")[:10] + ("-dirty" if entry.get("dirty") else "")
-        if name not in names:
-            names.append(name)
-    return "+".join(names)
+    from marl_uav.experiments.records import run_commit as folder_commit
+
+    return folder_commit(run.path)
 
 
 def group_runs(runs: Iterable[Run]) -> dict[str, list[Run]]:
@@ -420,7 +413,7 @@ def per_agent_columns(metrics: pd.DataFrame, prefix: str) -> list[str]:
 
 def load_algorithm(path: str | Path, device: str = "cpu", scenario: Any = None) -> tuple[Any, Any]:
     """A trained algorithm rebuilt from a checkpoint (a ``.pt`` file or a run directory) or a
-    policy export (its file or name): ``marl_uav.training.checkpoint.load_trained``.
+    policy export (its file or name): ``marl_uav.training.factory.load_trained``.
 
     Args:
         path: ``checkpoints/last.pt``, the run directory holding it, or an export.
@@ -432,7 +425,7 @@ def load_algorithm(path: str | Path, device: str = "cpu", scenario: Any = None) 
         ``(algorithm, settings)``, ``settings`` the run's validated config; the
         checkpoint's frame count is ``algorithm.frames``.
     """
-    from marl_uav.training.checkpoint import load_trained
+    from marl_uav.training.factory import load_trained
 
     return load_trained(path, device, scenario=scenario)
 

@@ -1,6 +1,4 @@
-"""Atomic checkpoints that load safely, policy-only exports, the one loader of trained
-algorithms, a lock on a run directory, and a ``metrics.csv`` that survives a crash without
-duplicated rows.
+"""Atomic checkpoints that load safely, and the reading of policy-only exports.
 
 A checkpoint holds only tensors and plain containers (dicts, lists, tuples, ints, floats, str,
 bool, None), so ``load_checkpoint`` reads it with ``torch.load(weights_only=True)``: opening a
@@ -12,32 +10,26 @@ is the only place that may load with ``weights_only=False``, and only with ``--u
 
 A **policy export** is what a result keeps of a run: the policy's weights, the run's config
 and its final evaluation, without the critics, optimiser or RNG state (a few hundred kB
-instead of 4-9 MB). ``export`` writes one, ``load_policy_export`` reads one by path or by
-name (``docs/results/policies/<name>.pt``):
+instead of 4-9 MB). ``load_policy_export`` reads one by path or by name
+(``docs/results/policies/<name>.pt``); ``marl_uav.training.export`` writes them and holds
+the command line (``convert``, ``export``) this module's ``python -m`` runs.
 
-    python -m marl_uav.training.checkpoint export RUN_DIR docs/results/policies/NAME.pt
-
-``load_trained`` is the one way from a checkpoint, a run directory, an export or an
-export's name to a ready algorithm: ``marl_uav.evaluate``, ``marl_uav.results.runs`` and the
-generalisation bench all call it.
+``load_source`` reads what a checkpoint, a run directory, an export or an export's name
+holds; ``marl_uav.training.factory.load_trained`` builds the ready algorithm from it.
 """
 
 from __future__ import annotations
 
-import argparse
-import contextlib
-import csv
-import dataclasses
 import io
 import os
 import pickle
+import pickletools
 import random
-import sys
 import tempfile
 import zipfile
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import IO, Any
 
 import numpy as np
 import torch
@@ -52,22 +44,16 @@ CONVERT_COMMAND = "python -m marl_uav.training.checkpoint convert"
 EXPORT_FORMAT = "marl_uav.policy_export"
 EXPORT_VERSION = 1
 EXPORT_DIR = Path(__file__).resolve().parents[2] / "docs" / "results" / "policies"
-# The lock file ``lock_run_dir`` holds while a process trains in a run directory.
-LOCK_FILE = ".train.lock"
 
 
-class UnsafeCheckpointError(pickle.UnpicklingError):
-    """A checkpoint holds objects that ``torch.load(weights_only=True)`` does not rebuild."""
+class UnsafeCheckpointError(pickle.UnpicklingError, ConfigError):
+    """A checkpoint holds objects that ``torch.load(weights_only=True)`` does not rebuild; an
+    input error too, so the entry points print it as one line."""
 
 
 class CorruptCheckpointError(ConfigError):
     """A checkpoint file is empty, truncated or not a torch file (the message names it); an
     input error, so the entry points print it as one line."""
-
-
-class RunDirLockedError(FileExistsError):
-    """Another process is training in the run directory (it is occupied: the entry points
-    print it as one line)."""
 
 
 def atomic_torch_save(obj: Any, path: Path) -> None:
@@ -172,20 +158,113 @@ def load_checkpoint(path: str | Path) -> dict[str, Any]:
 
     Raises:
         FileNotFoundError: no such file, or no checkpoint in the run directory.
+        CorruptCheckpointError: an empty, cut-off or foreign file (not a torch file at all).
         UnsafeCheckpointError: the file holds other objects than tensors and plain
-            containers (an old checkpoint, or a tampered one); the message says how to convert.
+            containers: an old checkpoint (numpy arrays; the message gives the command that
+            converts it) or a foreign one (the message names what it holds).
     """
-    path = _checkpoint_path(path)
+    return _load_safely(_checkpoint_path(path))
+
+
+def _load_safely(path: Path, what: str = "checkpoint") -> Any:
+    """``_torch_load(path)``, a refused pickle reported as ``UnsafeCheckpointError``: an old
+    checkpoint (numpy arrays only) with the command that converts it, anything else with
+    what it names (``what``: the kind of file, for the message)."""
     try:
         return _torch_load(path)
     except pickle.UnpicklingError as error:
-        raise UnsafeCheckpointError(
-            f"{path} holds objects other than tensors and plain containers, so it was not "
-            "loaded: unpickling them could run arbitrary code. A checkpoint saved by an older "
-            "marl_uav (numpy arrays in its RNG state) can be converted once with\n"
-            f"    {CONVERT_COMMAND} {path}\n"
-            "which allows numpy arrays besides tensors and nothing else."
-        ) from error
+        raise _refusal(path, what) from error
+
+
+def _refusal(path: Path, what: str) -> UnsafeCheckpointError:
+    """Why a whole pickle was refused, in one line: what it names outside torch's allowlist."""
+    with open(path, "rb") as f:
+        named = sorted(_pickled_globals(_pickle_stream(f)) or ())
+    try:
+        from torch import _weights_only_unpickler
+
+        allowed = set(_weights_only_unpickler._get_allowed_globals())
+    except (ImportError, AttributeError):  # a torch without it: name all but torch's own
+        allowed = set()
+    foreign = [name for name in named if name not in allowed and not name.startswith("torch.")]
+    if foreign and all(name.split(".")[0] == "numpy" for name in foreign):
+        return UnsafeCheckpointError(
+            f"{what} {path} was saved by an older marl_uav (it holds numpy arrays), so it "
+            "was not loaded; convert it once with "
+            f"`{CONVERT_COMMAND} {path}`, which allows numpy arrays besides tensors and "
+            "nothing else"
+        )
+    shown = ", ".join(foreign[:3]) + (f" and {len(foreign) - 3} more" if len(foreign) > 3 else "")
+    return UnsafeCheckpointError(
+        f"{what} {path} was not loaded: it holds {shown or 'objects'} besides tensors and plain "
+        "containers, and unpickling it could run code; it is not a file marl_uav wrote. Only "
+        f"if you saved it yourself, `{CONVERT_COMMAND} {path} --unsafe` rewrites it (running "
+        "that code once)"
+    )
+
+
+# The opcodes that push a string (a STACK_GLOBAL's module and name come from two of them).
+_STRING_OPS = {
+    "STRING",
+    "BINSTRING",
+    "SHORT_BINSTRING",
+    "UNICODE",
+    "SHORT_BINUNICODE",
+    "BINUNICODE",
+    "BINUNICODE8",
+}
+
+
+def _pickled_globals(stream: IO[bytes] | None) -> set[str] | None:
+    """The classes and functions a pickle names (``module.name``), read statically with
+    ``pickletools`` (nothing is imported or run); ``None`` unless ``stream`` starts with a
+    whole pickle. Torch's legacy format is pickles in a row: the first few are read."""
+    if stream is None:
+        return None
+    names: set[str] = set()
+    for index in range(5):  # legacy: magic number, protocol, sys info, the object, storages
+        strings: list[str] = []
+        memo: dict[int, Any] = {}
+        top: Any = None
+        try:
+            for opcode, arg, _ in pickletools.genops(stream):
+                if opcode.name == "GLOBAL":
+                    names.add(str(arg).replace(" ", "."))
+                elif opcode.name == "STACK_GLOBAL":
+                    names.add(".".join(strings[-2:]) if len(strings) >= 2 else "a global")
+                if opcode.name in _STRING_OPS:
+                    top = arg
+                    strings.append(arg)
+                elif opcode.name in ("PUT", "BINPUT", "LONG_BINPUT"):
+                    memo[arg] = top
+                elif opcode.name == "MEMOIZE":
+                    memo[len(memo)] = top
+                elif opcode.name in ("GET", "BINGET", "LONG_BINGET"):
+                    top = memo.get(arg)
+                    if isinstance(top, str):
+                        strings.append(top)
+                else:
+                    top = None
+        except Exception:  # noqa: BLE001  not a pickle (or cut off): genops says how, we say "not"
+            if index == 0:
+                return None
+            break
+        position = stream.tell()
+        if stream.read(1) == b"":
+            break  # nothing after it (pickle.dump writes one pickle)
+        stream.seek(position)
+    return names
+
+
+def _pickle_stream(f: IO[bytes]) -> IO[bytes] | None:
+    """Where the pickle of a torch file starts: a zip's ``data.pkl``, else the file itself
+    (the legacy format, or a plain pickle); ``None`` for a zip without one."""
+    if not zipfile.is_zipfile(f):
+        f.seek(0)
+        return f
+    with zipfile.ZipFile(f) as archive:
+        names = [n for n in archive.namelist() if n.rsplit("/", 1)[-1] == "data.pkl"]
+        return io.BytesIO(archive.read(names[0])) if names else None
 
 
 def _torch_load(path: Path, **kwargs: Any) -> Any:
@@ -200,17 +279,37 @@ def _torch_load(path: Path, **kwargs: Any) -> Any:
     try:
         return torch.load(path, map_location="cpu", **kwargs)
     except pickle.UnpicklingError as error:
-        if "Weights only load failed" in str(error) or zipfile.is_zipfile(path):
-            raise  # whole, but holding more than tensors: the caller says what to do
-        corrupt = error  # not a zip and not a pickle: garbage
+        with open(path, "rb") as f:
+            if _pickled_globals(_pickle_stream(f)) is not None:
+                raise  # a whole pickle holding more than tensors: the caller says what to do
+        corrupt = error  # garbage, or a pickle cut off
     except Exception as error:  # noqa: BLE001  EOFError, a zip without its central directory,
         corrupt = error  # the legacy loader's KeyError on garbage, ...: all a broken file
+    raise _unreadable(path, corrupt) from corrupt
+
+
+def _unreadable(path: Path, error: Exception) -> CorruptCheckpointError:
+    """A file torch could not read: not a checkpoint at all (neither a zip nor a pickle), or
+    a torch file that is corrupt or cut off."""
+    size = path.stat().st_size
+    with open(path, "rb") as f:
+        head = f.read(4)
+        foreign = zipfile.is_zipfile(f) and _pickle_stream(f) is None
+    # torch.save writes a zip holding data.pkl (a legacy file: pickles, each starting with
+    # PROTO, 0x80); a zip without data.pkl, or neither, is some other file
+    if foreign or not (zipfile.is_zipfile(path) or head.startswith((b"PK", b"\x80"))):
+        kind = "a zip archive without data.pkl" if foreign else "neither a zip archive nor a pickle"
+        return CorruptCheckpointError(
+            f"{path} is not a torch file ({kind}; {size:,} bytes starting {head.hex(' ')}), so "
+            f"neither a checkpoint nor a policy export: give a run's checkpoints/{LAST} or an "
+            "export"
+        )
     # torch's first sentence ("... failed finding central directory."), not its advice
-    first = (str(corrupt).strip().splitlines() or [""])[0].split(". ")[0]
-    raise CorruptCheckpointError(
-        f"checkpoint {path} is corrupt or truncated ({path.stat().st_size:,} bytes; torch: "
-        f"{type(corrupt).__name__} {first}): use another checkpoint or start the run again"
-    ) from corrupt
+    first = (str(error).strip().splitlines() or [""])[0].split(". ")[0]
+    return CorruptCheckpointError(
+        f"checkpoint {path} is corrupt or truncated ({size:,} bytes; torch: "
+        f"{type(error).__name__} {first}): use another checkpoint or start the run again"
+    )
 
 
 def _numpy_globals() -> list[Callable | tuple[Callable, str]]:
@@ -327,7 +426,8 @@ def load_policy_export(name_or_path: str | Path) -> dict[str, Any]:
 
     Raises:
         FileNotFoundError: no such export (the known names are listed).
-        CorruptCheckpointError: an empty or cut-off file.
+        CorruptCheckpointError: an empty or cut-off file, or not a torch file at all.
+        UnsafeCheckpointError: the file holds more than tensors and plain containers.
         ValueError: the file is a training checkpoint, not an export.
     """
     path = export_path(name_or_path)
@@ -335,7 +435,7 @@ def load_policy_export(name_or_path: str | Path) -> dict[str, Any]:
         raise FileNotFoundError(
             f"no policy export {path}; the committed ones are {exported_policies()}"
         )
-    state = _torch_load(path)
+    state = _load_safely(path, "policy export")
     if not is_policy_export(state):
         raise ValueError(
             f"{path} is not a policy export (no format={EXPORT_FORMAT!r}); a training "
@@ -377,246 +477,7 @@ def load_source(source: str | Path) -> tuple[dict[str, Any], Path]:
     return state, path
 
 
-def load_trained(
-    source: str | Path | dict[str, Any],
-    device: str = "cpu",
-    scenario: Any = None,
-    compile: bool | None = None,
-) -> tuple[Any, Any]:
-    """A trained algorithm, ready to evaluate, from a checkpoint or a policy export.
+if __name__ == "__main__":  # the documented command; its code is marl_uav.training.export
+    import runpy
 
-    The one loader: ``marl_uav.evaluate``, ``marl_uav.results.runs.load_algorithm`` and the
-    generalisation bench call it.
-
-    Args:
-        source: a checkpoint file, a run directory, an export file, an export's name, or
-            what ``load_source`` returned already (``state``: nothing is read again).
-        device: where the networks go (the run may have trained elsewhere).
-        scenario: a ``ScenarioConfig`` to evaluate on instead of the run's own (same
-            ``n_sn`` / ``n_uav`` for networks whose sizes depend on them).
-        compile: ``False`` turns off ``model.compile`` / ``algorithm.compile`` (the weights
-            and keys are the same; a short evaluation does not repay compiling); ``None``
-            keeps the run's.
-
-    Returns:
-        ``(algorithm, settings)``, ``settings`` the run's validated config; the run's frame
-        count is ``algorithm.frames``. An export rebuilds the whole algorithm but loads only
-        its policy (the critics stay at their initial weights).
-    """
-    from marl_uav.training.config import validate_config
-    from marl_uav.training.trainer import build_algorithm
-
-    state = source if isinstance(source, dict) else load_source(source)[0]
-    config = {**state["config"], "device": device}
-    if scenario is not None:
-        config["scenario"] = dataclasses.asdict(scenario)
-    if compile is False:
-        config["model"] = {**config.get("model", {}), "compile": False}
-        config["algorithm"] = {**config["algorithm"], "compile": False}
-    settings = validate_config(config)
-    algo = build_algorithm(settings)
-    if is_policy_export(state):
-        algo.policy.load_state_dict(state["policy"])
-    else:
-        algo.load_state_dict(state["algorithm"])
-    algo.frames = int(state["frames"])
-    return algo, settings
-
-
-def export_policy(
-    source: str | Path,
-    output: str | Path,
-    check_episodes: int = 4,
-    check_seed: int | None = None,
-    run: str | None = None,
-) -> dict[str, Any]:
-    """Write a policy-only export of a trained run, checked against the full checkpoint.
-
-    The export keeps the policy's ``state_dict``, the run's config and frames, its
-    ``evaluation.json`` (when the run directory has one) and ``git.json``'s commit, and a
-    ``check``: ``check_episodes`` deterministic episodes from ``check_seed`` (default the
-    run's ``trainer.final_eval_seed``) scored with the export's policy alone, which must
-    equal the full checkpoint's score on the same episodes.
-
-    Args:
-        source: a checkpoint file or a run directory.
-        output: the ``.pt`` to write.
-        check_episodes: episodes of the stored check.
-        check_seed: their seed.
-        run: what to record as the run's folder (default ``source`` as given).
-
-    Returns:
-        The export as written.
-
-    Raises:
-        ValueError: the policy alone scores differently from the checkpoint (something the
-            policy needs is outside its ``state_dict``).
-    """
-    import json
-
-    from marl_uav.training.trainer import evaluate_policy
-
-    state, path = load_source(source)
-    if is_policy_export(state):
-        raise ValueError(f"{path} is an export already")
-    run_dir = path.parent.parent
-    full, settings = load_trained(state)
-    seed = settings.trainer.final_eval_seed if check_seed is None else check_seed
-    export = {
-        "format": EXPORT_FORMAT,
-        "version": EXPORT_VERSION,
-        "name": Path(output).stem,
-        "config": state["config"],
-        "frames": int(state["frames"]),
-        "policy": full.policy.state_dict(),
-        "evaluation": None,
-        "check": None,
-        "source": {"run": str(run or source), "commit": None},
-    }
-    if (run_dir / "evaluation.json").exists():
-        export["evaluation"] = json.loads((run_dir / "evaluation.json").read_text())
-    if (run_dir / "git.json").exists():
-        export["source"]["commit"] = json.loads((run_dir / "git.json").read_text())["commit"]
-    keys = ("time_avg_aoi", "energy_kj")
-    expected = evaluate_policy(full, settings, check_episodes, seed)
-    alone, _ = load_trained(export)
-    got = evaluate_policy(alone, settings, check_episodes, seed)
-    if any(got[k] != expected[k] for k in keys):
-        raise ValueError(
-            f"the policy of {path} alone scores {[got[k] for k in keys]} but the checkpoint "
-            f"{[expected[k] for k in keys]} on the same episodes; not exported"
-        )
-    export["check"] = {"episodes": check_episodes, "seed": seed, **{k: got[k] for k in keys}}
-    atomic_torch_save(export, Path(output))
-    return export
-
-
-# ----------------------------------------------------------------- the run-directory lock
-
-
-@contextlib.contextmanager
-def lock_run_dir(run_dir: Path) -> Iterator[None]:
-    """Hold an exclusive lock on ``run_dir`` (``.train.lock``) while a process trains there.
-
-    Two processes on one run directory (say two ``resume=true`` launches) would both train
-    and both append to ``metrics.csv``; the second one is refused instead. The OS releases
-    the lock when the process ends, even on SIGKILL, so a stale lock file never blocks.
-
-    Raises:
-        RunDirLockedError: another process holds the lock (the directory is named).
-    """
-    try:
-        import fcntl
-    except ImportError:  # no flock (Windows): no lock
-        yield
-        return
-    run_dir.mkdir(parents=True, exist_ok=True)
-    with open(run_dir / LOCK_FILE, "a+") as handle:
-        try:
-            fcntl.flock(handle.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            raise RunDirLockedError(
-                f"another process is training in {run_dir} (it holds {run_dir / LOCK_FILE}); "
-                "wait for it to finish or stop it before resuming this run"
-            ) from None
-        # Nothing is written into the file: a finished run's files keep their mtimes.
-        try:
-            yield
-        finally:
-            fcntl.flock(handle.fileno(), fcntl.LOCK_UN)
-
-
-def main(argv: list[str] | None = None) -> None:
-    """``python -m marl_uav.training.checkpoint convert PATH [--output OUT] [--unsafe]`` or
-    ``... export SOURCE OUTPUT [--episodes N]``; a bad file is one line on stderr."""
-    parser = argparse.ArgumentParser(prog="python -m marl_uav.training.checkpoint")
-    commands = parser.add_subparsers(dest="command", required=True)
-    convert = commands.add_parser(
-        "convert", help="rewrite an old checkpoint so that it loads with weights_only=True"
-    )
-    convert.add_argument("path", type=Path, help="a checkpoint file or a run directory")
-    convert.add_argument("--output", type=Path, default=None, help="default: over PATH")
-    convert.add_argument(
-        "--unsafe",
-        action="store_true",
-        help="load with weights_only=False, running any code the file holds: only for a "
-        "checkpoint you saved yourself that the numpy-only load refused",
-    )
-    export = commands.add_parser(
-        "export", help="write a policy-only export (weights + config) of a trained run"
-    )
-    export.add_argument("source", type=Path, help="a checkpoint file or a run directory")
-    export.add_argument("output", type=Path, help="the .pt to write")
-    export.add_argument("--episodes", type=int, default=4, help="episodes of the stored check")
-    export.add_argument("--run", default=None, help="the run's folder as recorded in the export")
-    args = parser.parse_args(argv)
-    try:
-        if args.command == "convert":
-            written = convert_checkpoint(args.path, args.output, unsafe=args.unsafe)
-            print(f"{written} loads with weights_only=True")
-        else:
-            done = export_policy(args.source, args.output, args.episodes, run=args.run)
-            size = args.output.stat().st_size
-            print(f"{args.output}: {size / 1e6:.2f} MB, check {done['check']}")
-    except (OSError, ValueError, pickle.UnpicklingError) as error:
-        sys.exit(f"error: {error}")
-
-
-class MetricsCSV:
-    """``metrics.csv``: one row per logging step; columns fixed by the first row.
-
-    On resume, rows past the checkpoint's frame count are dropped (they were written after
-    the checkpoint and will be produced again), so no row appears twice.
-    """
-
-    def __init__(self, path: Path) -> None:
-        self.path = path
-        self.columns: list[str] | None = None
-        if path.exists():
-            with open(path, newline="") as f:
-                reader = csv.DictReader(f)
-                self.columns = reader.fieldnames
-                self._rows = list(reader)
-        else:
-            self._rows = []
-
-    def truncate_after(self, frames: int, source: Path | None = None) -> None:
-        """Keep rows with ``frames <= frames`` (from ``source``'s csv when given)."""
-        if source is not None and source != self.path and source.exists():
-            other = MetricsCSV(source)
-            self.columns, self._rows = other.columns, other._rows
-        self._rows = [r for r in self._rows if int(float(r["frames"])) <= frames]
-        self._rewrite()
-
-    def _rewrite(self) -> None:
-        if self.columns is None:
-            return
-        tmp = self.path.with_suffix(".csv.tmp")
-        with open(tmp, "w", newline="") as f:
-            writer = csv.DictWriter(f, fieldnames=self.columns)
-            writer.writeheader()
-            writer.writerows(self._rows)
-        os.replace(tmp, self.path)
-
-    def append(self, row: dict[str, float]) -> None:
-        if self.columns is None:
-            self.columns = list(row)
-            self._rewrite_header()
-        extra = [k for k in row if k not in self.columns]
-        if extra:  # a new metric appeared (e.g. losses after warm-up): widen the file
-            self.columns += extra
-            self._rewrite()
-        full = {k: row.get(k, "") for k in self.columns}
-        self._rows.append(full)
-        with open(self.path, "a", newline="") as f:
-            csv.DictWriter(f, fieldnames=self.columns).writerow(full)
-            f.flush()
-            os.fsync(f.fileno())
-
-    def _rewrite_header(self) -> None:
-        with open(self.path, "w", newline="") as f:
-            csv.DictWriter(f, fieldnames=self.columns).writeheader()
-
-
-if __name__ == "__main__":
-    main()
+    runpy.run_module("marl_uav.training.export", run_name="__main__")

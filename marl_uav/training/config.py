@@ -25,6 +25,7 @@ from marl_uav.algorithms import get_algorithm, registered_algorithms
 from marl_uav.algorithms.config import AlgorithmConfig, ModelConfig
 from marl_uav.checks import ConfigError, check_choice, check_positive
 from marl_uav.console.cli import register_resolvers
+from marl_uav.console.plugins import load_entry_points
 from marl_uav.core.config import ScenarioConfig, conf_dir, make_scenario
 from marl_uav.envs import BACKENDS
 
@@ -34,6 +35,9 @@ COMPILE_AUTO_UPDATES = 10_000
 LOGGERS = ("csv", "tensorboard", "wandb")
 # The largest seed numpy's global RNG takes (``np.random.seed``).
 MAX_SEED = 2**32 - 1
+# The key of a run's config (config.yaml, checkpoints, exports) naming the plugin module that
+# registered its algorithm; absent for a built-in one.
+ALGORITHM_PLUGIN = "algorithm_plugin"
 
 
 @dataclass
@@ -110,6 +114,8 @@ class TrainConfig:
     device: str = "auto"
     resume: bool = False
     checkpoint: str | None = None
+    # modules to import first, which register algorithms from outside marl_uav
+    plugins: list[str] = field(default_factory=list)
     scenario: ScenarioConfig = field(default_factory=ScenarioConfig)
     env: EnvConfig = field(default_factory=EnvConfig)
     model: ModelConfig = field(default_factory=ModelConfig)
@@ -177,7 +183,8 @@ def _validate(cfg: DictConfig) -> Settings:
         raise ValueError(f"algorithm must be chosen; allowed: {registered_algorithms()}")
     name = algo_cfg["name"]
     try:
-        spec = get_algorithm(name)
+        # A run's record names the plugin module of an outside algorithm, never imported here.
+        spec = get_algorithm(name, plugin=cfg.get(ALGORITHM_PLUGIN))
     except KeyError as err:
         raise ValueError(str(err.args[0])) from None
     scenario = cfg.get("scenario") or {}
@@ -202,6 +209,75 @@ def _validate(cfg: DictConfig) -> Settings:
         logger=_section(LoggerConfig, cfg.get("logger", {}), "logger"),
         algorithm=_section(spec.config_class, algo_cfg, "algorithm"),
     )
+
+
+# Below this many bytes the simulator's tensors are not compared with the free memory.
+CHECKED_BYTES = 2**30
+
+
+def available_memory(device: str) -> int | None:
+    """Bytes free for new tensors on ``device``: the GPU's free memory, or the host's
+    ``MemAvailable`` (less under a cgroup limit); ``None`` where neither can be read."""
+    if device.startswith("cuda"):
+        return int(torch.cuda.mem_get_info(torch.device(device))[0])
+    if device != "cpu":
+        return None
+    sizes = []
+    try:
+        for line in Path("/proc/meminfo").read_text().splitlines():
+            if line.startswith("MemAvailable:"):
+                sizes.append(int(line.split()[1]) * 1024)
+        cgroup = Path("/sys/fs/cgroup")
+        limit = (cgroup / "memory.max").read_text().strip()
+        if limit != "max":  # its usage counts page cache, which is given back on demand
+            stat = dict(line.split() for line in (cgroup / "memory.stat").read_text().splitlines())
+            used = int((cgroup / "memory.current").read_text()) - int(stat.get("inactive_file", 0))
+            sizes.append(int(limit) - used)
+    except (OSError, ValueError):
+        pass
+    return min(sizes) if sizes else None
+
+
+def check_memory(scenario: ScenarioConfig, envs: dict[str, int], device: str) -> None:
+    """Refuse a scenario whose simulator cannot fit in the free memory of ``device``, before
+    anything is allocated or written: ``simulator_bytes`` (a lower bound) for the most
+    environments stepped at once.
+
+    Args:
+        scenario: the scenario to simulate.
+        envs: the numbers of environments stepped at once, by the key that sets each
+            (``{"env.num_envs": 16, "trainer.final_eval_episodes": 64}``).
+        device: where they are stepped.
+
+    Raises:
+        ConfigError: the keys that set the sizes, the GiB needed and the GiB free.
+    """
+    from marl_uav.core.simulator import simulator_bytes
+
+    key = max(envs, key=envs.get)
+    needed = simulator_bytes(scenario, envs[key])
+    if needed < CHECKED_BYTES:
+        return
+    free = available_memory(device)
+    if free is None or needed <= free:
+        return
+    raise ConfigError(
+        f"scenario.n_uav={scenario.n_uav}, scenario.n_sn={scenario.n_sn} and {key}={envs[key]} "
+        f"need at least {needed / 2**30:,.1f} GiB for the simulator's (B, N_UAV, N_UAV) and "
+        f"(B, N_UAV, N_SN) tensors and observations, but {free / 2**30:,.1f} GiB is free on "
+        f"{device}; lower scenario.n_uav, scenario.n_sn or {key}"
+    )
+
+
+def check_run_memory(settings: Settings) -> None:
+    """``check_memory`` for a training run: its training envs and its evaluations' episodes."""
+    trainer = settings.trainer
+    envs = {
+        "env.num_envs": settings.env.num_envs,
+        "trainer.eval_episodes": trainer.eval_episodes,
+        "trainer.final_eval_episodes": trainer.final_eval_episodes,
+    }
+    check_memory(settings.scenario, envs, settings.device)
 
 
 def resolve_compile(settings: Settings) -> bool:
@@ -248,6 +324,7 @@ def register_configs() -> None:
     if not OmegaConf.has_resolver("marl_uav_rollout_envs"):
         OmegaConf.register_new_resolver("marl_uav_rollout_envs", rollout_envs)
     register_resolvers()  # the --help templates' (conf/hydra/help)
+    load_entry_points()  # installed algorithms' schemas, before anything composes
     cs = ConfigStore.instance()
     cs.store(name="base_config", node=TrainConfig)
     cs.store(group="scenario", name="base_scenario", node=ScenarioConfig)

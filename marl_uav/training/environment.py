@@ -4,7 +4,7 @@ Like ``make_environment`` of TorchRL's sota scripts, ``make_environment`` builds
 scenario's TorchRL env with every transform training uses: a step counter, each agent's
 episode return (``RewardSum``) and, for a temporal model, the observation window
 (``CatFrames``, ``marl_uav.envs.window``). The trainer collects on it
-(``marl_uav.training.trainer.make_train_env``); with a ``seed`` it is the evaluation env
+(``marl_uav.training.factory.make_train_env``); with a ``seed`` it is the evaluation env
 that ``marl_uav.training.episodes`` steps through ``env.rollout`` for the trainer's
 evaluations, ``evaluate``, the GIF, the generalisation bench and the learning check: all of
 an evaluation's episodes side by side in one batched env.

@@ -4,106 +4,86 @@
 collector, the loop (update, evaluation and checkpoint on their ``Cadence``), and
 ``_finish``, the final evaluation a heuristic's run shares. Frames count env steps of all
 environments together (each holds every UAV); agent-transitions are frames times ``n_uav``.
+
+What a run says goes through ``logging`` (Hydra's console handler and its ``train.log``):
+its start, a budget that whole batches round up, the true warm-up, each evaluation, and one
+last line with the frames reached, the wall time, the final evaluation's AoI, energy and
+return, and the run directory.
+
+Its parts live beside it: ``factory`` builds the env, the algorithm and the evaluation,
+``resume`` decides what a resumed run continues with, ``run_state`` keeps the counters and
+cadences, ``rundir`` the run directory's lock, ``metrics.csv`` and ``git.json``, and
+``checkpoint`` saves and loads.
 """
 
 from __future__ import annotations
 
 import json
+import logging
 import math
-import os
 import random
-import signal
-import sys
-import threading
 import time
 import warnings
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import torch
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig, OmegaConf, open_dict
 from tensordict import TensorDictBase
 from torchrl.collectors import Collector
 from torchrl.envs import EnvBase
 from torchrl.envs.utils import ExplorationType
 from torchrl.record.loggers import Logger, get_logger
+from tqdm.contrib.logging import logging_redirect_tqdm
 
 from marl_uav.algorithms import get_algorithm
 from marl_uav.algorithms.base import Algorithm
-from marl_uav.console.progress import plain_torchrl_log, progress_bar
+from marl_uav.console.plugins import load_plugins, parse_plugins
+from marl_uav.console.progress import (
+    plain_torchrl_log,
+    progress_bar,
+    torchrl_to_log_files,
+)
 from marl_uav.envs.keys import EPISODE_REWARD, ROOT_DONE
 from marl_uav.training.checkpoint import (
     CHECKPOINT_DIR,
     LAST,
-    MetricsCSV,
     atomic_torch_save,
-    find_checkpoint,
-    load_checkpoint,
-    lock_run_dir,
+    load_source,
     rng_state,
     set_rng_state,
 )
-from marl_uav.training.config import Settings, TrainerConfig, resolve_compile, validate_config
-from marl_uav.training.environment import make_environment, model_window
-from marl_uav.training.episodes import (
-    evaluation_policy,
-    make_evaluation_env,
-    run_episodes,
-    summarize,
+from marl_uav.training.config import (
+    ALGORITHM_PLUGIN,
+    Settings,
+    TrainerConfig,
+    check_run_memory,
+    validate_config,
+)
+from marl_uav.training.factory import (
+    build_algorithm,
+    evaluate_policy,
+    load_trained,
+    make_train_env,
+)
+from marl_uav.training.resume import (
+    RESUME_OVERRIDES,  # noqa: F401  its old path
+    config_and_checkpoint,
+    run_finished,
+    say_finished,
+)
+from marl_uav.training.run_state import Cadence, RunState, StopNotice, WallClock
+from marl_uav.training.rundir import (
+    EVALUATION,
+    METRICS,
+    SAVED_CONFIG,
+    MetricsCSV,
+    lock_run_dir,
+    record_provenance,
 )
 
-SAVED_CONFIG = "config.yaml"
-# Keys the command line may change when resuming (the saved config wins for the rest).
-RESUME_OVERRIDES = (
-    "trainer.total_frames",
-    "trainer.max_wall_seconds",
-    "trainer.progress",
-    "device",
-)
-EVALUATION = "evaluation.json"
-METRICS = "metrics.csv"
-GIT = "git.json"
-
-
-def make_train_env(settings: Settings, num_envs: int | None = None) -> EnvBase:
-    """The training env (``marl_uav.training.environment.make_environment``): the
-    scenario's TorchRL env with a step counter, each agent's episode return and, for a
-    temporal model, the observation window. Evaluation steps the same env."""
-    return make_environment(
-        settings.scenario,
-        num_envs or settings.env.num_envs,
-        window=model_window(settings.model),
-        backend=settings.env.backend,
-        device=settings.device,
-    )
-
-
-def build_algorithm(settings: Settings, env: EnvBase | None = None) -> Algorithm:
-    env = env if env is not None else make_train_env(settings, num_envs=1)
-    settings.algorithm.compile = resolve_compile(settings)
-    spec = get_algorithm(settings.algorithm.name)
-    algo = spec.builder(settings.algorithm, settings.model, settings.scenario, env, settings.device)
-    algo.seed = settings.seed
-    proposal = getattr(settings.algorithm, "proposal", None)
-    if proposal is not None:  # algorithm=mppi: a trained policy's plan as one more candidate
-        from marl_uav.training.checkpoint import load_trained
-
-        trained, _ = load_trained(proposal, settings.device, scenario=settings.scenario)
-        algo.proposal_policy = trained.evaluation_policy(deterministic=True)
-    return algo
-
-
-def evaluate_policy(
-    algo: Algorithm, settings: Settings, episodes: int, seed: int, progress: bool = False
-) -> dict[str, float]:
-    """Deterministic episodes on fixed seeds, with the metrics of ``marl_uav.training.episodes``:
-    the policy as trained, on the training env with ``episodes`` environments seeded with
-    ``seed`` (``progress``: a bar over the slots, on a terminal)."""
-    policy = evaluation_policy(algo, settings.scenario)
-    env = make_evaluation_env(policy, settings.scenario, episodes, seed, settings.device)
-    return summarize(run_episodes(policy, env, progress=progress))
+log = logging.getLogger(__name__)
 
 
 def _seed_everything(seed: int) -> None:
@@ -119,86 +99,6 @@ def finished_episode_returns(batch: TensorDictBase) -> list[float]:
     returns = batch.get(("next", *EPISODE_REWARD))  # (envs, T, n_uav, 1)
     # Time-major: the order of the episodes' ends.
     return returns.transpose(0, 1)[done.transpose(0, 1)].mean((-2, -1)).tolist()
-
-
-def override_keys(overrides: list[str] | None) -> set[str]:
-    """The dotted keys that command-line overrides (``key=value``, ``+key=``, ``++key=``) set."""
-    keys = set()
-    for item in overrides or []:
-        key = item.split("=", 1)[0].lstrip("+~")
-        keys.add(key)
-    return keys
-
-
-def _config_and_checkpoint(
-    cfg: DictConfig, run_dir: Path, overrides: list[str] | None, start_if_missing: bool
-) -> tuple[DictConfig, dict[str, Any] | None]:
-    """On resume, the run's saved config wins; of ``RESUME_OVERRIDES`` only the keys given
-    on the command line (``overrides``) replace the saved values (a raised budget)."""
-    checkpoint = None
-    if cfg.get("checkpoint"):
-        checkpoint = load_checkpoint(cfg.checkpoint)
-    elif cfg.get("resume"):
-        path = find_checkpoint(run_dir)
-        if path is not None:
-            checkpoint = load_checkpoint(path)
-        elif not start_if_missing:
-            raise FileNotFoundError(
-                f"resume=true but {run_dir / CHECKPOINT_DIR / LAST} does not exist; "
-                "pass hydra.run.dir=<the run's directory> or checkpoint=PATH"
-            )
-    if checkpoint is not None:
-        saved = OmegaConf.create(checkpoint["config"])
-        given = override_keys(overrides)
-        for key in RESUME_OVERRIDES:
-            if key in given:
-                OmegaConf.update(saved, key, OmegaConf.select(cfg, key), merge=False)
-        cfg = saved
-    return cfg, checkpoint
-
-
-def git_provenance() -> dict[str, Any]:
-    """The code's git commit and whether the work tree had changes (None outside a checkout)."""
-    import subprocess
-
-    repo = Path(__file__).resolve().parents[2]
-    try:
-        commit = subprocess.run(
-            ["git", "-C", str(repo), "rev-parse", "HEAD"],
-            capture_output=True,
-            text=True,
-            check=True,
-            timeout=10,
-        ).stdout.strip()
-        status = subprocess.run(
-            ["git", "-C", str(repo), "status", "--porcelain", "--untracked-files=no"],
-            capture_output=True,
-            text=True,
-            check=True,
-            timeout=10,
-        ).stdout
-    except (OSError, subprocess.SubprocessError):
-        return {"commit": None, "dirty": None}
-    return {"commit": commit, "dirty": bool(status.strip())}
-
-
-def _record_provenance(run_dir: Path, frames: int) -> None:
-    """``git.json``: the commit that started the run, and each commit that resumed it."""
-    path = run_dir / GIT
-    info = json.loads(path.read_text()) if path.exists() else None
-    current = {**git_provenance(), "frames": frames}
-    if info is None:
-        info = {**current, "resumes": []}
-    else:
-        info.setdefault("resumes", []).append(current)
-    path.write_text(json.dumps(info, indent=2))
-
-
-def _finished(run_dir: Path, checkpoint: dict[str, Any] | None, total_frames: int) -> bool:
-    """A run that reached its budget and wrote its final evaluation (nothing left to do)."""
-    if not (run_dir / EVALUATION).exists():
-        return False
-    return checkpoint is None or checkpoint["frames"] >= total_frames
 
 
 def train(
@@ -225,7 +125,13 @@ def train(
     """
     run_dir = Path(run_dir)
     # One process per run directory (two resumes: the second stops); a line if stopped early.
-    with lock_run_dir(run_dir), StopNotice() as notice:
+    # Log lines go above a progress bar (logging_redirect_tqdm), not through it.
+    with (
+        lock_run_dir(run_dir),
+        StopNotice() as notice,
+        torchrl_to_log_files(),
+        logging_redirect_tqdm(),
+    ):
         return _train(cfg, run_dir, overrides, start_if_missing, notice)
 
 
@@ -237,16 +143,32 @@ def _train(
     notice: StopNotice,
 ) -> dict[str, float]:
     # Config: the saved one on resume, validated before anything is written.
+    started = time.perf_counter()
     run_dir.mkdir(parents=True, exist_ok=True)
     cfg = OmegaConf.create(cfg) if isinstance(cfg, dict) else cfg
+    # The plugins the command line names; a checkpoint's record is never imported by itself.
+    load_plugins(parse_plugins(cfg.get("plugins")))
     resuming = bool(cfg.get("resume"))  # the command line's, not the saved config's
-    cfg, checkpoint = _config_and_checkpoint(cfg, run_dir, overrides, start_if_missing)
+    cfg, checkpoint = config_and_checkpoint(cfg, run_dir, overrides, start_if_missing)
     settings = validate_config(cfg)
+    check_run_memory(settings)  # a scenario too large for this machine: refused here
     trainer_cfg = settings.trainer
-    if resuming and _finished(run_dir, checkpoint, trainer_cfg.total_frames):
+    if resuming and run_finished(run_dir, checkpoint, trainer_cfg.total_frames):
         # A finished sweep job: its files stay as they are.
-        return json.loads((run_dir / EVALUATION).read_text())
+        say_finished(run_dir, checkpoint, trainer_cfg.total_frames)
+        result = json.loads((run_dir / EVALUATION).read_text())
+        frames = checkpoint["frames"] if checkpoint else 0
+        _say_done("already finished", frames, time.perf_counter() - started, result, run_dir)
+        return result
+    _record_plugin(cfg, settings)
     _start_run(cfg, settings, run_dir, checkpoint, start_if_missing)
+    log.info(
+        "%s on scenario '%s' in %s%s",
+        settings.algorithm.name,
+        settings.scenario.name,
+        run_dir,
+        "" if checkpoint is None else f", from a checkpoint at {checkpoint['frames']:,} frames",
+    )
 
     # Env and algorithm.
     env = make_train_env(settings)
@@ -257,7 +179,7 @@ def _train(
     if not algo.trainable:  # a heuristic: evaluation only, same outputs as a trained run
         result = evaluate_policy(algo, settings, trainer_cfg.eval_episodes, trainer_cfg.eval_seed)
         metrics_csv.append(_metrics_row(0, settings.scenario.n_uav, result, [], [], 0.0))
-        return _finish(algo, settings, run_dir)
+        return _finish(algo, settings, run_dir, 0, started)
 
     # Counters and state, restored on resume.
     run = RunState.fresh(trainer_cfg)
@@ -266,7 +188,7 @@ def _train(
     elif _init_actor(settings) is not None:  # a fine-tune: the trained actor, scored at frame 0
         run.last_eval = _start_from_trained(algo, settings, metrics_csv)
     if run.frames >= trainer_cfg.total_frames:  # e.g. checkpoint= a finished run: evaluate it again
-        return _finish(algo, settings, run_dir)
+        return _finish(algo, settings, run_dir, run.frames, started)
     # A resumed off-policy run starts with an empty replay buffer: refill it with the
     # current policy before any update (these frames are not counted in the budget).
     refill = algo.refill_frames(trainer_cfg.init_random_frames) if checkpoint is not None else 0
@@ -310,6 +232,14 @@ def _train(
                 clock.total(),
             )
             _log_row(row, metrics_csv, logger, run.frames)
+            log.info(
+                "%s frames: AoI %.3f, energy %.2f kJ, return %.2f (evaluation, %d episodes)",
+                f"{run.frames:,}",
+                run.last_eval["time_avg_aoi"],
+                run.last_eval["energy_kj"],
+                run.last_eval["return_mean"],
+                trainer_cfg.eval_episodes,
+            )
             update_metrics, train_returns = [], []
             if progress is not None:
                 aoi, ret = run.last_eval["time_avg_aoi"], run.last_eval["return_mean"]
@@ -332,119 +262,7 @@ def _train(
     notice.report()
     # Also after the wall cap: resume=true continues such a run (its checkpoint's frames
     # are short of the budget) and rewrites evaluation.json at the end.
-    return _finish(algo, settings, run_dir)
-
-
-class StopNotice:
-    """One line on stderr when training stops short of its budget, with the frames reached:
-    the wall-clock cap (``reason``, said by ``report``), Ctrl-C (SIGINT) or SIGTERM.
-
-    As a context manager it handles SIGTERM while training (where nothing else does, in the
-    main thread): the line, then the default action, so the process still ends by the
-    signal. Ctrl-C's ``KeyboardInterrupt`` gets its line on the way out.
-    """
-
-    def __init__(self) -> None:
-        self.frames: int | None = None  # None until the loop starts: nothing to say before
-        self.total = 0
-        self.checkpoint_frames: int | None = None
-        self.reason: str | None = None
-        self._previous: Any = None
-
-    def start(self, frames: int, total: int) -> None:
-        self.frames, self.total = frames, total
-
-    def say(self, reason: str) -> None:
-        from tqdm import tqdm
-
-        saved = (
-            ""
-            if self.checkpoint_frames is None
-            else (f"; last checkpoint at {self.checkpoint_frames:,} frames (resume=true continues)")
-        )
-        line = f"[train] stopped by {reason} at {self.frames:,} of {self.total:,} frames{saved}"
-        tqdm.write(line, file=sys.stderr)  # above a bar still drawn
-
-    def report(self) -> None:
-        """Say ``reason`` if one was set (the wall-clock cap)."""
-        if self.reason is not None:
-            self.say(self.reason)
-
-    def _on_sigterm(self, signum: int, frame: Any) -> None:
-        if self.frames is not None:
-            self.say("SIGTERM")
-        signal.signal(signal.SIGTERM, signal.SIG_DFL)
-        os.kill(os.getpid(), signal.SIGTERM)
-
-    def __enter__(self) -> StopNotice:
-        main = threading.current_thread() is threading.main_thread()
-        if main and signal.getsignal(signal.SIGTERM) == signal.SIG_DFL:
-            self._previous = signal.signal(signal.SIGTERM, self._on_sigterm)
-        return self
-
-    def __exit__(self, exc_type: Any, exc: Any, tb: Any) -> None:
-        if self._previous is not None:
-            signal.signal(signal.SIGTERM, self._previous)
-        if exc_type is KeyboardInterrupt and self.frames is not None:
-            self.say("Ctrl-C (SIGINT)")
-
-
-class WallClock:
-    """Training wall time: this process's, and the run's across resumes."""
-
-    def __init__(self, before: float = 0.0) -> None:
-        self.before = before
-        self.start = time.perf_counter()
-
-    def session(self) -> float:
-        """Seconds since this process started training (what ``max_wall_seconds`` caps)."""
-        return time.perf_counter() - self.start
-
-    def total(self) -> float:
-        """Seconds of the whole run, earlier processes included."""
-        return self.before + self.session()
-
-
-@dataclass
-class Cadence:
-    """Something done every ``every`` frames, next when the frames reach ``next_at``."""
-
-    every: int
-    next_at: int
-
-    def due(self, frames: int, last: bool = False) -> bool:
-        """Whether it is due at ``frames`` (always on the ``last`` batch); if so, ``next_at``
-        moves on by whole ``every`` steps to past ``frames`` (points a batch jumped over are
-        skipped, not made up)."""
-        if frames < self.next_at and not last:
-            return False
-        self.next_at += self.every * max(1, math.ceil((frames - self.next_at + 1) / self.every))
-        return True
-
-
-@dataclass
-class RunState:
-    """What a checkpoint restores: the frames so far, the cadences, the latest evaluation and
-    the wall time of the run's earlier processes."""
-
-    frames: int
-    evaluation: Cadence
-    checkpointing: Cadence
-    last_eval: dict[str, float]
-    # Training wall time of the run's earlier processes (max_wall_seconds is per process).
-    wall_seconds: float
-
-    @classmethod
-    def fresh(cls, trainer_cfg: TrainerConfig) -> RunState:
-        return cls(
-            frames=0,
-            evaluation=Cadence(trainer_cfg.eval_every_frames, trainer_cfg.eval_every_frames),
-            checkpointing=Cadence(
-                trainer_cfg.checkpoint_every_frames, trainer_cfg.checkpoint_every_frames
-            ),
-            last_eval={},
-            wall_seconds=0.0,
-        )
+    return _finish(algo, settings, run_dir, run.frames, started)
 
 
 def _start_run(
@@ -465,7 +283,7 @@ def _start_run(
             "or choose a new hydra.run.dir"
         )
     (run_dir / SAVED_CONFIG).write_text(OmegaConf.to_yaml(cfg))
-    _record_provenance(run_dir, checkpoint["frames"] if checkpoint else 0)
+    record_provenance(run_dir, checkpoint["frames"] if checkpoint else 0)
     if settings.trainer.num_threads is not None:  # e.g. 1 per job when sweeps run side by side
         torch.set_num_threads(settings.trainer.num_threads)
     _seed_everything(settings.seed)
@@ -508,15 +326,14 @@ def _start_from_trained(
     ``load_trained``) and write its evaluation as ``metrics.csv``'s frame-0 row, before any
     update: the curve starts at the student as loaded."""
     from marl_uav.checks import ConfigError
-    from marl_uav.training.checkpoint import load_trained
 
     source = _init_actor(settings)
     try:
-        trained, _ = load_trained(
-            source, settings.device, scenario=settings.scenario, compile=False
-        )
+        state, _ = load_source(source)
     except FileNotFoundError as error:
         raise ConfigError(f"algorithm.init_actor={source!r}: {error}") from error
+    algo.check_student(state["config"])  # another shape: one line naming the keys
+    trained, _ = load_trained(state, settings.device, scenario=settings.scenario, compile=False)
     algo.load_actor(trained)
     trainer_cfg = settings.trainer
     result = evaluate_policy(algo, settings, trainer_cfg.eval_episodes, trainer_cfg.eval_seed)
@@ -546,22 +363,64 @@ def _save_checkpoint(
 def _make_collector(
     env: EnvBase, algo: Algorithm, settings: Settings, frames: int, refill: int
 ) -> Collector:
-    """The rest of the budget (plus the refill), with the random warm-up of off-policy runs."""
+    """The rest of the budget (plus the refill), with the random warm-up of off-policy runs.
+
+    TorchRL's collector rounds both up to whole batches and warns in its own terms (a
+    warm-up beyond the budget included): ``_say_budget`` says what will actually run instead.
+    """
     trainer_cfg = settings.trainer
-    return Collector(
-        env,
-        algo.policy,
-        frames_per_batch=trainer_cfg.frames_per_batch,
-        total_frames=trainer_cfg.total_frames - frames + refill,
-        # Random warm-up frames carry no log-probs: on-policy learners start from their policy,
-        # and so does a fine-tune from a trained actor (its own actions are the exploration).
-        init_random_frames=0
+    # Random warm-up frames carry no log-probs: on-policy learners start from their policy,
+    # and so does a fine-tune from a trained actor (its own actions are the exploration).
+    random_frames = (
+        0
         if algo.on_policy or _init_actor(settings) is not None
-        else max(0, trainer_cfg.init_random_frames - frames),
-        exploration_type=ExplorationType.RANDOM,
-        device=settings.device,
-        auto_register_policy_transforms=False,  # the env already has every transform it needs
+        else max(0, trainer_cfg.init_random_frames - frames)
     )
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message=r"(total|init_random)_frames \(\d+\) is not")
+        collector = Collector(
+            env,
+            algo.policy,
+            frames_per_batch=trainer_cfg.frames_per_batch,
+            total_frames=trainer_cfg.total_frames - frames + refill,
+            init_random_frames=random_frames,
+            exploration_type=ExplorationType.RANDOM,
+            device=settings.device,
+            auto_register_policy_transforms=False,  # the env has every transform it needs
+        )
+    _say_budget(trainer_cfg, collector.requested_frames_per_batch, frames, refill, random_frames)
+    return collector
+
+
+def _say_budget(
+    trainer_cfg: TrainerConfig, batch: int, frames: int, refill: int, random_frames: int
+) -> None:
+    """A line when whole batches of ``batch`` frames round the budget up, and one with the
+    true warm-up when the batches or the budget change it, as the collector will run them
+    (it stops at the first batch at or past its total; a batch is random while the frames
+    before it are fewer than ``random_frames``; the refill's batches come first)."""
+    collected = -(-(trainer_cfg.total_frames - frames + refill) // batch) * batch
+    refill_batches = -(-refill // batch) if refill > 0 else 0
+    end = frames + collected - refill_batches * batch
+    if end != trainer_cfg.total_frames:
+        log.info(
+            "trainer.total_frames=%s is not a whole number of batches of %s frames "
+            "(trainer.frames_per_batch): the run will reach %s frames",
+            f"{trainer_cfg.total_frames:,}",
+            f"{batch:,}",
+            f"{end:,}",
+        )
+    warm_up = min(-(-random_frames // batch) * batch, collected)
+    if random_frames > 0 and warm_up != random_frames:
+        beyond = "; that is the whole run" if warm_up == collected else ""
+        log.info(
+            "warm-up: the first %s frames are random actions (trainer.init_random_frames=%s "
+            "in whole batches of %s%s)",
+            f"{warm_up:,}",
+            f"{trainer_cfg.init_random_frames:,}",
+            f"{batch:,}",
+            beyond,
+        )
 
 
 def _make_logger(settings: Settings, run_dir: Path) -> Logger:
@@ -593,8 +452,45 @@ def _log_row(row: dict[str, float], metrics_csv: MetricsCSV, logger: Logger, fra
             logger.log_scalar(key, value, step=frames)
 
 
-def _finish(algo: Algorithm, settings: Settings, run_dir: Path) -> dict[str, float]:
-    """The final evaluation on held-out episodes into ``evaluation.json`` (and the GIF)."""
+def _record_plugin(cfg: DictConfig, settings: Settings) -> None:
+    """Write into the run's config (``config.yaml``, checkpoints, exports) which plugin module
+    registered its algorithm, so that loading it can name the module to pass as
+    ``plugins=[...]`` (nothing for a built-in one)."""
+    plugin = get_algorithm(settings.algorithm.name).plugin
+    if plugin is not None:
+        with open_dict(cfg):
+            cfg[ALGORITHM_PLUGIN] = plugin
+
+
+def _duration(seconds: float) -> str:
+    if seconds < 120:
+        return f"{seconds:.1f} s"
+    return f"{seconds / 60:.1f} min" if seconds < 7200 else f"{seconds / 3600:.2f} h"
+
+
+def _say_done(
+    what: str, frames: int, seconds: float, result: dict[str, Any], run_dir: Path
+) -> None:
+    """The run's last line: frames, wall time, the final evaluation's headline, where it is."""
+    log.info(
+        "%s: %s frames in %s; final evaluation (%s episodes): AoI %.3f, energy %.2f kJ, "
+        "return %.2f; run directory %s",
+        what,
+        f"{frames:,}",
+        _duration(seconds),
+        result.get("episodes", "?"),
+        result["time_avg_aoi"],
+        result["energy_kj"],
+        result["return_mean"],
+        run_dir,
+    )
+
+
+def _finish(
+    algo: Algorithm, settings: Settings, run_dir: Path, frames: int, started: float
+) -> dict[str, float]:
+    """The final evaluation on held-out episodes into ``evaluation.json`` (and the GIF), and
+    the run's last line (``frames`` reached, wall time since ``started``)."""
     trainer_cfg = settings.trainer
     result = evaluate_policy(
         algo,
@@ -607,6 +503,7 @@ def _finish(algo: Algorithm, settings: Settings, run_dir: Path) -> dict[str, flo
     (run_dir / EVALUATION).write_text(json.dumps(result, indent=2))
     if trainer_cfg.gif:
         _write_gif(algo, settings, run_dir, trainer_cfg.progress)
+    _say_done("done", frames, time.perf_counter() - started, result, run_dir)
     return result
 
 

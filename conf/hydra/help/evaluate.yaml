@@ -28,6 +28,7 @@ template: |-
     gif_steps=null     slots in the GIF (null: the whole episode)
     device=auto        auto (CUDA when present), cpu or cuda:N
     progress=true      progress bars (off when stderr is not a terminal)
+    plugins=[]         modules that register outside algorithms (a run's own: plugins=[MODULE])
 
   Examples:
     python -m marl_uav.evaluate policy=sac_tla_paper gif=false

@@ -42,6 +42,7 @@ template: |-
     model.obs_encoder=flat          set: read SNs and UAVs as sets (any field size)
     resume=false                    true: continue the run in hydra.run.dir
     checkpoint=null                 start from a checkpoint (.pt or run directory)
+    plugins=[]                      modules that register outside algorithms (plugins=[my_pkg])
 
   Examples:
     python -m marl_uav.train scenario=small trainer.total_frames=50000 seed=3

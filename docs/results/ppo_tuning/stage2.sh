@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # PPO tuning stage 2 around the stage-1 leader (gamma 0.95, lr 3e-4, reward_scale 0.1), seed 0
 set -euo pipefail
-# From the repository (at the commit of docs/tuning.md); SWEEPS and PY as in ../reproduce.sh.
+# From the repository (at the commit of docs/tuning.md); SWEEPS: where the runs go; PY: the
+# Python with marl_uav installed.
 cd "$(dirname "$0")/../../.."
 SWEEPS="${SWEEPS:-multirun/results}"
 PY="${PY:-.venv/bin/python}"

@@ -2,7 +2,8 @@
 # PPO tuning stage 3: around gamma 0.95, lr 3e-4, reward_scale 0.1, ppo_epochs 20 (stage 2's
 # leader: more passes per batch learned much faster), seed 0 unless named
 set -euo pipefail
-# From the repository (at the commit of docs/tuning.md); SWEEPS and PY as in ../reproduce.sh.
+# From the repository (at the commit of docs/tuning.md); SWEEPS: where the runs go; PY: the
+# Python with marl_uav installed.
 cd "$(dirname "$0")/../../.."
 SWEEPS="${SWEEPS:-multirun/results}"
 PY="${PY:-.venv/bin/python}"

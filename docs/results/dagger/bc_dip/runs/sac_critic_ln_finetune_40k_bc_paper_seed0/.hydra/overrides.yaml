@@ -1,0 +1,10 @@
+- algorithm=sac_critic_ln_finetune
+- budget=standard
+- scenario=paper
+- algorithm.init_actor=dagger_paper
+- trainer.total_frames=40000
+- trainer.eval_every_frames=4000
+- algorithm.bc_coef=1.0
+- algorithm.bc_frames=30000
+- seed=0
+- resume=True

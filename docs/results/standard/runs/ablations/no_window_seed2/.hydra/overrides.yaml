@@ -1,0 +1,5 @@
+- +experiment/ablation=no_window
+- seed=2
+- experiment=ablations
+- budget=standard
+- resume=True

@@ -1,0 +1,432 @@
+"""Experiment records: every reported row, what makes it and what scores it.
+
+One ``Record`` per row of the leaderboard (``marl_uav.results.leaderboard``): the train
+overrides (seeds apart), the seeds, where its run folders live (``sweep`` and ``subdir``,
+under the runs root while they run and under ``docs/results`` once they are data), the
+commit it runs at, the evaluations that score it and the rows it needs first.
+``python -m marl_uav.results.reproduce`` runs them; this module imports no torch, so
+``reproduce --dry-run`` reads the table and the run folders in seconds.
+
+The two evaluations every row is compared on (docs/results.md):
+
+- **paper**: the paper layout's 64 held-out episodes from seed 999: ``evaluation.json`` of
+  a run on ``scenario=paper``; for a run trained across layouts, ``paper`` names the JSON
+  that ``evaluate checkpoint=RUN scenario.resample_sns=false episodes=64 seed=999`` wrote.
+- **unseen**: the 16 unseen layouts of ``marl_uav.experiments.research.generalisation``
+  (8 episodes each): the JSON it wrote, ``#KEY`` choosing one method of a JSON that holds
+  several.
+
+Paths in ``overrides`` may use ``{runs}`` (the runs root) and ``{seed}``.
+"""
+
+from __future__ import annotations
+
+import difflib
+import json
+from collections.abc import Iterable, Sequence
+from dataclasses import MISSING, dataclass, field, fields
+from pathlib import Path
+from typing import Any, Literal
+
+Kind = Literal["comparison", "ablation", "onpolicy", "distillation", "planner", "layouts"]
+
+# The leaderboard's table under the results folder (marl_uav.results.leaderboard writes it).
+LEADERBOARD = "leaderboard.csv"
+# Where each sweep's finished run folders are committed, under the results folder.
+SWEEP_DEST = {
+    "paper_figs": "standard/runs/paper_figs",
+    "ablations": "standard/runs/ablations",
+    "ppo": "ppo/runs",
+    "layouts": "layouts/runs",
+    "onpolicy": "onpolicy/runs",
+    "dagger": "dagger/runs",
+    # beside dagger/runs, not in it: the DAgger summary reads every run there by method
+    "bc_dip": "dagger/bc_dip/runs",
+}
+# The commits the standard sweeps ran at: their new seeds run there too (a git work tree),
+# so that every seed of a row trained on the same code.
+STANDARD = "70aa9e47cea6c3d904d1a7c8e7f1fc09ce8f80f5"
+PPO_TUNED = "86c3a961a1"
+LAYOUTS = "adda3a2"
+# The DAgger runs' settings (docs/distillation.md): 48,000 labels, the student as proposal.
+DAGGER = (
+    "algorithm=dagger",
+    "trainer.num_threads=1",
+    "trainer.total_frames=48000",
+    "trainer.frames_per_batch=4000",
+    "trainer.eval_every_frames=4000",
+    "trainer.checkpoint_every_frames=4000",
+    "algorithm.student_proposal=true",
+    "algorithm.bc_updates=3000",
+    "algorithm.updates_per_round=1500",
+)
+STUDENT_EXPORT = "docs/results/policies/dagger_paper.pt"
+
+
+@dataclass(frozen=True)
+class Record:
+    """One reported row.
+
+    Attributes:
+        name: the row (``reproduce NAME``, the leaderboard's ``name``).
+        label: its name in tables.
+        kind: which comparison it belongs to (the leaderboard groups nothing by it; the
+            docs pages pick their rows by it).
+        overrides: ``python -m marl_uav.train`` overrides, without the seed.
+        seeds: the seeds the row reports.
+        sweep: the runs root's folder of its runs and ``SWEEP_DEST``'s key.
+        subdir: the run folder's name, with ``{seed}``.
+        commit: the commit it runs at (a git work tree of it); ``None``: this checkout.
+        paper: the paper-layout score: ``None`` reads the run's ``evaluation.json`` (a run on
+            the paper layout); a path (with ``{seed}``) under the results folder is the JSON
+            of its paper-layout evaluation; ``""``: not scored there.
+        unseen: the unseen-layouts JSON (with ``{seed}``, or ``#KEY``) under the results
+            folder, or ``""``.
+        depends: rows whose runs it needs (a fine-tune's student).
+    """
+
+    name: str
+    label: str
+    kind: Kind
+    overrides: tuple[str, ...]
+    seeds: tuple[int, ...]
+    sweep: str
+    subdir: str
+    commit: str | None = None
+    paper: str | None = None
+    unseen: str = ""
+    depends: tuple[str, ...] = field(default_factory=tuple)
+
+    def folder(self, seed: int) -> str:
+        """The run folder of ``seed``, relative to the runs root and to ``SWEEP_DEST``."""
+        return self.subdir.format(seed=seed)
+
+    def committed(self, results: Path, seed: int) -> Path:
+        """Where the run folder of ``seed`` is committed (results as data)."""
+        return results / SWEEP_DEST.get(self.sweep, self.sweep) / self.folder(seed)
+
+    def running(self, runs: Path, seed: int) -> Path:
+        """Where the run of ``seed`` trains (checkpoints included; never committed)."""
+        return runs / self.sweep / self.folder(seed)
+
+    def train_overrides(self, runs: Path, seed: int | None = None) -> list[str]:
+        """``overrides`` with the runs root (and the seed, when given) filled in."""
+        values = {"runs": str(runs), "seed": "{seed}" if seed is None else seed}
+        return [o.format(**values) for o in self.overrides]
+
+    @property
+    def evaluated_on_paper(self) -> bool:
+        return self.paper != ""
+
+
+def _standard(name: str, label: str, seeds: int = 3) -> Record:
+    return Record(
+        name,
+        label,
+        "comparison",
+        ("experiment=paper_figs", "budget=standard", f"algorithm={name}"),
+        tuple(range(seeds)),
+        "paper_figs",
+        f"{name}_seed{{seed}}",
+        commit=STANDARD,
+        unseen=(
+            "generalisation/sac_tla_fixed_seed{seed}.json"
+            if name == "sac_tla"
+            else f"generalisation/heuristics_paper.json#{name}"
+            if name in ("greedy", "static")
+            else ""
+        ),
+    )
+
+
+def _ablation(variant: str, label: str) -> Record:
+    learner = variant not in ("greedy_single_bf", "static_single_bf")
+    return Record(
+        f"sac_tla_{variant}" if learner else variant,
+        label,
+        "ablation",
+        ("experiment=ablations", "budget=standard", f"+experiment/ablation={variant}"),
+        (0, 1, 2),
+        "ablations",
+        f"{variant}_seed{{seed}}",
+        commit=STANDARD,
+    )
+
+
+def _dagger(name: str, label: str, folder: str, *extra: str, paper: str | None = None) -> Record:
+    return Record(
+        name,
+        label,
+        "distillation",
+        (*DAGGER, *extra),
+        (0, 1, 2),
+        "dagger",
+        f"{folder}_seed{{seed}}",
+        paper=paper,
+        unseen=f"generalisation/{name}_resample_seed{{seed}}.json" if paper else "",
+    )
+
+
+def _finetune(algorithm: str, label: str, student: Record) -> Record:
+    return Record(
+        algorithm,
+        label,
+        "distillation",
+        (
+            f"algorithm={algorithm}",
+            "budget=standard",
+            "scenario=paper",
+            "algorithm.init_actor={runs}/" + f"{student.sweep}/{student.subdir}",
+        ),
+        (0, 1, 2),
+        "dagger",
+        f"{algorithm}_paper_seed{{seed}}",
+        depends=(student.name,),
+    )
+
+
+def _onpolicy(name: str, label: str, *overrides: str, **scored: str) -> Record:
+    return Record(
+        name, label, "onpolicy", overrides, (0, 1, 2), "onpolicy", f"{name}_seed{{seed}}", **scored
+    )
+
+
+def _layouts(variant: str, label: str) -> Record:
+    return Record(
+        f"sac_tla{'_set' if variant == 'set' else ''}_layouts",
+        label,
+        "layouts",
+        (
+            "experiment=layouts",
+            "budget=standard",
+            f"+experiment/layouts={variant}",
+            "trainer.checkpoint_every_frames=5000",
+        ),
+        (0, 1, 2),
+        "layouts",
+        f"{variant}_seed{{seed}}",
+        commit=LAYOUTS,
+        paper="",
+        unseen=f"generalisation/{variant}_resample_seed{{seed}}.json",
+    )
+
+
+def _planner(budget: str, student: bool) -> Record:
+    samples, horizon, iterations = budget.split("x")
+    default = budget == "256x30x3"
+    name = "mppi" + ("" if default else f"_{budget}") + ("_student" if student else "")
+    return Record(
+        name,
+        f"MPPI {budget}" + (" + student proposal" if student else ""),
+        "planner",
+        (
+            "algorithm=mppi",
+            f"algorithm.samples={samples}",
+            f"algorithm.iterations={iterations}",
+            f"algorithm.proposal={STUDENT_EXPORT if student else 'null'}",
+            "scenario=paper",
+            "budget=standard",
+        ),
+        (0,),
+        "dagger",
+        f"mppi_{budget}_{'student' if student else 'none'}_seed{{seed}}",
+        unseen="generalisation/heuristics_paper.json#mppi" if default and not student else "",
+    )
+
+
+_FLAT = _dagger("dagger", "DAgger student", "paper_flat", "scenario=paper")
+_TLA = _dagger("dagger_tla", "DAgger student (tla)", "paper_tla", "model=tla", "scenario=paper")
+_SET = _dagger(
+    "dagger_set",
+    "DAgger student (set, across layouts)",
+    "resample_set",
+    "scenario=paper_resample",
+    "model.obs_encoder=set",
+    paper="dagger/paper_layout/resample_set_seed{seed}.json",
+)
+
+RECORDS: tuple[Record, ...] = (
+    # The paper's comparison (docs/results.md): 200,000 frames, the standard sweep's commit.
+    _standard("sac_tla", "SAC-TLA", seeds=5),
+    _standard("sac_critic_ln", "SAC + critic LN", seeds=5),
+    _standard("sac", "SAC"),
+    _standard("td3", "TD3"),
+    _standard("tqc", "TQC"),
+    Record(
+        "ppo",
+        "PPO (tuned)",
+        "comparison",
+        ("experiment=paper_figs", "budget=standard", "algorithm=ppo"),
+        (0, 1, 2),
+        "ppo",
+        "ppo_seed{seed}",
+        commit=PPO_TUNED,
+    ),
+    _standard("greedy", "greedy"),
+    _standard("static", "static"),
+    _standard("random", "random"),
+    # SAC-TLA's ablations and single-UAV transmission.
+    _ablation("no_window", "SAC-TLA w/o window"),
+    _ablation("no_layer_norm", "SAC-TLA w/o layer norm"),
+    _ablation("no_attention", "SAC-TLA w/o attention"),
+    _ablation("single_bf", "SAC-TLA, single-UAV BF"),
+    _ablation("greedy_single_bf", "greedy, single-UAV BF"),
+    _ablation("static_single_bf", "static, single-UAV BF"),
+    # On-policy at scale (docs/onpolicy.md): 10M frames, 1,024 envs.
+    _onpolicy("mappo", "MAPPO", "algorithm=mappo", "budget=onpolicy_10m", "trainer.num_threads=1"),
+    _onpolicy("ippo", "IPPO", "algorithm=ippo", "budget=onpolicy_10m", "trainer.num_threads=1"),
+    _onpolicy(
+        "mappo_set",
+        "MAPPO (set, across layouts)",
+        "algorithm=mappo",
+        "model.obs_encoder=set",
+        "scenario=paper_resample",
+        "budget=onpolicy_10m",
+        paper="onpolicy/paper_layout/mappo_set_seed{seed}.json",
+        unseen="generalisation/mappo_set_resample_seed{seed}.json",
+    ),
+    # Distillation from the planner (docs/distillation.md).
+    _FLAT,
+    _TLA,
+    _SET,
+    _finetune("sac_tla_finetune", "SAC-TLA from the tla student", _TLA),
+    _finetune("sac_critic_ln_finetune", "SAC + critic LN from the flat student", _FLAT),
+    # Issue 37's fading behaviour-cloning term, against none: 40,000 frames from the flat
+    # student's export, evaluated every 4,000 (the forgetting dip is in the first 10-60k).
+    *(
+        Record(
+            f"sac_critic_ln_finetune_40k{'_bc' if bc else ''}",
+            f"SAC + critic LN from the flat student, 40k{', BC 1 -> 0 over 30k' if bc else ''}",
+            "distillation",
+            (
+                "algorithm=sac_critic_ln_finetune",
+                "budget=standard",
+                "scenario=paper",
+                "algorithm.init_actor=dagger_paper",
+                "trainer.total_frames=40000",
+                "trainer.eval_every_frames=4000",
+                *(("algorithm.bc_coef=1.0", "algorithm.bc_frames=30000") if bc else ()),
+            ),
+            (0,),
+            "bc_dip",
+            f"sac_critic_ln_finetune_40k{'_bc' if bc else ''}_paper_seed{{seed}}",
+        )
+        for bc in (False, True)
+    ),
+    # The privileged planner, with and without the flat student's export as its proposal.
+    _planner("256x30x3", student=False),
+    _planner("256x30x3", student=True),
+    _planner("64x30x1", student=False),
+    _planner("64x30x1", student=True),
+    _planner("16x30x1", student=False),
+    _planner("16x30x1", student=True),
+    # Policies for any field (docs/generalisation.md): SAC-TLA across layouts.
+    _layouts("flat", "SAC-TLA (flat, across layouts)"),
+    _layouts("set", "SAC-TLA (set, across layouts)"),
+)
+
+
+# The small policy-only exports of docs/results/policies: name -> (row, seed) they come from.
+# The runner writes a missing one once that seed's run has finished (with its checkpoint).
+EXPORTS: dict[str, tuple[str, int]] = {
+    "sac_tla_paper": ("sac_tla", 0),
+    "sac_tla_paper_seed2": ("sac_tla", 2),
+    "sac_critic_ln_paper": ("sac_critic_ln", 0),
+    "sac_paper": ("sac", 0),
+    "ppo_paper": ("ppo", 0),
+    "mappo_paper": ("mappo", 0),
+    "dagger_paper": ("dagger", 0),
+    "dagger_set_layouts": ("dagger_set", 0),
+    "sac_tla_set_layouts": ("sac_tla_set_layouts", 0),
+}
+
+
+def read_json(path: Path) -> dict[str, Any]:
+    """A JSON file of a run folder or the results, ``{}`` when it is not there."""
+    return json.loads(path.read_text()) if path.exists() else {}
+
+
+def run_commit(run_dir: Path) -> str:
+    """The commit(s) a run folder's code came from (``git.json``): short hashes, ``+``-joined
+    when resumed on another one, ``-dirty`` for a tree with changes; ``?`` unknown."""
+    git = read_json(run_dir / "git.json")
+    names = []
+    for entry in [git, *git.get("resumes", [])]:
+        name = (entry.get("commit") or "?")[:10] + ("-dirty" if entry.get("dirty") else "")
+        if name not in names:
+            names.append(name)
+    return "+".join(names) if git else "?"
+
+
+def records_by_name(records: Iterable[Record] = RECORDS) -> dict[str, Record]:
+    out: dict[str, Record] = {}
+    for record in records:
+        if record.name in out:
+            raise ValueError(f"two records are named {record.name!r}")
+        out[record.name] = record
+    return out
+
+
+def unknown_row_message(name: str, names: Sequence[str]) -> str:
+    """One line: the unknown row and the closest names."""
+    close = difflib.get_close_matches(name, names, n=3, cutoff=0.5)
+    hint = f"; did you mean {', '.join(close)}?" if close else ""
+    return f"no row named {name!r}{hint} (rows: reproduce --dry-run all lists them)"
+
+
+def with_dependencies(names: Sequence[str], records: dict[str, Record]) -> list[Record]:
+    """The rows asked for and the rows they depend on, dependencies first.
+
+    Raises:
+        KeyError: a row (or a dependency) that no record names (``unknown_row_message``).
+    """
+    order: list[Record] = []
+
+    def visit(name: str, chain: tuple[str, ...]) -> None:
+        if name in chain:
+            raise ValueError(f"records depend on each other in a cycle: {' -> '.join(chain)}")
+        if name not in records:
+            raise KeyError(unknown_row_message(name, sorted(records)))
+        record = records[name]
+        for dep in record.depends:
+            visit(dep, (*chain, name))
+        if record not in order:
+            order.append(record)
+
+    for name in names:
+        visit(name, ())
+    return order
+
+
+def load_records(path: str | Path) -> tuple[Record, ...]:
+    """Records from a yaml file: a list of mappings with ``Record``'s fields (another set of
+    rows than the built-in table: a study of one's own, or a tiny one in the tests).
+
+    Raises:
+        ValueError: a record with a missing or unknown field, naming it.
+    """
+    import yaml
+
+    entries = yaml.safe_load(Path(path).read_text()) or []
+    names = {f.name for f in fields(Record)}
+    required = {
+        f.name for f in fields(Record) if f.default is MISSING and f.default_factory is MISSING
+    }
+    out = []
+    for i, entry in enumerate(entries):
+        if not isinstance(entry, dict):
+            raise ValueError(f"{path}: record {i} is not a mapping")
+        unknown = sorted(set(entry) - names)
+        missing = sorted(required - set(entry))
+        if unknown or missing:
+            raise ValueError(
+                f"{path}: record {entry.get('name', i)!r}: unknown fields {unknown}, "
+                f"missing fields {missing} (fields: {sorted(names)})"
+            )
+        values: dict[str, Any] = dict(entry)
+        for key in ("overrides", "seeds", "depends"):
+            if key in values:
+                values[key] = tuple(values[key])
+        out.append(Record(**values))
+    records_by_name(out)
+    return tuple(out)

@@ -1,0 +1,228 @@
+"""The experiment records, the reproduce runner and the leaderboard (issue 41)."""
+
+from __future__ import annotations
+
+import os
+import re
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pandas as pd
+import pytest
+import yaml
+
+from marl_uav.experiments.records import RECORDS, SWEEP_DEST, load_records, records_by_name
+from marl_uav.results import leaderboard as lb
+from marl_uav.results.reproduce import REPO, main, reproduce, row_state, seed_state
+
+RESULTS = REPO / "docs" / "results"
+TINY = [
+    "algorithm=sac",
+    "scenario=small",
+    "trainer=tiny",
+    "device=cpu",
+    "env.num_envs=4",
+    "trainer.total_frames=1600",
+    "trainer.checkpoint_every_frames=200",
+    "trainer.eval_every_frames=400",
+    "trainer.num_threads=1",
+]
+
+
+def _tiny_records(path: Path, *extra: dict) -> Path:
+    rows = [
+        {
+            "name": "tiny_sac",
+            "label": "tiny SAC",
+            "kind": "comparison",
+            "overrides": TINY,
+            "seeds": [0],
+            "sweep": "tiny",
+            "subdir": "sac_seed{seed}",
+        },
+        *extra,
+    ]
+    path.write_text(yaml.safe_dump(rows))
+    return path
+
+
+def test_every_committed_run_folder_is_a_record_and_matches_it():
+    """Each run folder under the results' sweeps belongs to a record, and none differs
+    from its record (overrides, seed, pinned commit)."""
+    claimed = {r.committed(RESULTS, s).resolve() for r in RECORDS for s in r.seeds}
+    folders = set()
+    for dest in SWEEP_DEST.values():
+        folders |= {p.parent.resolve() for p in (RESULTS / dest).glob("*/config.yaml")}
+    assert len(folders) >= 77  # the comparison, ablations, on-policy, DAgger, layouts
+    assert folders - claimed == set()
+    states = [seed_state(r, s, RESULTS, REPO / "no_runs") for r in RECORDS for s in r.seeds]
+    assert [s for s in states if s.state == "mismatch"] == []
+    assert sum(s.state == "done" for s in states) == len(folders)
+
+
+def test_a_hand_edited_run_folder_is_reported_not_reused(tmp_path):
+    record = records_by_name()["sac"]
+    dest = record.committed(tmp_path, 0)
+    shutil.copytree(record.committed(RESULTS, 0), dest)
+    overrides = dest / ".hydra" / "overrides.yaml"
+    overrides.write_text(overrides.read_text().replace("algorithm=sac", "algorithm=td3"))
+    state = seed_state(record, 0, tmp_path, tmp_path / "runs")
+    assert state.state == "mismatch"
+    assert any(p.startswith("algorithm: run 'td3', record 'sac'") for p in state.problems)
+    outcome = reproduce(["sac"], RECORDS, tmp_path, tmp_path / "runs")
+    assert [(o.record.name, o.status) for o in outcome] == [("sac", "failed")]
+    assert not (tmp_path / "runs" / "logs").exists()  # nothing ran
+
+
+def test_dry_run_lists_rows_and_an_unknown_row_names_the_closest(capsys):
+    assert main(["--dry-run", "sac_tla_finetune"]) == 0
+    out = capsys.readouterr().out.splitlines()
+    # the fine-tune and, first, the student it starts from
+    assert out[0].startswith("[done] dagger_tla: 3/3 seeds done")
+    assert out[1].startswith("[done] sac_tla_finetune: 3/3 seeds done")
+    assert main(["--dry-run", "sac_tl"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "did you mean sac_tla" in err
+
+
+def test_a_row_whose_dependency_failed_is_blocked(tmp_path):
+    broken = {
+        "name": "broken",
+        "label": "broken",
+        "kind": "comparison",
+        "overrides": ["algorithm=no_such_algorithm"],
+        "seeds": [0],
+        "sweep": "tiny",
+        "subdir": "broken_seed{seed}",
+    }
+    needs = {**broken, "name": "needs_it", "subdir": "needs_seed{seed}", "depends": ["broken"]}
+    records = load_records(_tiny_records(tmp_path / "records.yaml", broken, needs))
+    outcomes = reproduce(["needs_it"], records, tmp_path / "results", tmp_path / "runs")
+    assert [(o.record.name, o.status) for o in outcomes] == [
+        ("broken", "failed"),
+        ("needs_it", "blocked"),
+    ]
+    assert "no such option" in (tmp_path / "runs" / "logs" / "broken.log").read_text()
+
+
+def test_launcher_arguments_go_to_hydra_and_others_are_refused():
+    from marl_uav.results.reproduce import _parse
+
+    args, launcher = _parse(["sac", "hydra/launcher=joblib_2", "ppo", "hydra.launcher.n_jobs=4"])
+    assert args.rows == ["sac", "ppo"]
+    assert launcher == ["hydra/launcher=joblib_2", "hydra.launcher.n_jobs=4"]
+    with pytest.raises(SystemExit):
+        _parse(["sac", "algorithm=td3"])
+
+
+def test_records_file_errors_name_the_field(tmp_path):
+    path = tmp_path / "bad.yaml"
+    path.write_text(yaml.safe_dump([{"name": "x", "label": "x", "colour": "red"}]))
+    with pytest.raises(ValueError, match=r"unknown fields \['colour'\].*missing fields"):
+        load_records(path)
+
+
+def _run(args: list[str], **kwargs) -> subprocess.Popen:
+    cmd = [sys.executable, "-m", "marl_uav.results.reproduce", *args]
+    env = {**os.environ, "OMP_NUM_THREADS": "1", "PYTHONWARNINGS": "ignore"}
+    return subprocess.Popen(cmd, cwd=REPO, env=env, start_new_session=True, **kwargs)
+
+
+@pytest.mark.slow
+def test_a_tiny_row_end_to_end_and_after_a_sigkill(tmp_path):
+    """reproduce ROW trains, is killed mid-row, resumes from the checkpoint, then turns
+    the run into results as data and a leaderboard row."""
+    records = _tiny_records(tmp_path / "records.yaml")
+    results, runs = tmp_path / "results", tmp_path / "runs"
+    args = ["tiny_sac", "--records", str(records), "--results", str(results)]
+    args += ["--runs", str(runs), "--no-figures"]
+    proc = _run(args, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    checkpoint = runs / "tiny" / "sac_seed0" / "checkpoints" / "last.pt"
+    deadline = time.monotonic() + 300
+    while not checkpoint.exists() and proc.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.2)
+    assert checkpoint.exists() and proc.poll() is None, "killed before the first checkpoint"
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    (state,) = row_state(load_records(records)[0], results, runs).seeds
+    assert state.state == "partial" and 0 < state.frames < 1600
+
+    done = _run(args, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    out, _ = done.communicate(timeout=600)
+    assert done.returncode == 0, out
+    assert "[run] tiny_sac: training seeds [0]" in out and "[done] tiny_sac" in out
+    folder = results / "tiny" / "sac_seed0"
+    assert sorted(p.name for p in folder.iterdir()) == [
+        ".hydra",
+        "config.yaml",
+        "evaluation.json",
+        "git.json",
+        "metrics.csv",
+    ]
+    metrics = pd.read_csv(folder / "metrics.csv")
+    assert metrics["frames"].is_unique and metrics["frames"].max() == 1600
+    assert str(runs) not in (folder / ".hydra" / "hydra.yaml").read_text()
+    board = pd.read_csv(results / lb.LEADERBOARD)
+    assert list(board["name"]) == ["tiny_sac"] and board.loc[0, "frames"] == 1600
+    evaluation = yaml.safe_load((folder / "evaluation.json").read_text())
+    assert board.loc[0, "paper_aoi"] == pytest.approx(evaluation["time_avg_aoi"], rel=1e-5)
+    # Run again: nothing left to train.
+    again = _run(args, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    out, _ = again.communicate(timeout=300)
+    assert again.returncode == 0 and "[run]" not in out and "[done] tiny_sac" in out
+
+
+def test_the_docs_tables_are_the_leaderboard():
+    """README's and docs/results.md's tables are rendered from leaderboard.csv as committed."""
+    table, pairs = lb.read_leaderboard(RESULTS)
+    text = lb.blocks(table, pairs)
+    for which, files in lb.DOCS.items():
+        for name in files:
+            doc = (REPO / name).read_text()
+            assert lb.replace_block(doc, which, text[which]) == doc, f"{name}: rerun leaderboard"
+    assert (RESULTS / lb.RENDERED).read_text().endswith(text["full"] + "\n")
+    # every record with committed runs is a row, once
+    assert sorted(table["name"]) == sorted(
+        r.name for r in RECORDS if (r.committed(RESULTS, r.seeds[0]) / "config.yaml").exists()
+    )
+    # sorted by the paper layout's return, best first
+    paper = table["paper_return"].dropna()
+    assert paper.is_monotonic_decreasing and len(paper) > 20
+
+
+@pytest.mark.slow
+def test_the_leaderboard_regenerates_from_the_run_folders(tmp_path):
+    """leaderboard.csv is what the committed run folders and evaluations give."""
+    fresh = lb.leaderboard(RESULTS)
+    fresh.to_csv(tmp_path / "board.csv", index=False, float_format="%.6g")
+    assert (tmp_path / "board.csv").read_text() == (RESULTS / lb.LEADERBOARD).read_text()
+
+
+def test_decision_cost_times_the_policy_not_the_env(tmp_path):
+    """experiments.decision_cost: a learner's forward pass and greedy's rule, both measured; the
+    JSON is what the leaderboard's ms_per_slot column reads."""
+    from marl_uav.experiments import decision_cost
+
+    out = tmp_path / "cost.json"
+    argv = ["dagger", "greedy", "--slots", "3", "--repeats", "1", "--json", str(out)]
+    assert decision_cost.main(argv) == 0
+    costs = yaml.safe_load(out.read_text())["ms_per_slot"]
+    assert set(costs) == {"dagger", "greedy"} and all(0 < v < 1000 for v in costs.values())
+    row = lb.record_row(records_by_name()["greedy"], RESULTS, costs)
+    assert row["ms_per_slot"] == costs["greedy"]
+
+
+def test_the_readmes_results_are_the_leaderboards():
+    """Outside the leaderboard's block, the README's results section states no result."""
+    readme = (REPO / "README.md").read_text()
+    section = readme[
+        readme.index("## Results\n") : readme.index("\n## ", readme.index("## Results\n") + 1)
+    ]
+    start = section.index(lb.MARKER.format(which="short"))
+    outside = section[:start] + section[section.index(lb.END) :]
+    assert re.findall(r"\d+\.\d+", outside) == []
+    assert len(readme) < 15_000
