@@ -11,7 +11,8 @@ Rows are sorted by the paper layout's return, the objective the reward defines.
 
 The interval: over seeds (percentile bootstrap, ``runs.mean_ci``) when a row has two seeds
 or more; for one seed, the normal interval of the mean over its episodes (``ci_over`` says
-which). With 3-5 seeds, read it as a spread, not a test; ``leaderboard_pairs.csv`` holds the
+which). With 3-5 seeds, read it as a spread, not a test; ``leaderboard_seeds.csv`` holds each seed's
+scores (what the docs quote per seed); ``leaderboard_pairs.csv`` holds the
 probability that the top learner's seed beats the next learner's (rliable), with its
 interval.
 
@@ -33,6 +34,7 @@ import numpy as np
 import pandas as pd
 
 from marl_uav.experiments.records import LEADERBOARD, RECORDS, Record, read_json, run_commit
+from marl_uav.results.quotes import SEEDS, refresh_pages
 
 PAIRS = "leaderboard_pairs.csv"
 RENDERED = "leaderboard.md"
@@ -170,6 +172,34 @@ def record_row(record: Record, results: Path, costs: dict[str, float]) -> dict[s
     row["frames"], row["wall_hours"] = _frames_and_hours(record, results, seeds)
     row["commit"] = _commits(record, results, seeds)
     return row
+
+
+def seed_rows(results: Path, records: Sequence[Record] = RECORDS) -> pd.DataFrame:
+    """One row per committed seed of every record: its scores on both evaluations (and the
+    paper layout's coverage and Q), the AoI averaged over training (``Run.aoi_over_training``),
+    frames, wall hours and commit (``leaderboard_seeds.csv``, what the docs quote per seed)."""
+    from marl_uav.results.runs import Run
+
+    rows = []
+    for record in records:
+        for seed in record.seeds:
+            if not (record.committed(results, seed) / "config.yaml").exists():
+                continue
+            row: dict[str, Any] = {"name": record.name, "seed": seed}
+            for which, read in (("paper", paper_scores), ("unseen", unseen_scores)):
+                scores = read(record, results, seed)
+                for short, key in METRICS.items():
+                    row[f"{which}_{short}"] = scores.get(key, math.nan)
+                if which == "paper":
+                    row["paper_coverage"] = scores.get("coverage", math.nan)
+                    row["paper_q_fraction"] = scores.get("q_fraction", math.nan)
+            metrics = record.committed(results, seed) / "metrics.csv"
+            curve = pd.read_csv(metrics) if metrics.exists() else pd.DataFrame()
+            row["aoi_over_training"] = Run(metrics.parent, {}, curve).aoi_over_training()
+            row["frames"], row["wall_hours"] = _frames_and_hours(record, results, [seed])
+            row["commit"] = run_commit(record.committed(results, seed))
+            rows.append(row)
+    return pd.DataFrame(rows)
 
 
 def leaderboard(results: Path, records: Sequence[Record] = RECORDS) -> pd.DataFrame:
@@ -324,6 +354,7 @@ def write_leaderboard(
     pairs = top_pair(table, results, records)
     table.to_csv(results / LEADERBOARD, index=False, float_format="%.6g")
     pairs.to_csv(results / PAIRS, index=False, float_format="%.6g")
+    seed_rows(results, records).to_csv(results / SEEDS, index=False, float_format="%.6g")
     # Rendered from the files just written: the docs show what the data holds, digit for digit.
     text = blocks(*read_leaderboard(results))
     (results / RENDERED).write_text(
@@ -336,6 +367,8 @@ def write_leaderboard(
             path = docs_root / name
             if path.exists() and MARKER.format(which=which) in path.read_text():
                 path.write_text(replace_block(path.read_text(), which, text[which]))
+    if docs_root is not None:  # and the numbers quoted in prose (marl_uav.results.quotes)
+        refresh_pages(docs_root, results)
     return table
 
 
