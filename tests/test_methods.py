@@ -9,7 +9,7 @@ from omegaconf import OmegaConf
 from test_result_tables import LABELS as DOC_TABLE_LABELS
 
 from marl_uav.algorithms import get_algorithm
-from marl_uav.algorithms.methods import METHOD_RECORDS, METHODS_BY_NAME, methods_of
+from marl_uav.algorithms.methods import METHOD_RECORDS, METHODS_BY_NAME, method_of, methods_of
 from marl_uav.policies import HEURISTICS
 from marl_uav.results import claims, plots, runs
 from marl_uav.training.config import compose_config
@@ -19,7 +19,7 @@ from marl_uav.training.config import compose_config
 def test_each_record_composes_into_a_run_of_its_method(method):
     cfg = compose_config(method.config.split())
     config = OmegaConf.to_container(cfg, resolve=True)
-    assert runs.method_name(config) == method.name
+    assert method_of(config) == method.name
     trainable = get_algorithm(config["algorithm"]["name"]).builder.trainable
     assert method.needs_checkpoint == trainable
     assert (method.kind in ("learner", "ablation")) == trainable

@@ -14,9 +14,11 @@ import yaml
 from conftest import CONF
 from omegaconf import OmegaConf
 
+from marl_uav.algorithms.methods import method_of
 from marl_uav.results import plots
 from marl_uav.results import runs as run_lib
 from marl_uav.training.config import compose_config, validate_config
+from marl_uav.training.rundir import write_run_record
 
 N_UAV = 2
 ABLATION_OF = {
@@ -55,6 +57,7 @@ def write_run(
         "scenario": {"name": "small", "n_uav": N_UAV, "beamforming": beamforming},
     }
     (run / "config.yaml").write_text(yaml.safe_dump(config))
+    write_run_record(run, method_of(config), algorithm, seed)  # as the trainer does at start
     (run / ".hydra").mkdir()
     (run / ".hydra" / "config.yaml").write_text(yaml.safe_dump(config))  # not a run of its own
     columns = [
@@ -137,23 +140,23 @@ def sweep(tmp_path: Path) -> Path:
 
 
 def test_method_names_from_configs():
-    assert run_lib.method_name({"algorithm": {"name": "sac"}, "model": {"window": 1}}) == "sac"
+    assert method_of({"algorithm": {"name": "sac"}, "model": {"window": 1}}) == "sac"
     tla = {"encoder": "tla", "window": 1, "layer_norm": False, "attention": True}
     assert (
-        run_lib.method_name({"algorithm": {"name": "sac_tla"}, "model": tla})
+        method_of({"algorithm": {"name": "sac_tla"}, "model": tla})
         == "sac_tla_no_window_no_layer_norm"
     )
     cfg = {"algorithm": {"name": "greedy"}, "scenario": {"beamforming": "single"}}
-    assert run_lib.method_name(cfg) == "greedy_single_bf"
+    assert method_of(cfg) == "greedy_single_bf"
     cfg = {"algorithm": {"name": "mappo"}, "model": {"encoder": "mlp", "obs_encoder": "set"}}
-    assert run_lib.method_name(cfg) == "mappo_set"
+    assert method_of(cfg) == "mappo_set"
     student = {"encoder": "tla", "window": 8, "obs_encoder": "flat"}
-    assert run_lib.method_name({"algorithm": {"name": "dagger"}, "model": student}) == "dagger_tla"
-    assert run_lib.method_name({"algorithm": {"name": "sac_tla"}, "model": student}) == "sac_tla"
+    assert method_of({"algorithm": {"name": "dagger"}, "model": student}) == "dagger_tla"
+    assert method_of({"algorithm": {"name": "sac_tla"}, "model": student}) == "sac_tla"
     planner = {"name": "mppi", "samples": 256, "horizon": 30, "iterations": 3, "proposal": None}
-    assert run_lib.method_name({"algorithm": planner}) == "mppi"
+    assert method_of({"algorithm": planner}) == "mppi"
     cheap = {**planner, "samples": 64, "iterations": 1, "proposal": "runs/dagger/seed0"}
-    assert run_lib.method_name({"algorithm": cheap}) == "mppi_64x30x1_student"
+    assert method_of({"algorithm": cheap}) == "mppi_64x30x1_student"
 
 
 def test_find_runs_skips_hydra_dirs_and_unfinished_jobs(sweep):
@@ -403,4 +406,4 @@ def test_ablations_grid_gives_the_plot_rows():
         validate_config(cfg)
         config = OmegaConf.to_container(cfg, resolve=False)
         config.pop("hydra")
-        assert run_lib.method_name(config) == method
+        assert method_of(config) == method

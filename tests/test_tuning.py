@@ -11,6 +11,7 @@ import yaml
 
 from marl_uav.results.runs import find_runs
 from marl_uav.results.tuning import main, rank_settings, varied_keys
+from marl_uav.training.rundir import write_run_record
 
 
 def _run(root: Path, lr: float, seed: int, aoi: list[float], held_out: float) -> None:
@@ -18,6 +19,7 @@ def _run(root: Path, lr: float, seed: int, aoi: list[float], held_out: float) ->
     path.mkdir(parents=True)
     config = {"seed": seed, "algorithm": {"name": "ppo", "lr": lr, "gamma": 0.95}}
     (path / "config.yaml").write_text(yaml.safe_dump(config))
+    write_run_record(path, "ppo", "ppo", seed)
     frames = [10_000 * (i + 1) for i in range(len(aoi))]
     pd.DataFrame({"frames": frames, "time_avg_aoi": aoi}).to_csv(path / "metrics.csv", index=False)
     (path / "evaluation.json").write_text(json.dumps({"time_avg_aoi": held_out}))

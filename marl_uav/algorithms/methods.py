@@ -2,16 +2,20 @@
 (which methods are learners, heuristics, ablations), ``marl_uav.results.claims`` (through
 ``runs``), ``marl_uav.results.plots`` (labels, colours, order) and the tests.
 
-A *method* is an algorithm name plus ablation suffixes (``marl_uav.results.runs.method_name``):
-``sac_tla_no_window`` is a method of its own, trained with ``+experiment/ablation=no_window``.
-``scenario.beamforming=single`` adds ``_single_bf`` to any method; it needs no record.
+A *method* is an algorithm name plus the suffixes of ``VARIANTS`` its config sets
+(``method_of``): ``sac_tla_no_window`` is a method of its own, trained with
+``+experiment/ablation=no_window``. ``scenario.beamforming=single`` adds ``_single_bf`` to
+any method; it needs no record. The trainer and the evaluation app call ``method_of`` once,
+when a run starts, and record the result (``run.json``, ``evaluation.json``'s ``method``);
+the results group runs by what was recorded and never derive it again.
 The order of ``METHOD_RECORDS`` within a kind is the display order of tables and figures.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import Literal
+from collections.abc import Mapping
+from dataclasses import dataclass, fields
+from typing import Any, Literal
 
 Kind = Literal["learner", "heuristic", "planner", "ablation"]
 
@@ -132,3 +136,89 @@ def methods_of(*kinds: Kind, compared_only: bool = True) -> tuple[str, ...]:
     return tuple(
         m.name for m in METHOD_RECORDS if m.kind in kinds and (m.compared or not compared_only)
     )
+
+
+@dataclass(frozen=True)
+class Variant:
+    """A config value that makes a method of its own: ``_<suffix>`` after the algorithm.
+
+    Attributes:
+        suffix: what it adds to the method's name.
+        key: the dotted key of the resolved config (``model.window``).
+        value: the value that makes the variant.
+        default: the key's value when the config lacks it.
+        encoder: only for this ``model.encoder`` (an MLP's window is 1 by design).
+        algorithms: only for these algorithms (empty: any).
+    """
+
+    suffix: str
+    key: str
+    value: Any
+    default: Any
+    encoder: str | None = None
+    algorithms: tuple[str, ...] = ()
+
+
+# In the order their suffixes are written (the planner's budget goes after the first).
+VARIANTS: tuple[Variant, ...] = (
+    Variant("tla", "model.encoder", "tla", None, algorithms=("dagger",)),  # an mlp by default
+    Variant("no_window", "model.window", 1, 8, encoder="tla"),
+    Variant("no_layer_norm", "model.layer_norm", False, True, encoder="tla"),
+    Variant("no_attention", "model.attention", False, True, encoder="tla"),
+    Variant("set", "model.obs_encoder", "set", "flat"),
+    Variant("single_bf", "scenario.beamforming", "single", "coherent"),
+)
+# The planner's budget keys: away from MPPIConfig's defaults a method of its own
+# (``mppi_64x30x1``), and so is a student proposal (``_student``).
+PLANNER_BUDGET = ("samples", "horizon", "iterations")
+
+
+def _value(config: Mapping[str, Any], key: str, default: Any) -> Any:
+    section, _, name = key.partition(".")
+    return (config.get(section) or {}).get(name, default)
+
+
+def _planner_suffixes(algorithm: Mapping[str, Any]) -> list[str]:
+    from marl_uav.algorithms.heuristic import MPPIConfig
+
+    defaults = {f.name: f.default for f in fields(MPPIConfig)}
+    budget = [int(algorithm.get(k, defaults[k])) for k in PLANNER_BUDGET]
+    suffixes = []
+    if budget != [defaults[k] for k in PLANNER_BUDGET]:
+        suffixes.append("x".join(map(str, budget)))
+    if algorithm.get("proposal") is not None:
+        suffixes.append("student")
+    return suffixes
+
+
+def _matches(value: Any, wanted: Any) -> bool:
+    if isinstance(wanted, bool):  # a flag: only the flag itself, not 0 or None
+        return value is wanted
+    if isinstance(wanted, int):  # a window may be written as "1"
+        return int(value) == wanted
+    return value == wanted
+
+
+def method_of(config: Mapping[str, Any]) -> str:
+    """The method a run's resolved config stands for: the algorithm and its variants'
+    suffixes (``VARIANTS``; the planner's budget away from its defaults, and ``_student``).
+
+    Called once when a run starts (the trainer's ``run.json``, the evaluation app's
+    ``evaluation.json``); the results read what was recorded.
+
+    Args:
+        config: the resolved config as a mapping (``algorithm.name`` at least).
+    """
+    name = str(config["algorithm"]["name"])
+    encoder = _value(config, "model.encoder", None)
+    suffixes = []
+    for i, variant in enumerate(VARIANTS):
+        if i == 1 and name == "mppi":  # the budget after DAgger's encoder, as ever
+            suffixes += _planner_suffixes(config["algorithm"])
+        if variant.algorithms and name not in variant.algorithms:
+            continue
+        if variant.encoder is not None and encoder != variant.encoder:
+            continue
+        if _matches(_value(config, variant.key, variant.default), variant.value):
+            suffixes.append(variant.suffix)
+    return "_".join([name, *suffixes])

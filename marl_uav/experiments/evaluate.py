@@ -182,6 +182,7 @@ def algorithm_to_evaluate(
     from marl_uav.training.checkpoint import export_path, load_policy_export, load_source
     from marl_uav.training.config import validate_config
     from marl_uav.training.factory import load_trained
+    from marl_uav.training.rundir import settings_method
     from marl_uav.training.trainer import build_algorithm
 
     chosen = cfg.get("algorithm")
@@ -211,7 +212,7 @@ def algorithm_to_evaluate(
         check_memory(scenario, {"episodes": options.episodes}, device)
         algo, settings = load_trained(checkpoint, device, scenario=scenario)
         source = {"checkpoint": str(path), "frames": algo.frames}
-        return algo, settings.scenario, source
+        return algo, settings.scenario, {**source, "method": settings_method(settings)}
 
     heuristics = [n for n in registered_algorithms() if not get_algorithm(n).builder.trainable]
     if chosen_name is None:
@@ -235,7 +236,8 @@ def algorithm_to_evaluate(
         }
     )
     check_memory(settings.scenario, {"episodes": options.episodes}, device)
-    return build_algorithm(settings), settings.scenario, {"checkpoint": None, "frames": 0}
+    source = {"checkpoint": None, "frames": 0, "method": settings_method(settings)}
+    return build_algorithm(settings), settings.scenario, source
 
 
 def run_evaluation(
@@ -255,7 +257,8 @@ def run_evaluation(
         What ``evaluation.json`` holds: the metrics of ``marl_uav.training.episodes.summarize``
         (``time_avg_aoi``, ``energy_kj``, ``q_fraction``, ``coverage``, ``return_mean``,
         ``return_uav_{j}``, ...), plus ``algorithm``, ``frames`` (0 for a heuristic),
-        ``checkpoint``, ``scenario`` (its name), ``scenario_config`` (every scenario value,
+        ``checkpoint``, ``method`` (``marl_uav.algorithms.methods.method_of`` of what is
+        evaluated, on the scenario it is evaluated on), ``scenario`` (its name), ``scenario_config`` (every scenario value,
         command-line overrides applied), ``seed`` and ``gif`` (the GIF's path or ``None``).
     """
     from marl_uav.console.progress import plain_torchrl_log

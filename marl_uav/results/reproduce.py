@@ -44,6 +44,7 @@ from marl_uav.experiments.records import (
     run_commit,
     with_dependencies,
 )
+from marl_uav.results.migrate_methods import migrate_folder
 
 REPO = Path(__file__).resolve().parents[2]
 DEFAULT_RESULTS = REPO / "docs" / "results"
@@ -61,7 +62,7 @@ IGNORED_KEYS = {
 # Keys that hold a path: only the last part is compared (the folders move when committed).
 PATH_KEYS = {"algorithm.init_actor", "algorithm.proposal"}
 # What a committed run folder keeps (results as data; checkpoints, logs, labels, demos stay out).
-KEPT_FILES = ("config.yaml", "evaluation.json", "git.json", "metrics.csv")
+KEPT_FILES = ("config.yaml", "evaluation.json", "git.json", "metrics.csv", "run.json")
 KEPT_HYDRA = ("config.yaml", "hydra.yaml", "overrides.yaml")
 
 
@@ -317,7 +318,8 @@ def _relative_paths(text: str, runs: Path) -> str:
 
 
 def snapshot(run_dir: Path, dest: Path, runs: Path) -> None:
-    """Results as data: ``KEPT_FILES`` and Hydra's records, machine paths made relative."""
+    """Results as data: ``KEPT_FILES`` and Hydra's records, machine paths made relative,
+    with ``run.json`` written (``migrate_methods``) where the run's code did not write it."""
     tmp = dest.with_name(dest.name + ".tmp")
     shutil.rmtree(tmp, ignore_errors=True)
     (tmp / ".hydra").mkdir(parents=True)
@@ -329,6 +331,8 @@ def snapshot(run_dir: Path, dest: Path, runs: Path) -> None:
         if (run_dir / ".hydra" / name).exists():
             text = (run_dir / ".hydra" / name).read_text()
             (tmp / ".hydra" / name).write_text(_relative_paths(text, runs))
+    # A row pinned to an old commit trains code that records no method: the name it had.
+    migrate_folder(tmp)
     shutil.rmtree(dest, ignore_errors=True)
     tmp.rename(dest)
 

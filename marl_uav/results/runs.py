@@ -3,13 +3,12 @@
 A run directory holds ``config.yaml``, ``metrics.csv``, ``evaluation.json`` (the final
 evaluation on held-out episodes), ``git.json`` and ``checkpoints/last.pt`` (a committed
 run folder under ``docs/results`` keeps no checkpoint: its policy, where kept, is an
-export). A run's *method* is its algorithm's name plus a suffix per ablation read from its config
-(``model.window=1`` -> ``_no_window``, ``model.layer_norm=false`` -> ``_no_layer_norm``,
-``model.attention=false`` -> ``_no_attention`` for the temporal encoder,
-``model.obs_encoder=set`` -> ``_set``, ``scenario.beamforming=single`` -> ``_single_bf``,
-``_tla`` for a DAgger student with ``model=tla``, and for the planner ``_KxHxI`` away
-from its default budget and ``_student`` with a proposal), so ``sac_tla_no_window``,
-``mappo_set``, ``mppi_64x30x1_student`` and ``greedy_single_bf`` are rows of their own.
+export) and ``run.json``. A run's *method* is what ``run.json`` recorded when it started
+(``marl_uav.algorithms.methods.method_of``: the algorithm plus a suffix per variant of its
+config), so ``sac_tla_no_window``, ``mappo_set``, ``mppi_64x30x1_student`` and
+``greedy_single_bf`` are rows of their own; the results never derive it again. A folder
+without ``run.json`` (made before runs recorded it) is skipped with a note naming it:
+``python -m marl_uav.results.migrate_methods FOLDER`` writes the name it had then.
 
 Statistics: a method's number is the mean over its seeds with a 95 % bootstrap confidence
 interval (``scipy.stats.bootstrap``, percentile method, 10,000 resamples, a fixed RNG).
@@ -25,7 +24,7 @@ import math
 import os
 import re
 from collections.abc import Iterable, Sequence
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -33,6 +32,7 @@ import numpy as np
 import pandas as pd
 
 from marl_uav.algorithms.methods import methods_of
+from marl_uav.training.rundir import RUN_RECORD, read_run_record
 
 log = logging.getLogger(__name__)
 
@@ -63,9 +63,6 @@ AXIS_LABELS = {
     "return_mean": "episode reward",
 }
 CONFIDENCE = 0.95
-# The planner's budget keys: away from MPPIConfig's defaults a method of its own
-# (``mppi_64x30x1``), and so is a student proposal.
-MPPI_BUDGET = ("samples", "horizon", "iterations")
 RUN_FILES = ("metrics.csv", "evaluation.json")
 _SKIP_DIRS = {"checkpoints", "logs", "figures"}
 
@@ -81,42 +78,6 @@ def is_heuristic(method: str) -> bool:
         return base in HEURISTICS
 
 
-def method_name(config: dict[str, Any]) -> str:
-    """The method a run's config stands for: the algorithm name plus ablation suffixes.
-
-    Args:
-        config: a run's ``config.yaml`` as a mapping.
-    """
-    name = str(config["algorithm"]["name"])
-    model = config.get("model") or {}
-    scenario = config.get("scenario") or {}
-    suffixes = []
-    if name == "dagger" and model.get("encoder") == "tla":  # its student is an mlp by default
-        suffixes.append("tla")
-    if name == "mppi":
-        from marl_uav.algorithms.heuristic import MPPIConfig
-
-        algorithm = config["algorithm"]
-        defaults = {f.name: f.default for f in fields(MPPIConfig)}
-        budget = [int(algorithm.get(k, defaults[k])) for k in MPPI_BUDGET]
-        if budget != [defaults[k] for k in MPPI_BUDGET]:
-            suffixes.append("x".join(map(str, budget)))
-        if algorithm.get("proposal") is not None:
-            suffixes.append("student")
-    if model.get("encoder") == "tla":  # the MLP baselines have window 1 by design
-        if int(model.get("window", 8)) == 1:
-            suffixes.append("no_window")
-        if model.get("layer_norm", True) is False:
-            suffixes.append("no_layer_norm")
-        if model.get("attention", True) is False:
-            suffixes.append("no_attention")
-    if model.get("obs_encoder", "flat") == "set":
-        suffixes.append("set")
-    if scenario.get("beamforming", "coherent") == "single":
-        suffixes.append("single_bf")
-    return "_".join([name, *suffixes])
-
-
 @dataclass
 class Run:
     """One run directory's outputs.
@@ -126,12 +87,15 @@ class Run:
         config: its ``config.yaml`` (the resolved training config) as a mapping.
         metrics: ``metrics.csv``, one row per evaluation (a heuristic has one, at frame 0).
         evaluation: ``evaluation.json`` (the last deterministic evaluation); may be empty.
+        record: ``run.json`` (method, algorithm, seed, written when the run started); empty
+            for a folder made before runs recorded it.
     """
 
     path: Path
     config: dict[str, Any]
     metrics: pd.DataFrame
     evaluation: dict[str, float] = field(default_factory=dict)
+    record: dict[str, Any] = field(default_factory=dict)
 
     @property
     def algorithm(self) -> str:
@@ -139,7 +103,17 @@ class Run:
 
     @property
     def method(self) -> str:
-        return method_name(self.config)
+        """The method ``run.json`` recorded when the run started.
+
+        Raises:
+            MissingMethodError: the folder has no recorded method (it is named).
+        """
+        if "method" not in self.record:
+            raise MissingMethodError(
+                f"{self.path} records no method (no {RUN_RECORD}); it predates runs recording "
+                f"it: python -m marl_uav.results.migrate_methods {self.path} writes it"
+            )
+        return str(self.record["method"])
 
     @property
     def seed(self) -> int:
@@ -192,7 +166,11 @@ class Run:
         return float(np.trapezoid(aoi, frames) / (frames[-1] - frames[0]))
 
 
-def _load_config(path: Path) -> dict[str, Any]:
+class MissingMethodError(ValueError):
+    """A run folder without a recorded method (``run.json``)."""
+
+
+def load_config(path: Path) -> dict[str, Any]:
     from omegaconf import OmegaConf
 
     cfg = OmegaConf.load(path)
@@ -219,7 +197,8 @@ def load_run(path: str | Path) -> Run:
     evaluation = {}
     if (path / "evaluation.json").exists():
         evaluation = json.loads((path / "evaluation.json").read_text() or "{}")
-    return Run(path, _load_config(path / "config.yaml"), metrics, evaluation)
+    config = load_config(path / "config.yaml")
+    return Run(path, config, metrics, evaluation, read_run_record(path))
 
 
 def find_runs(root: str | Path, notes: list[str] | None = None) -> list[Run]:
@@ -246,7 +225,8 @@ def find_runs(root: str | Path, notes: list[str] | None = None) -> list[Run]:
             run = load_run(dirpath)
             if not len(run.metrics) and not run.evaluation:
                 raise ValueError("empty metrics")
-            run.method  # noqa: B018  (a config without algorithm.name is not a run)
+            run.algorithm  # noqa: B018  (a config without algorithm.name is not a run)
+            run.method  # noqa: B018  (nor is one without a recorded method: it is named)
         except (FileNotFoundError, ValueError, KeyError, TypeError, pd.errors.ParserError) as err:
             _note(notes, f"skipped {dirpath}: {err}")
             continue

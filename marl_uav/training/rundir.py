@@ -1,6 +1,7 @@
 """A run directory's own files: the lock a training process holds on it, ``metrics.csv``
-(one row per evaluation, no row twice after a crash) and ``git.json`` (the commits that
-trained it), with the names of the files a run writes."""
+(one row per evaluation, no row twice after a crash), ``git.json`` (the commits that
+trained it) and ``run.json`` (what the run is: its method, algorithm and seed), with the
+names of the files a run writes."""
 
 from __future__ import annotations
 
@@ -16,6 +17,7 @@ SAVED_CONFIG = "config.yaml"
 EVALUATION = "evaluation.json"
 METRICS = "metrics.csv"
 GIT = "git.json"
+RUN_RECORD = "run.json"
 # The lock file ``lock_run_dir`` holds while a process trains in a run directory.
 LOCK_FILE = ".train.lock"
 
@@ -148,3 +150,33 @@ def record_provenance(run_dir: Path, frames: int) -> None:
     else:
         info.setdefault("resumes", []).append(current)
     path.write_text(json.dumps(info, indent=2))
+
+
+def settings_method(settings: Any) -> str:
+    """The method a run's validated settings stand for (``methods.method_of`` on its
+    algorithm, model and scenario, every default filled in)."""
+    import dataclasses
+
+    from marl_uav.algorithms.methods import method_of
+
+    parts = ("algorithm", "model", "scenario")
+    return method_of({name: dataclasses.asdict(getattr(settings, name)) for name in parts})
+
+
+def record_run(run_dir: Path, settings: Any) -> None:
+    """``run.json`` for a run starting (or resuming) with ``settings``."""
+    method = settings_method(settings)
+    write_run_record(run_dir, method, settings.algorithm.name, settings.seed)
+
+
+def write_run_record(run_dir: Path, method: str, algorithm: str, seed: int) -> None:
+    """``run.json``: the run's method (``marl_uav.algorithms.methods.method_of``, computed
+    when it starts), algorithm and seed, which the results group it by."""
+    record = {"method": method, "algorithm": algorithm, "seed": int(seed)}
+    (run_dir / RUN_RECORD).write_text(json.dumps(record, indent=2) + "\n")
+
+
+def read_run_record(run_dir: Path) -> dict[str, Any]:
+    """``run.json`` as written, ``{}`` when the run has none (it predates the record)."""
+    path = run_dir / RUN_RECORD
+    return json.loads(path.read_text()) if path.exists() else {}

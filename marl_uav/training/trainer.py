@@ -81,6 +81,7 @@ from marl_uav.training.rundir import (
     MetricsCSV,
     lock_run_dir,
     record_provenance,
+    record_run,
 )
 
 log = logging.getLogger(__name__)
@@ -284,6 +285,7 @@ def _start_run(
         )
     (run_dir / SAVED_CONFIG).write_text(OmegaConf.to_yaml(cfg))
     record_provenance(run_dir, checkpoint["frames"] if checkpoint else 0)
+    record_run(run_dir, settings)  # the method, recorded once: the results read it
     if settings.trainer.num_threads is not None:  # e.g. 1 per job when sweeps run side by side
         torch.set_num_threads(settings.trainer.num_threads)
     _seed_everything(settings.seed)
