@@ -258,8 +258,9 @@ def run_evaluation(
         (``time_avg_aoi``, ``energy_kj``, ``q_fraction``, ``coverage``, ``return_mean``,
         ``return_uav_{j}``, ...), plus ``algorithm``, ``frames`` (0 for a heuristic),
         ``checkpoint``, ``method`` (``marl_uav.algorithms.methods.method_of`` of what is
-        evaluated, on the scenario it is evaluated on), ``scenario`` (its name), ``scenario_config`` (every scenario value,
-        command-line overrides applied), ``seed`` and ``gif`` (the GIF's path or ``None``).
+        evaluated, on the scenario it is evaluated on), ``scenario`` (its name),
+        ``scenario_config`` (every scenario value, command-line overrides applied),
+        ``seed`` and ``gif`` (the GIF's path or ``None``).
     """
     from marl_uav.console.progress import plain_torchrl_log
     from marl_uav.training.episodes import evaluate

@@ -33,9 +33,11 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from marl_uav.training.metrics import headline
+
 ALGORITHM = "sac_tla"
 BASELINE = "greedy"
-COLUMNS = ("time_avg_aoi", "energy_kj", "q_fraction", "coverage", "return_mean")
+COLUMNS = headline()  # the metric table's headline metrics
 
 
 def best_export(results: Path | None = None) -> tuple[str, dict[str, Any]] | None:

@@ -14,11 +14,11 @@ from matplotlib.figure import Figure
 
 from marl_uav.results.curves import _new_axes, label
 from marl_uav.results.runs import (
-    AXIS_LABELS,
     Episodes,
     Run,
     per_agent_columns,
 )
+from marl_uav.training.metrics import axis_label
 
 
 def plot_per_agent(run: Run, prefix: str, ax: Axes | None = None) -> Axes:
@@ -39,12 +39,7 @@ def plot_per_agent(run: Run, prefix: str, ax: Axes | None = None) -> Axes:
         name = "mean of agents" if fleet == "return_mean" else "fleet"
         ax.plot(x, run.metrics[fleet], marker=marker, label=name, **style)
     ax.set_xlabel("training frames")
-    ylabel = AXIS_LABELS.get(prefix, prefix)
-    if columns and prefix in ("energy_kj", "coverage"):
-        ylabel = {"energy_kj": "energy per UAV and episode (kJ)", "coverage": "coverage per UAV"}[
-            prefix
-        ]
-    ax.set_ylabel(ylabel)
+    ax.set_ylabel(axis_label(f"{prefix}_uav" if columns else prefix))
     ax.grid(alpha=0.3)
     if ax.lines:
         ax.legend(fontsize="small", loc="best")

@@ -20,12 +20,12 @@ from marl_uav.results.curves import (
     plot_learning_curves,
 )
 from marl_uav.results.runs import (
-    AXIS_LABELS,
     find_runs,
     group_runs,
     load_run,
     summarize_runs,
 )
+from marl_uav.training.metrics import axis_label
 
 # The committed results under docs/results that ``results=`` redraws: the comparison's
 # sweeps, the runs of the trajectories figure (seed 999's first episode), the learning
@@ -94,7 +94,7 @@ def plot_checks(run_dirs: list[Path], out: Path) -> Path:
         label="final policy, held-out",
     )
     ax.set_xlabel("training wall time (minutes)")
-    ax.set_ylabel(AXIS_LABELS["time_avg_aoi"])
+    ax.set_ylabel(axis_label("time_avg_aoi"))
     _log_aoi_axis(ax)
     ax.grid(alpha=0.3)
     ax.legend(fontsize="small")
@@ -227,7 +227,7 @@ def plot_bc_dip(runs: Path, finetunes: Path, out: Path, dpi: int = 120) -> Path:
     bc_axis.set_ylabel("BC coefficient (dotted)")
     bc_axis.set_ylim(0, 1.05)
     ax.set_xlabel("online frames")
-    ax.set_ylabel(AXIS_LABELS["time_avg_aoi"])
+    ax.set_ylabel(axis_label("time_avg_aoi"))
     _log_aoi_axis(ax)
     ax.xaxis.set_major_formatter(_frames_formatter())
     ax.legend(loc="upper left", fontsize=8)

@@ -18,7 +18,6 @@ from marl_uav.algorithms.methods import METHOD_RECORDS
 from marl_uav.results.claims import check_claims, check_rivals, claims_markdown
 from marl_uav.results.runs import (
     ABLATIONS,
-    AXIS_LABELS,
     LEARNERS,
     METHODS,
     SINGLE_BF,
@@ -31,6 +30,7 @@ from marl_uav.results.runs import (
     method_order,
     summarize_runs,
 )
+from marl_uav.training.metrics import axis_label
 
 # Legend names and colours: the method records' (marl_uav.algorithms.methods).
 LABELS = {m.name: m.label for m in METHOD_RECORDS}
@@ -128,7 +128,7 @@ def plot_learning_curves(
     else:  # 50k, not 50000: six-digit ticks run together on a narrow panel
         ax.set_xlabel("training frames (env steps of all envs)")
         ax.xaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v / 1000:g}k" if v else "0"))
-    ax.set_ylabel(AXIS_LABELS.get(metric, metric))
+    ax.set_ylabel(axis_label(metric))
     ax.grid(alpha=0.3)
     if ax.lines and legend_outside:  # the curves and the heuristics' lines fill the axes
         ax.legend(fontsize="small", loc="upper left", bbox_to_anchor=(1.01, 1.0))
@@ -172,7 +172,7 @@ def plot_bars(
             bar.set_hatch("//")
     ax.bar_label(bars, fmt="%.3g", fontsize="x-small", label_type="center", bbox=_LABEL_BOX)
     ax.set_xticks(range(len(present)), [label(m) for m in present], rotation=30, ha="right")
-    ax.set_ylabel(AXIS_LABELS.get(metric, metric))
+    ax.set_ylabel(axis_label(metric))
     ax.grid(axis="y", alpha=0.3)
     return ax
 
@@ -207,7 +207,7 @@ def plot_grouped_bars(
         )
         ax.bar_label(bars, fmt="%.3g", fontsize="x-small", label_type="center", bbox=_LABEL_BOX)
     ax.set_xticks(x, [label(b) for b in bases])
-    ax.set_ylabel(AXIS_LABELS.get(metric, metric))
+    ax.set_ylabel(axis_label(metric))
     if np.isfinite(top) and top > 0:
         ax.set_ylim(0, 1.25 * top)  # room for the legend above the bars
     ax.grid(axis="y", alpha=0.3)

@@ -22,8 +22,12 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from marl_uav.experiments.research.generalisation import LAYOUT_GROUPS
+from marl_uav.training.metrics import axis_label
+from marl_uav.training.metrics import metric as metric_row
 
-METRICS = {"time_avg_aoi": "time-averaged AoI (slots)", "energy_kj": "UAV energy (kJ / episode)"}
+# The figure's axes: the metric table's label for the AoI; the energy's is worded for these
+# panels (the committed figures say it so) rather than the table's "UAV energy per episode".
+METRICS = {"time_avg_aoi": axis_label("time_avg_aoi"), "energy_kj": "UAV energy (kJ / episode)"}
 GROUP_NAMES = {"training_layout": "training layout", "unseen_layouts": "unseen layouts"}
 
 
@@ -70,7 +74,7 @@ def plot_generalisation(results: Mapping[str, Sequence[Mapping]]) -> Figure:
     labels = list(results)
     x = np.arange(len(labels))
     width = 0.8 / len(LAYOUT_GROUPS)
-    for ax, (metric, axis_label) in zip(axes, METRICS.items(), strict=True):
+    for ax, (metric, ylabel) in zip(axes, METRICS.items(), strict=True):
         for k, group in enumerate(LAYOUT_GROUPS):
             stats = [mean_and_spread(results[name], group, metric) for name in labels]
             bars = ax.bar(
@@ -89,7 +93,7 @@ def plot_generalisation(results: Mapping[str, Sequence[Mapping]]) -> Figure:
                     bar.set_hatch("//")
             ax.bar_label(bars, fmt="%.3g", fontsize="x-small", label_type="center")
         ax.set_xticks(x, labels, rotation=25, ha="right")
-        ax.set_ylabel(axis_label)
+        ax.set_ylabel(ylabel)
         ax.grid(axis="y", alpha=0.3)
     axes[0].legend(fontsize="small")
     return fig
@@ -97,8 +101,7 @@ def plot_generalisation(results: Mapping[str, Sequence[Mapping]]) -> Figure:
 
 def format_table(results: Mapping[str, Sequence[Mapping]]) -> str:
     """Markdown: per label, seeds and mean (+- std over seeds) of each metric and layout."""
-    short = {"time_avg_aoi": "AoI", "energy_kj": "energy kJ"}
-    head = [f"{short[m]}, {GROUP_NAMES[g]}" for m in METRICS for g in LAYOUT_GROUPS]
+    head = [f"{metric_row(m).short}, {GROUP_NAMES[g]}" for m in METRICS for g in LAYOUT_GROUPS]
     lines = ["| method | seeds | " + " | ".join(head) + " |", "|---|---:|" + "---:|" * len(head)]
     for name, runs in results.items():
         cells = []

@@ -32,6 +32,7 @@ import numpy as np
 import pandas as pd
 
 from marl_uav.algorithms.methods import methods_of
+from marl_uav.training.metrics import summary_metrics
 from marl_uav.training.rundir import RUN_RECORD, read_run_record
 
 log = logging.getLogger(__name__)
@@ -43,25 +44,9 @@ HEURISTICS = methods_of("heuristic", "planner")
 METHODS = LEARNERS + HEURISTICS
 ABLATIONS = ("sac_tla", *methods_of("ablation"))
 SINGLE_BF = "_single_bf"
-# Metrics of summary.csv, each with "_std" (over seeds) and "_ci_low" / "_ci_high" (95 %
-# bootstrap interval of the mean over seeds) columns: the final evaluation's, then how fast
-# the AoI came down (Run.aoi_over_training).
-METRICS = (
-    "time_avg_aoi",
-    "energy_kj",
-    "q_fraction",
-    "coverage",
-    "return_mean",
-    "aoi_over_training",
-)
-# Axis and table names of the metrics (marl_uav.results.plots, the bench figures).
-AXIS_LABELS = {
-    "time_avg_aoi": "time-averaged AoI (slots)",
-    "energy_kj": "UAV energy per episode (kJ)",
-    "q_fraction": "forwarded fraction Q",
-    "coverage": "coverage",
-    "return_mean": "episode reward",
-}
+# summary.csv's metrics: the metric table's (marl_uav.training.metrics), named here for the
+# readers of the results; summarize_runs reads the table when it runs.
+METRICS = summary_metrics()
 CONFIDENCE = 0.95
 RUN_FILES = ("metrics.csv", "evaluation.json")
 _SKIP_DIRS = {"checkpoints", "logs", "figures"}
@@ -303,13 +288,15 @@ def summarize_runs(runs: Sequence[Run], notes: list[str] | None = None) -> pd.Da
     its 95 % bootstrap interval ``*_ci_low`` / ``*_ci_high`` (``mean_ci``).
 
     Columns: ``algorithm`` (the method), ``seeds`` (distinct seeds), ``runs``, ``frames``
-    (mean final frame count), then for each of ``METRICS`` the mean, ``<metric>_std``
+    (mean final frame count), then for each ``summary`` metric of the table
+    (``marl_uav.training.metrics``) the mean, ``<metric>_std``
     (spread over seeds, not the episode spread that ``metrics.csv``'s
     ``time_avg_aoi_std`` holds), ``<metric>_ci_low`` and ``<metric>_ci_high``, then
     ``episodes`` (of each final evaluation), ``commit`` (``run_commit`` of the runs) and
     ``scenario``.
     """
     notes = notes if notes is not None else []
+    metrics = summary_metrics()
     rows = []
     for method, group in group_runs(runs).items():
         finals = [{**r.final(), "aoi_over_training": r.aoi_over_training()} for r in group]
@@ -321,7 +308,7 @@ def summarize_runs(runs: Sequence[Run], notes: list[str] | None = None) -> pd.Da
             _note(notes, f"{method}: runs on different scenarios {scenarios} averaged together")
         row: dict[str, Any] = {"algorithm": method, "seeds": len(seeds), "runs": len(group)}
         row["frames"] = float(np.mean([f.get("frames", 0.0) for f in finals]))
-        for metric in METRICS:
+        for metric in metrics:
             values = np.array([f.get(metric, math.nan) for f in finals], dtype=float)
             mean, low, high = mean_ci(values)
             row[metric], row[f"{metric}_std"] = mean, _std(values)
@@ -332,7 +319,7 @@ def summarize_runs(runs: Sequence[Run], notes: list[str] | None = None) -> pd.Da
         row["scenario"] = "+".join(scenarios)
         rows.append(row)
     columns = ["algorithm", "seeds", "runs", "frames"]
-    columns += [f"{m}{s}" for m in METRICS for s in ("", "_std", "_ci_low", "_ci_high")]
+    columns += [f"{m}{s}" for m in metrics for s in ("", "_std", "_ci_low", "_ci_high")]
     columns += ["episodes", "commit", "scenario"]
     return pd.DataFrame(rows, columns=columns)
 

@@ -23,9 +23,11 @@ from typing import Any
 import pandas as pd
 
 from marl_uav.results.runs import Run, find_runs
+from marl_uav.training.metrics import METRICS as METRIC_TABLE
+from marl_uav.training.metrics import lower_is_better
 
-# Higher is better for these metrics; lower for every other (AoI, energy).
-HIGHER_IS_BETTER = ("return_mean", "q_fraction", "coverage")
+METRIC_NAMES = {m.name for m in METRIC_TABLE}
+
 # Config keys that differ between runs without being a setting.
 IGNORED = ("seed", "resume", "trainer.progress")
 
@@ -95,7 +97,7 @@ def rank_settings(runs: Sequence[Run], metric: str = "time_avg_aoi", last: int =
             }
         )
     frame = pd.DataFrame(table)
-    ascending = metric not in HIGHER_IS_BETTER
+    ascending = metric not in METRIC_NAMES or lower_is_better(metric)  # a loss: lower
     return frame.sort_values("score", ascending=ascending, na_position="last").reset_index(
         drop=True
     )

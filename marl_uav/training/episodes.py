@@ -31,6 +31,7 @@ from marl_uav.core.simulator import Simulator
 from marl_uav.envs.keys import INFO, OBSERVATION, OBSERVATION_PARTS, REWARD, STATE, WINDOW
 from marl_uav.policies.heuristics import make_heuristic
 from marl_uav.policies.modules import ObservationPolicy
+from marl_uav.training import metrics
 from marl_uav.training.environment import make_environment, model_window
 
 PolicyLike = Callable[[Tensor], Tensor]
@@ -155,6 +156,21 @@ class EpisodeStats:
     def total_coverage(self) -> Tensor:
         """``(K,)`` share of SN-slots served by some UAV."""
         return self.coverage.sum(1)
+
+    @property
+    def energy_kj_uav(self) -> list[float]:
+        """Each UAV's energy per episode, in kJ (the mean in J, then scaled)."""
+        return [float(self.energy[:, j].mean()) / 1e3 for j in range(self.energy.shape[1])]
+
+    @property
+    def collision_rate(self) -> float:
+        """Share of UAV-slots in a collision."""
+        return float(self.collisions.sum()) / (self.collisions.numel() * self.aoi.shape[1])
+
+    @property
+    def out_of_bounds_rate(self) -> float:
+        """Share of UAV-slots that aimed outside the area."""
+        return float(self.out_of_bounds.sum()) / (self.out_of_bounds.numel() * self.aoi.shape[1])
 
 
 # What the policy reads and the metrics never do: not kept past the step (stacking them
@@ -281,37 +297,29 @@ def run_episodes(
 
 
 def summarize(stats: EpisodeStats) -> dict[str, float]:
-    """Reduce ``EpisodeStats`` to scalar metrics (means over episodes, plus some stds).
+    """Reduce ``EpisodeStats`` to the scalar metrics of ``marl_uav.training.metrics``.
 
-    Keys: ``time_avg_aoi``, ``energy_kj``, ``q_fraction``, ``coverage``, ``return_mean``,
-    ``return_uav_{j}``, ``energy_kj_uav_{j}``, ``coverage_uav_{j}``, ``collision_rate``,
-    ``out_of_bounds_rate``, ``episodes``, and
-    ``*_std`` (standard deviation across episodes; 0 for one episode) of
+    Each evaluated row in the table's order: its value (the mean over episodes of its
+    ``of``; per agent, ``<name>_<j>`` for every UAV), then ``<name>_std`` (standard
+    deviation across episodes, ddof 1; 0 for one episode) for a row with ``spread``; and
+    ``episodes``. Keys today: ``time_avg_aoi``, ``energy_kj``, ``q_fraction``,
+    ``coverage``, ``return_mean``, ``return_uav_{j}``, ``energy_kj_uav_{j}``,
+    ``coverage_uav_{j}``, ``collision_rate``, ``out_of_bounds_rate`` and the stds of
     ``time_avg_aoi``, ``energy_kj``, ``coverage`` and ``return_mean``.
     """
-    k, steps, u = stats.rewards.shape
-
-    def std(x: Tensor) -> float:
-        return float(x.std()) if x.numel() > 1 else 0.0
-
-    returns = stats.returns
-    out: dict[str, float] = {
-        "time_avg_aoi": float(stats.time_avg_aoi.mean()),
-        "time_avg_aoi_std": std(stats.time_avg_aoi),
-        "energy_kj": float(stats.energy_kj.mean()),
-        "energy_kj_std": std(stats.energy_kj),
-        "q_fraction": float(stats.q.mean()),
-        "coverage": float(stats.total_coverage.mean()),
-        "coverage_std": std(stats.total_coverage),
-        "return_mean": float(returns.mean()),
-        "return_mean_std": std(returns.mean(1)),
-    }
-    out.update({f"return_uav_{j}": float(returns[:, j].mean()) for j in range(u)})
-    # Per agent: each UAV's energy (kJ per episode) and share of SN-slots it served.
-    out.update({f"energy_kj_uav_{j}": float(stats.energy[:, j].mean()) / 1e3 for j in range(u)})
-    out.update({f"coverage_uav_{j}": float(stats.coverage[:, j].mean()) for j in range(u)})
-    out["collision_rate"] = float(stats.collisions.sum()) / (k * steps * u)
-    out["out_of_bounds_rate"] = float(stats.out_of_bounds.sum()) / (k * steps * u)
+    k = stats.rewards.shape[0]
+    out: dict[str, float] = {}
+    for row in metrics.evaluated():
+        value = getattr(stats, row.of)
+        if row.per_agent:
+            if isinstance(value, Tensor):
+                value = [float(value[:, j].mean()) for j in range(value.shape[1])]
+            out.update(zip(row.columns(len(value)), map(float, value), strict=True))
+            continue
+        out[row.name] = float(value.mean()) if isinstance(value, Tensor) else float(value)
+        if row.spread:  # the spread of the per-episode values
+            per_episode = value.reshape(k, -1).mean(1) if value.dim() > 1 else value
+            out[f"{row.name}_std"] = float(per_episode.std()) if k > 1 else 0.0
     out["episodes"] = k
     return out
 

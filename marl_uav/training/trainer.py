@@ -67,6 +67,7 @@ from marl_uav.training.factory import (
     load_trained,
     make_train_env,
 )
+from marl_uav.training.metrics import evaluation_columns
 from marl_uav.training.resume import (
     RESUME_OVERRIDES,  # noqa: F401  its old path
     config_and_checkpoint,
@@ -530,12 +531,9 @@ def _metrics_row(
     train_returns: list[float],
     wall: float,
 ) -> dict[str, float]:
-    keys = ["time_avg_aoi", "energy_kj", "q_fraction", "coverage", "return_mean"]
-    keys += [f"{m}_uav_{j}" for m in ("return", "energy_kj", "coverage") for j in range(n_uav)]
     row: dict[str, float] = {"frames": float(frames), "agent_transitions": float(frames * n_uav)}
-    row.update({k: float(evaluation[k]) for k in keys})
-    row["time_avg_aoi_std"] = float(evaluation["time_avg_aoi_std"])
-    row["energy_kj_std"] = float(evaluation["energy_kj_std"])
+    # Every metric of the evaluation (the table's, in its order): no list to keep up here.
+    row.update({k: float(evaluation[k]) for k in evaluation_columns(evaluation, n_uav)})
     names = sorted({k for u in updates for k in u})
     for name in names:
         values = [u[name] for u in updates if name in u]

@@ -52,20 +52,18 @@ from marl_uav.core.config import ScenarioConfig, make_scenario
 from marl_uav.core.simulator import Simulator
 from marl_uav.experiments.evaluate import SIZE_KEYS, check_sizes
 from marl_uav.training.episodes import evaluate
+from marl_uav.training.metrics import headline, metric
 
 # Layout seeds no training config uses (tests/test_generalisation.py checks conf/).
 UNSEEN_LAYOUT_SEEDS = tuple(range(1000, 1016))
 METHODS = ("checkpoint", "greedy", "static", "mppi")
 # Seed of the episodes' starts without a run config to take trainer.final_eval_seed from.
 DEFAULT_SEED = 999
-# Metrics whose spread across layouts is reported as ``{key}_layout_std``.
-SPREAD_KEYS = ("time_avg_aoi", "energy_kj", "q_fraction", "coverage", "return_mean")
-COLUMNS = {
-    "time_avg_aoi": "AoI",
-    "energy_kj": "energy kJ",
-    "coverage": "coverage",
-    "return_mean": "return",
-}
+# Metrics whose spread across layouts is reported as ``{key}_layout_std``: the headline ones.
+SPREAD_KEYS = headline()
+# The text table's columns, headed by the metric table's short names (Q is in the JSON, not
+# the text table: it tracks the coverage to a few 1e-7 in these runs).
+COLUMNS = {k: metric(k).short for k in SPREAD_KEYS if k != "q_fraction"}
 # The bench chooses these per layout.
 LAYOUT_KEYS = ("layout_seed", "resample_sns")
 # The two kinds of layout every method is scored on, as the JSON names them.

@@ -42,11 +42,14 @@ from marl_uav.training.episodes import (
     summarize,
 )
 from marl_uav.training.factory import load_trained
+from marl_uav.training.metrics import headline
 from marl_uav.training.trainer import train
 
 # What the learner must beat; random is in the table for scale (it flies cheaply and badly).
 TARGETS = ("static", "greedy")
-COLUMNS = ("time_avg_aoi", "energy_kj", "q_fraction", "coverage")
+# The headline metrics of the table (marl_uav.training.metrics) but the reward, which is
+# the learner's objective rather than a task measure.
+COLUMNS = tuple(m for m in headline() if m != "return_mean")
 # Each episode's time-averaged AoI, for the paired comparison.
 PER_EPISODE = "time_avg_aoi_per_episode"
 
