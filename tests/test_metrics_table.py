@@ -25,7 +25,7 @@ def test_every_key_of_an_evaluation_is_a_row_of_the_table():
     assert sorted([*columns, "episodes"]) == sorted(result)
     assert columns[:5] == list(metrics.headline())
     for name in ("time_avg_aoi", "energy_kj", "q_fraction", "coverage", "return_mean"):
-        assert metrics.axis_label(name) != name and metrics.metric(name).summary
+        assert metrics.metric(name).summary and metrics.metric(name).short
 
 
 def test_directions_and_labels():

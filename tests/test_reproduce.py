@@ -162,6 +162,7 @@ def test_a_tiny_row_end_to_end_and_after_a_sigkill(tmp_path):
         "evaluation.json",
         "git.json",
         "metrics.csv",
+        "run.json",
     ]
     metrics = pd.read_csv(folder / "metrics.csv")
     assert metrics["frames"].is_unique and metrics["frames"].max() == 1600
