@@ -67,6 +67,7 @@ from marl_uav.training.factory import (
     load_trained,
     make_train_env,
 )
+from marl_uav.training.metrics import evaluation_columns
 from marl_uav.training.resume import (
     RESUME_OVERRIDES,  # noqa: F401  its old path
     config_and_checkpoint,
@@ -81,6 +82,7 @@ from marl_uav.training.rundir import (
     MetricsCSV,
     lock_run_dir,
     record_provenance,
+    record_run,
 )
 
 log = logging.getLogger(__name__)
@@ -284,6 +286,7 @@ def _start_run(
         )
     (run_dir / SAVED_CONFIG).write_text(OmegaConf.to_yaml(cfg))
     record_provenance(run_dir, checkpoint["frames"] if checkpoint else 0)
+    record_run(run_dir, settings)  # the method, recorded once: the results read it
     if settings.trainer.num_threads is not None:  # e.g. 1 per job when sweeps run side by side
         torch.set_num_threads(settings.trainer.num_threads)
     _seed_everything(settings.seed)
@@ -528,12 +531,9 @@ def _metrics_row(
     train_returns: list[float],
     wall: float,
 ) -> dict[str, float]:
-    keys = ["time_avg_aoi", "energy_kj", "q_fraction", "coverage", "return_mean"]
-    keys += [f"{m}_uav_{j}" for m in ("return", "energy_kj", "coverage") for j in range(n_uav)]
     row: dict[str, float] = {"frames": float(frames), "agent_transitions": float(frames * n_uav)}
-    row.update({k: float(evaluation[k]) for k in keys})
-    row["time_avg_aoi_std"] = float(evaluation["time_avg_aoi_std"])
-    row["energy_kj_std"] = float(evaluation["energy_kj_std"])
+    # Every metric of the evaluation (the table's, in its order): no list to keep up here.
+    row.update({k: float(evaluation[k]) for k in evaluation_columns(evaluation, n_uav)})
     names = sorted({k for u in updates for k in u})
     for name in names:
         values = [u[name] for u in updates if name in u]
