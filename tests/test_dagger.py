@@ -175,7 +175,7 @@ def test_a_killed_round_labels_the_states_it_saved(tmp_path: Path) -> None:
     assert len(other._dataset()) == 10 and other.rounds == 1
 
 
-def test_dagger_figure_and_summary_keep_the_students_apart(tmp_path):
+def test_dagger_figure_keeps_the_students_apart(tmp_path):
     # flat, tla and set students are rows of their own (method suffixes), beside the
     # standard runs' SAC-TLA and greedy; other methods of those folders are left out.
     from test_plots import write_run
@@ -193,12 +193,13 @@ def test_dagger_figure_and_summary_keep_the_students_apart(tmp_path):
     write_run(standard, "td3", 0, [(200_000, 20.0, -90.0)])
     files = make_dagger_results(runs, standard, tmp_path / "out")
     assert files["curves"].stat().st_size > 10_000
-    with open(files["summary"], newline="") as f:
-        rows = {r["algorithm"]: r for r in csv.DictReader(f)}
-    assert set(rows) == {"dagger", "dagger_set", "dagger_tla", "sac_tla", "greedy"}
-    assert rows["dagger"]["seeds"] == "2" and float(rows["dagger"]["frames"]) == 48_000
-    assert float(rows["dagger_set"]["time_avg_aoi"]) == pytest.approx(2.5)
-    assert float(rows["dagger_tla"]["time_avg_aoi"]) == pytest.approx(3.1)
+    assert files["drawn"] == {
+        "dagger": 2,
+        "dagger_tla": 1,
+        "dagger_set": 1,
+        "sac_tla": 2,
+        "greedy": 1,
+    }
 
 
 def test_the_teacher_budget_grows_by_round(tmp_path: Path) -> None:

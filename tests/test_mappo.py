@@ -345,7 +345,7 @@ def test_throughput_bench_runs_at_a_tiny_size(tmp_path, capsys):
     assert "| mappo | 1 |" in capsys.readouterr().out
 
 
-def test_onpolicy_figure_and_summary_come_from_the_run_folders(tmp_path):
+def test_onpolicy_figure_comes_from_the_run_folders(tmp_path):
     from test_plots import write_run
 
     from marl_uav.results.plots import make_onpolicy_results
@@ -361,11 +361,8 @@ def test_onpolicy_figure_and_summary_come_from_the_run_folders(tmp_path):
     planner.write_text(json.dumps(reference))
     files = make_onpolicy_results(runs, baselines, tmp_path / "out", planner)
     assert files["curves"].stat().st_size > 10_000
-    with open(files["summary"], newline="") as f:
-        rows = {r["algorithm"]: r for r in csv.DictReader(f)}
-    assert set(rows) == {"mappo", "sac_tla", "greedy"}
-    assert rows["mappo"]["seeds"] == "2" and float(rows["mappo"]["frames"]) == 10_000_000
-    assert float(rows["mappo"]["time_avg_aoi_ci_low"]) <= float(rows["mappo"]["time_avg_aoi"])
+    assert files["drawn"] == {"mappo": 2, "sac_tla": 2, "greedy": 1}  # td3 left out
+    assert not (tmp_path / "out" / "summary.csv").exists()  # the numbers are the leaderboard's
 
 
 @pytest.mark.parametrize("hidden_sizes", [(16, 16), ()])

@@ -17,6 +17,7 @@ RESULTS = REPO / "docs" / "results"
 QUOTED_SECTIONS = (
     ("README.md", "## Results"),
     ("docs/results.md", "## The standard-budget comparison"),
+    ("docs/onpolicy.md", "## Results"),
 )
 
 
@@ -66,6 +67,9 @@ def _tiny_results(tmp_path: Path, aoi: float) -> Path:
     )
     (tmp_path / "bench").mkdir(exist_ok=True)
     (tmp_path / "bench" / "cost.json").write_text('{"ms_per_slot": {"greedy": 0.25}}')
+    pd.DataFrame({"frames": [0, 4800], "time_avg_aoi": [9.5, aoi]}).to_csv(
+        tmp_path / "bench" / "metrics.csv", index=False
+    )
     return tmp_path
 
 
@@ -74,7 +78,8 @@ def test_refresh_rewrites_a_changed_cell_at_the_digits_shown(tmp_path):
         "greedy <!-- q:greedy.paper_aoi -->4.03<!-- /q --> AoI, seed 2 "
         "<!-- q:greedy@2.paper_aoi -->5.0<!-- /q -->, "
         "<!-- q:greedy.frames -->12,345<!-- /q --> frames, "
-        "<!-- q:bench/cost.json#ms_per_slot.greedy -->0.25<!-- /q --> ms"
+        "<!-- q:bench/cost.json#ms_per_slot.greedy -->0.25<!-- /q --> ms, at 4,800 frames "
+        "<!-- q:bench/metrics.csv?frames=4800#time_avg_aoi -->4.0<!-- /q -->"
     )
     cell = quotes.lookup(_tiny_results(tmp_path, 4.03))
     assert quotes.stale(page, cell) == []
@@ -105,6 +110,8 @@ def test_bind_writes_templates_as_quotes(tmp_path):
         ("greedy@7.paper_aoi", "no row seed 7 of 'greedy'"),
         ("bench/none.json#a", "no file bench/none.json"),
         ("bench/cost.json#ms_per_slot.sac", "has no 'ms_per_slot.sac'"),
+        ("bench/metrics.csv?frames=7#time_avg_aoi", "0 rows of bench/metrics.csv have frames=7"),
+        ("bench/metrics.csv?step=0#time_avg_aoi", "has no column 'step'"),
     ],
 )
 def test_an_unknown_key_is_named(tmp_path, key, message):

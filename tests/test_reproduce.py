@@ -17,6 +17,7 @@ import yaml
 
 from marl_uav.experiments.records import RECORDS, SWEEP_DEST, load_records, records_by_name
 from marl_uav.results import leaderboard as lb
+from marl_uav.results import quotes
 from marl_uav.results.reproduce import REPO, main, reproduce, row_state, seed_state
 
 RESULTS = REPO / "docs" / "results"
@@ -178,13 +179,16 @@ def test_a_tiny_row_end_to_end_and_after_a_sigkill(tmp_path):
 
 
 def test_the_docs_tables_are_the_leaderboard():
-    """README's and docs/results.md's tables are rendered from leaderboard.csv as committed."""
+    """Every marked table of README.md and docs/*.md is rendered from leaderboard.csv as
+    committed (README's top rows, docs/results.md's whole table, the pages' own rows)."""
     table, pairs = lb.read_leaderboard(RESULTS)
     text = lb.blocks(table, pairs)
-    for which, files in lb.DOCS.items():
-        for name in files:
-            doc = (REPO / name).read_text()
-            assert lb.replace_block(doc, which, text[which]) == doc, f"{name}: rerun leaderboard"
+    found = []
+    for page in quotes.pages(REPO):
+        doc = page.read_text()
+        found += lb.BLOCK.findall(doc)
+        assert lb.render_blocks(doc, table, pairs) == doc, f"{page.name}: rerun leaderboard"
+    assert {"short", "full", "comparison"} <= set(found) and len(found) >= 5
     assert (RESULTS / lb.RENDERED).read_text().endswith(text["full"] + "\n")
     # every record with committed runs is a row, once
     assert sorted(table["name"]) == sorted(

@@ -7,6 +7,7 @@ from __future__ import annotations
 import json
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
@@ -23,7 +24,6 @@ from marl_uav.results.runs import (
     find_runs,
     group_runs,
     load_run,
-    summarize_runs,
 )
 from marl_uav.training.metrics import axis_label
 
@@ -150,7 +150,7 @@ def make_result_figures(results_dir: str | Path, dpi: int = 120) -> dict[str, Pa
             onpolicy,
             root / "generalisation" / "heuristics_paper.json",
         )
-        files.update({f"onpolicy/{name}": path for name, path in made.items()})
+        files["onpolicy/curves"] = made["curves"]
     dagger = root / "dagger"
     if (dagger / "runs").is_dir():
         made = make_dagger_results(
@@ -159,7 +159,7 @@ def make_result_figures(results_dir: str | Path, dpi: int = 120) -> dict[str, Pa
             dagger,
             root / "generalisation" / "heuristics_paper.json",
         )
-        files.update({f"dagger/{name}": path for name, path in made.items()})
+        files["dagger/curves"] = made["curves"]
 
     if (dagger / "bc_dip" / "runs").is_dir():
         files["dagger/bc_dip"] = plot_bc_dip(
@@ -240,10 +240,9 @@ def make_onpolicy_results(
     baselines_dirs: str | Path | list[str | Path],
     out_dir: str | Path,
     planner_json: str | Path | None = None,
-) -> dict[str, Path]:
-    """``summary.csv`` and ``curves.png`` of the on-policy runs (docs/onpolicy.md) beside
-    the baselines: the final evaluation's mean over seeds with its 95 % bootstrap interval
-    (``summarize_runs``), and the periodic evaluation's AoI against training frames and
+) -> dict[str, Any]:
+    """``curves.png`` of the on-policy runs (docs/onpolicy.md) beside the baselines (their
+    numbers are the leaderboard's rows): the periodic evaluation's AoI against training frames and
     against training wall time (log axes: the on-policy runs are 50x the baselines' frames),
     greedy dashed and the planner's AoI on the training layout dotted.
 
@@ -251,7 +250,7 @@ def make_onpolicy_results(
         runs_dir: the on-policy run folders (``mappo_seed0``, ...).
         baselines_dirs: folders of the comparison's runs (SAC-TLA, SAC + critic LN, PPO,
             greedy); other methods in them are left out.
-        out_dir: where the two files go.
+        out_dir: where the figure goes.
         planner_json: the generalisation bench's heuristics JSON (``mppi`` ->
             ``training_layout`` -> ``time_avg_aoi``); none: no planner line.
     """
@@ -272,8 +271,9 @@ def make_dagger_results(
     baselines_dirs: str | Path | list[str | Path],
     out_dir: str | Path,
     planner_json: str | Path | None = None,
-) -> dict[str, Path]:
-    """``summary.csv`` and ``curves.png`` of the distillation runs (docs/distillation.md):
+) -> dict[str, Any]:
+    """``curves.png`` of the distillation runs (docs/distillation.md; their numbers are the
+    leaderboard's rows):
     the DAgger students (flat, ``model=tla``, set encoder across layouts) and the
     planner-guided fine-tunes, beside SAC-TLA and SAC + critic LN from scratch, greedy
     dashed and the planner dotted. The curves are the periodic evaluation's AoI against
@@ -283,7 +283,7 @@ def make_dagger_results(
     Args:
         runs_dir: the distillation run folders (``paper_flat_seed0``, ...).
         baselines_dirs: folders of the standard runs (SAC-TLA, SAC + critic LN, greedy).
-        out_dir: where the two files go.
+        out_dir: where the figure goes.
         planner_json: as ``make_onpolicy_results``'s.
     """
     return _curves_results(
@@ -309,7 +309,7 @@ def _curves_results(
     frames_axis: tuple[str, str],
     log_x: bool,
     log_y: bool = False,
-) -> dict[str, Path]:
+) -> dict[str, Any]:
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     notes: list[str] = []
@@ -323,8 +323,6 @@ def _curves_results(
         if r.method in (*baseline_methods, ONPOLICY_HEURISTIC)
     ]
     runs = [*own, *baselines]
-    summary = summarize_runs(runs, notes)
-    summary.to_csv(out / "summary.csv", index=False)
     groups = group_runs(runs)
     methods = [m for m in (*methods_drawn, *baseline_methods) if m in groups]
     fig = Figure(figsize=(11.5, 4.0), layout="constrained")
@@ -367,7 +365,7 @@ def _curves_results(
     fig.savefig(path, dpi=110)
     for note in notes:
         print(f"note: {note}")
-    return {"summary": out / "summary.csv", "curves": path}
+    return {"curves": path, "drawn": {m: len(groups[m]) for m in methods}}
 
 
 def _frames_formatter() -> FuncFormatter:

@@ -34,7 +34,7 @@ import numpy as np
 import pandas as pd
 
 from marl_uav.experiments.records import LEADERBOARD, RECORDS, Record, read_json, run_commit
-from marl_uav.results.quotes import SEEDS, refresh_pages
+from marl_uav.results.quotes import SEEDS, pages, refresh_pages
 
 PAIRS = "leaderboard_pairs.csv"
 RENDERED = "leaderboard.md"
@@ -50,7 +50,7 @@ SHORT_ROWS = 8
 # The tables in the docs live between these markers, written by write_leaderboard.
 MARKER = "<!-- leaderboard:{which} (python -m marl_uav.results.leaderboard writes it) -->"
 END = "<!-- /leaderboard -->"
-DOCS = {"short": ("README.md",), "full": ("docs/results.md",), "comparison": ("docs/results.md",)}
+BLOCK = re.compile(re.escape(MARKER).replace(re.escape("{which}"), r"(\S+)"))
 # The rows of the paper's comparison block: the learners, heuristics and ablations at 200k frames.
 COMPARISON_KINDS = ("comparison", "ablation")
 
@@ -336,6 +336,32 @@ def blocks(table: pd.DataFrame, pairs: pd.DataFrame) -> dict[str, str]:
     return {"short": short, "full": full.strip(), "comparison": render(comparison)}
 
 
+def block(which: str, table: pd.DataFrame, pairs: pd.DataFrame) -> str:
+    """One marked block: ``short``, ``full``, ``comparison``, or ``rows=NAME,NAME,...`` (those
+    rows in the leaderboard's order, for a page that discusses them).
+
+    Raises:
+        ValueError: an unknown block, or a row the leaderboard does not have.
+    """
+    if which.startswith("rows="):
+        names = which.removeprefix("rows=").split(",")
+        missing = sorted(set(names) - set(table["name"]))
+        if missing:
+            raise ValueError(f"leaderboard:{which}: no row {', '.join(missing)}")
+        return render(table[table["name"].isin(names)].reset_index(drop=True))
+    named = blocks(table, pairs)
+    if which not in named:
+        raise ValueError(f"leaderboard:{which}: not one of {', '.join(named)} or rows=NAME,...")
+    return named[which]
+
+
+def render_blocks(text: str, table: pd.DataFrame, pairs: pd.DataFrame) -> str:
+    """``text`` with every marked leaderboard block rendered again from the data."""
+    for which in BLOCK.findall(text):
+        text = replace_block(text, which, block(which, table, pairs))
+    return text
+
+
 def read_leaderboard(results: Path) -> tuple[pd.DataFrame, pd.DataFrame]:
     """The committed leaderboard and its pairs (``leaderboard.csv``, ``leaderboard_pairs.csv``)."""
     table = pd.read_csv(results / LEADERBOARD, keep_default_na=False, na_values=[""])
@@ -347,7 +373,7 @@ def write_leaderboard(
 ) -> pd.DataFrame:
     """Write ``leaderboard.csv``, ``leaderboard_pairs.csv``, ``leaderboard.md`` into
     ``results`` and, given ``docs_root`` (the checkout, for its own results), the marked
-    blocks of its README and docs/results.md."""
+    blocks and the quoted numbers of its README.md and docs/*.md."""
     table = leaderboard(results, records)
     if table.empty:
         return table
@@ -362,12 +388,14 @@ def write_leaderboard(
         "(`python -m marl_uav.results.leaderboard` writes this page from "
         f"`{LEADERBOARD}`).\n\n" + text["full"] + "\n"
     )
-    for which, files in DOCS.items():
-        for name in files if docs_root is not None else ():
-            path = docs_root / name
-            if path.exists() and MARKER.format(which=which) in path.read_text():
-                path.write_text(replace_block(path.read_text(), which, text[which]))
-    if docs_root is not None:  # and the numbers quoted in prose (marl_uav.results.quotes)
+    if docs_root is not None:  # every page's blocks, then the numbers quoted in prose
+        table, pairs = read_leaderboard(results)
+        for path in pages(docs_root):
+            if (
+                BLOCK.search(old := path.read_text())
+                and (new := render_blocks(old, table, pairs)) != old
+            ):
+                path.write_text(new)
         refresh_pages(docs_root, results)
     return table
 

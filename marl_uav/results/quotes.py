@@ -15,6 +15,7 @@ the cell at that many decimals. The keys:
 | ``NAME.COLUMN`` | ``leaderboard.csv``: row ``NAME``, ``COLUMN`` (``paper_aoi``, ...) |
 | ``NAME@SEED.COLUMN`` | ``leaderboard_seeds.csv``: one seed of row ``NAME`` |
 | ``PATH#KEY.KEY`` | a JSON file under ``docs/results`` (``bench/x.json#ms_per_slot.mppi``) |
+| ``PATH?COL=VALUE#COLUMN`` | a CSV row whose ``COL`` is ``VALUE`` (``m.csv?frames=0#aoi``) |
 """
 
 from __future__ import annotations
@@ -49,6 +50,25 @@ def _number(value: float, shown: str) -> str:
     return f"{value:,.{digits}f}" if "," in shown else f"{value:.{digits}f}"
 
 
+def _csv_cell(results: Path, key: str) -> float:
+    where, _, column = key.partition("#")
+    path, _, condition = where.partition("?")
+    name, _, wanted = condition.partition("=")
+    file = results / path
+    if not file.is_file():
+        raise QuoteError(f"q:{key}: no file {path} under {results.name}/")
+    frame = pd.read_csv(file)
+    if name not in frame.columns or column not in frame.columns:
+        raise QuoteError(f"q:{key}: {path} has no column {name if name not in frame else column!r}")
+    try:
+        match = frame[frame[name].astype(float) == float(wanted)]
+    except ValueError:
+        match = frame[frame[name].astype(str) == wanted]
+    if len(match) != 1:
+        raise QuoteError(f"q:{key}: {len(match)} rows of {path} have {name}={wanted}, not 1")
+    return float(match[column].iloc[0])
+
+
 def _json_cell(results: Path, key: str) -> float:
     path, _, inner = key.partition("#")
     file = results / path
@@ -73,6 +93,8 @@ def lookup(results: Path) -> Callable[[str], float]:
         return tables[name]
 
     def cell(key: str) -> float:
+        if "?" in key:
+            return _csv_cell(results, key)
         if "#" in key:
             return _json_cell(results, key)
         row, _, column = key.partition(".")
