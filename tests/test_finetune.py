@@ -61,10 +61,10 @@ DEMOS = [
 ]
 
 
-def _finetune(name: str, *overrides: str) -> FinetuneAlgorithm:
+def _finetune(name: str, *overrides: str, run_dir: Path | None = None) -> FinetuneAlgorithm:
     """The algorithm as the trainer builds it (on the training env of ``env.num_envs``)."""
     settings = validate_config(compose_config([f"algorithm={name}", *COMMON, *DEMOS, *overrides]))
-    return build_algorithm(settings, make_train_env(settings))
+    return build_algorithm(settings, make_train_env(settings), run_dir=run_dir)
 
 
 @pytest.fixture(scope="module")
@@ -142,9 +142,11 @@ def test_an_actor_of_another_model_is_refused_naming_the_keys(student: Path) -> 
 
 def test_a_sampled_batch_holds_the_demo_share(tmp_path: Path) -> None:
     algo = _finetune(
-        "sac_critic_ln_finetune", "algorithm.demo_ratio=0.25", "algorithm.critic_warmup_updates=0"
+        "sac_critic_ln_finetune",
+        "algorithm.demo_ratio=0.25",
+        "algorithm.critic_warmup_updates=0",
+        run_dir=tmp_path,
     )
-    algo.run_dir = tmp_path
     sample = next(iter(algo.samples(_collected_batch(algo))))
     assert sample.batch_size == (32,)
     assert sample.get(DEMO).tolist() == [True] * 8 + [False] * 24
@@ -158,8 +160,7 @@ def test_a_sampled_batch_holds_the_demo_share(tmp_path: Path) -> None:
 def test_the_critic_warmup_trains_the_critic_and_not_the_actor(tmp_path: Path) -> None:
     """Checked on SAC-TLA's shared encoder, which the actor reads: it stays frozen too."""
     torch.manual_seed(0)
-    algo = _finetune("sac_tla_finetune", "algorithm.critic_warmup_updates=3")
-    algo.run_dir = tmp_path
+    algo = _finetune("sac_tla_finetune", "algorithm.critic_warmup_updates=3", run_dir=tmp_path)
     actor = [*_params(algo.nets.actor), *_params(algo.nets.encoder)]
     critic = _critic_params(algo)
     alpha = algo.loss.log_alpha.detach().clone()
@@ -298,8 +299,8 @@ def test_the_behaviour_cloning_term_fades_and_is_logged(tmp_path: Path) -> None:
         "algorithm.bc_frames=80",
         "algorithm.critic_warmup_updates=0",
         "algorithm.utd_ratio=0.05",  # 2 gradient steps a batch
+        run_dir=tmp_path,
     )
-    algo.run_dir = tmp_path
     batch = _collected_batch(algo)
     first = [algo.gradient_step(s) for s in algo.samples(batch)]
     assert [m["bc_coef"] for m in first] == [1.0, 1.0]
@@ -314,16 +315,17 @@ def test_the_behaviour_cloning_term_fades_and_is_logged(tmp_path: Path) -> None:
         "algorithm.bc_coef=10",
         "algorithm.bc_schedule=constant",
         "algorithm.critic_warmup_updates=0",
+        run_dir=tmp_path,
     )
-    cloning.run_dir = tmp_path
     sample = next(iter(cloning.samples(batch)))
     nll = [cloning.gradient_step(sample.clone())["bc_nll"] for _ in range(40)]
     assert nll[-1] < nll[0] - 0.5
 
 
 def test_bc_coef_zero_adds_nothing(tmp_path: Path) -> None:
-    algo = _finetune("sac_critic_ln_finetune", "algorithm.critic_warmup_updates=0")
-    algo.run_dir = tmp_path
+    algo = _finetune(
+        "sac_critic_ln_finetune", "algorithm.critic_warmup_updates=0", run_dir=tmp_path
+    )
     metrics = algo.gradient_step(next(iter(algo.samples(_collected_batch(algo)))))
     assert "loss_actor" in metrics
     assert not {"loss_bc", "bc_coef", "bc_nll"} & set(metrics)

@@ -191,20 +191,22 @@ def test_run_episodes_shapes_and_consistency() -> None:
 
 @pytest.mark.parametrize("name", NAMES)
 def test_heuristic_algorithms_evaluate_like_their_names(name: str) -> None:
-    """The registry's evaluation-only entries run the same policy as the heuristic's name."""
+    """The registry's evaluation-only entries run the same policy as the heuristic's name;
+    they are policies, not ``Algorithm``s with methods that raise."""
     from marl_uav.algorithms import get_algorithm
+    from marl_uav.algorithms.base import Algorithm
+    from marl_uav.algorithms.capabilities import BuildContext
     from marl_uav.algorithms.config import ModelConfig
 
     cfg = make_scenario("small")
     spec = get_algorithm(name)
-    assert not spec.builder.trainable
-    algo = spec.builder(spec.config_class(name=name), ModelConfig("mlp", 1), cfg, None, "cpu")
-    algo.seed = 5
+    assert not spec.builder.trainable and not issubclass(spec.builder, Algorithm)
+    config = spec.config_class(name=name)
+    algo = spec.builder(config, ModelConfig("mlp", 1), cfg, context=BuildContext(seed=5))
     # ``evaluate`` takes the algorithm itself and asks it for its evaluation policy.
     by_algorithm = evaluate(algo, cfg, episodes=2, seed=5, max_steps=20)
     assert by_algorithm == evaluate(name, cfg, episodes=2, seed=5, max_steps=20)
-    with pytest.raises(TypeError, match="cannot be trained"):
-        algo.update(None)
+    assert not hasattr(algo, "update") and not hasattr(algo, "policy")
 
 
 def test_evaluate_rejects_what_is_not_a_policy() -> None:

@@ -100,7 +100,7 @@ def test_every_learner_updates_with_the_set_encoder(overrides):
     )
     batch = next(iter(collector))
     collector.shutdown()
-    if not algo.on_policy:
+    if not algo.capabilities.on_policy:
         algo.store(batch)
     metrics = algo.update(batch)
     assert metrics and all(math.isfinite(v) for v in metrics.values())

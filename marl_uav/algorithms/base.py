@@ -2,7 +2,10 @@
 
 The trainer only calls ``policy`` (for the collector), ``update(batch)`` after each
 collected batch, ``state_dict`` / ``load_state_dict`` for checkpoints, ``refill_frames`` /
-``store`` on resume and ``evaluation_policy``. ``Algorithm.update`` is the one loop, as in
+``store`` on resume and ``evaluation_policy``, and reads the class's ``capabilities``
+(``marl_uav.algorithms.capabilities``: random warm-up, a start from a trained actor, a
+proposal policy); what a run hands it (seed, run directory, proposal) comes in as
+``context`` when it is built. ``Algorithm.update`` is the one loop, as in
 BenchMARL's experiment: for each sample an algorithm draws from the batch
 (``samples``), its ``losses`` are summed, backpropagated, clipped (``max_grad_norm``) and
 stepped by one Adam over its ``parameter_groups``; then the target networks are
@@ -25,6 +28,7 @@ from torch import nn
 from torchrl.envs import EnvBase
 from torchrl.objectives import SoftUpdate
 
+from marl_uav.algorithms.capabilities import BuildContext, Capabilities
 from marl_uav.algorithms.config import AlgorithmConfig, ModelConfig
 from marl_uav.algorithms.policy_callable import LearnedPolicy
 from marl_uav.checks import ConfigError
@@ -79,8 +83,10 @@ class Algorithm(ABC):
     """
 
     name: ClassVar[str] = "?"
-    on_policy: ClassVar[bool] = False
-    # False for evaluation-only entries (the heuristics): no collector, no updates.
+    # What the trainer does for it (checked by register_algorithm).
+    capabilities: ClassVar[Capabilities] = Capabilities()
+    # Learners; the evaluation-only entries (marl_uav.algorithms.heuristic.EvaluationOnly)
+    # are not Algorithms and say False.
     trainable: ClassVar[bool] = True
     # The dtype the steps' metrics are summed in before ``update`` averages them.
     metric_dtype: ClassVar[torch.dtype] = torch.float32
@@ -92,17 +98,15 @@ class Algorithm(ABC):
         scenario: ScenarioConfig,
         env: EnvBase,
         device: str | torch.device,
+        *,
+        context: BuildContext | None = None,
     ) -> None:
         self.cfg = cfg
         self.model = model
         self.scenario = scenario
         self.env = env
         self.device = torch.device(device)
-        # The run's seed (set by the trainer); seeds e.g. the random heuristic.
-        self.seed = 0
-        # The run's directory (set by the trainer; None outside a run), for an algorithm that
-        # keeps data on disk (DAgger's labels).
-        self.run_dir: Path | None = None
+        self.context = context or BuildContext()
         self.updates = 0
         self.optimizer: torch.optim.Optimizer | None = None
         # The TorchRL loss's target networks, and (target, online, tau) parameter views of
@@ -111,6 +115,22 @@ class Algorithm(ABC):
         self._soft_targets: list[tuple[TensorDictBase, TensorDictBase, float]] = []
 
     # ----------------------------------------------------------------- what the trainer calls
+    @property
+    def run_dir(self) -> Path | None:
+        """The run's directory (``None`` outside a training run), for data kept on disk."""
+        return self.context.run_dir
+
+    @property
+    def frames(self) -> int:
+        """The frames behind the weights it was loaded with (``load_trained``); 0 when fresh."""
+        return self.context.frames
+
+    @property
+    def pretrained_actor(self) -> str | None:
+        """``algorithm.init_actor``, the trained actor a fresh run starts from, where the
+        class declares ``pretrained_start``; otherwise ``None``."""
+        return self.cfg.init_actor if self.capabilities.pretrained_start else None
+
     @property
     @abstractmethod
     def policy(self) -> TensorDictModule:

@@ -55,6 +55,7 @@ from marl_uav.algorithms.actor_critic import (
     tanh_normal_nll,
 )
 from marl_uav.algorithms.base import Algorithm, Losses
+from marl_uav.algorithms.capabilities import BuildContext, Capabilities
 from marl_uav.algorithms.config import ModelConfig, PlannerConfig
 from marl_uav.algorithms.finetune import StartsFromTrained
 from marl_uav.algorithms.policy_callable import LearnedPolicy
@@ -210,9 +211,9 @@ class DAgger(StartsFromTrained, Algorithm):
     """DAgger: the project's actor trained on the MPPI planner's actions at the states it
     visits (see the module docstring)."""
 
-    # The trainer skips its random warm-up frames: every round labels the current student's
-    # (or the planner's) own visits.
-    on_policy: ClassVar[bool] = True
+    # No random warm-up: every round labels the current student's (or the planner's) own
+    # visits. algorithm.init_actor: a second round from a trained (fine-tuned) actor.
+    capabilities: ClassVar[Capabilities] = Capabilities(random_warmup=False, pretrained_start=True)
 
     def __init__(
         self,
@@ -221,8 +222,10 @@ class DAgger(StartsFromTrained, Algorithm):
         scenario: ScenarioConfig,
         env: Any,
         device: str | torch.device,
+        *,
+        context: BuildContext | None = None,
     ) -> None:
-        super().__init__(cfg, model, scenario, env, device)
+        super().__init__(cfg, model, scenario, env, device, context=context)
         # The actor trains its own encoder (nothing else would train a shared one).
         self.input_keys = [OBSERVATION] if model.encoder == "mlp" else [WINDOW, WINDOW_MASK]
         head = ActorNet(

@@ -5,8 +5,9 @@ distilled actor, with the planner's transitions beside the agent's (RLPD).
 ``sac_critic_ln`` with three additions:
 
 * **The actor starts trained** (``algorithm.init_actor``: a DAgger run directory, a
-  checkpoint, a policy export or its name). ``marl_uav.training.trainer`` loads it with the
-  one loader (``load_trained``) on a fresh run and hands it to ``load_actor``, which copies
+  checkpoint, a policy export or its name; declared as ``Capabilities.pretrained_start``).
+  ``marl_uav.training.trainer`` loads it with the one loader (``load_trained``) on a fresh
+  run and hands it to ``load_actor``, which copies
   its weights (its encoder into the shared encoder, and the target encoder, where the run
   has one). The trainer then scores it at frame 0, before any update, and collects no
   random warm-up frames: ``metrics.csv``'s first row is the student as loaded, so a
@@ -40,7 +41,7 @@ import math
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import torch
 from tensordict import TensorDictBase
@@ -48,6 +49,7 @@ from torch import nn
 
 from marl_uav.algorithms.actor_critic import tanh_normal_nll
 from marl_uav.algorithms.base import Algorithm, Losses
+from marl_uav.algorithms.capabilities import Capabilities
 from marl_uav.algorithms.config import ModelConfig
 from marl_uav.algorithms.demonstrations import collect_demonstrations
 from marl_uav.algorithms.registry import register_algorithm
@@ -224,8 +226,9 @@ class MixedReplayBuffer:
 class StartsFromTrained:
     """What a learner whose actor can start from ``algorithm.init_actor`` shares (the
     fine-tunes, and ``algorithm=dagger`` for a second round): the start-up check of the
-    student's shape and the copy of its weights. The trainer calls ``check_student`` with
-    the saved config, then ``load_actor`` with the loaded algorithm (``_start_from_trained``).
+    student's shape and the copy of its weights: the hooks of ``Capabilities.pretrained_start``
+    (``marl_uav.algorithms.capabilities.PRETRAINED_HOOKS``). The trainer calls ``check_student``
+    with the saved config, then ``load_actor`` with the loaded algorithm.
     """
 
     cfg: Any
@@ -309,6 +312,10 @@ class StartsFromTrained:
 
 class FinetuneAlgorithm(StartsFromTrained, SACAlgorithm):
     """SAC from a trained actor, with the planner's demonstrations (see the module docstring)."""
+
+    # With algorithm.init_actor the trainer loads it and skips the random warm-up; without,
+    # SAC's warm-up (SAC with demonstrations from scratch).
+    capabilities: ClassVar[Capabilities] = Capabilities(pretrained_start=True)
 
     def __init__(self, cfg: FinetuneConfig, *args: Any, **kwargs: Any) -> None:
         super().__init__(cfg, *args, **kwargs)

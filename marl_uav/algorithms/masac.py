@@ -12,6 +12,7 @@ from __future__ import annotations
 import torch
 from torchrl.envs import EnvBase
 
+from marl_uav.algorithms.capabilities import BuildContext
 from marl_uav.algorithms.config import ModelConfig
 from marl_uav.algorithms.registry import register_algorithm
 from marl_uav.algorithms.sac import SACAlgorithm, SACConfig
@@ -29,6 +30,8 @@ class MASAC(SACAlgorithm):
         scenario: ScenarioConfig,
         env: EnvBase,
         device: str | torch.device,
+        *,
+        context: BuildContext | None = None,
     ) -> None:
         if not model.centralised_critic:
             raise ValueError(
@@ -41,4 +44,4 @@ class MASAC(SACAlgorithm):
                 "algorithm=masac with model=tla needs model.shared_encoder=false: the "
                 "centralised critic does not read the shared encoder, which would not train"
             )
-        super().__init__(cfg, model, scenario, env, device)
+        super().__init__(cfg, model, scenario, env, device, context=context)

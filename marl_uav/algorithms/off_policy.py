@@ -22,6 +22,7 @@ from torchrl.objectives import LossModule, SoftUpdate, ValueEstimators
 
 from marl_uav.algorithms.actor_critic import Networks, build_networks
 from marl_uav.algorithms.base import GROUP_KEYS, Algorithm, Losses, load_module_state
+from marl_uav.algorithms.capabilities import BuildContext
 from marl_uav.algorithms.config import AlgorithmConfig, ModelConfig
 from marl_uav.algorithms.replay import WindowReplayBuffer
 from marl_uav.checks import check_positive
@@ -92,8 +93,10 @@ class OffPolicyAlgorithm(Algorithm):
         scenario: ScenarioConfig,
         env: EnvBase,
         device: str | torch.device,
+        *,
+        context: BuildContext | None = None,
     ) -> None:
-        super().__init__(cfg, model, scenario, env, device)
+        super().__init__(cfg, model, scenario, env, device, context=context)
         action_spec = env.full_action_spec[ACTION]
         self.nets: Networks = build_networks(
             model, scenario, action_spec, self.stochastic, self.n_outputs(), device

@@ -35,6 +35,7 @@ from torchrl.objectives.value import GAE
 
 from marl_uav.algorithms.actor_critic import ActorCritic, build_actor_critic
 from marl_uav.algorithms.base import GROUP_KEYS, Algorithm, Losses
+from marl_uav.algorithms.capabilities import BuildContext, Capabilities
 from marl_uav.algorithms.config import AlgorithmConfig, ModelConfig
 from marl_uav.algorithms.registry import register_algorithm
 from marl_uav.checks import check_choice, check_positive
@@ -115,7 +116,8 @@ class PPO(Algorithm):
     """Clipped PPO with GAE; one network set shared by all UAVs (IPPO, or MAPPO with a
     centralised critic)."""
 
-    on_policy: ClassVar[bool] = True
+    # Learns from its own rollouts: no random warm-up (random actions have no log-probs).
+    capabilities: ClassVar[Capabilities] = Capabilities(on_policy=True, random_warmup=False)
     # Its logged means were sums of Python floats (float64): kept, so the numbers repeat.
     metric_dtype: ClassVar[torch.dtype] = torch.float64
     loss_keys: ClassVar[tuple[str, ...]] = ("loss_objective", "loss_critic", "loss_entropy")
@@ -127,8 +129,10 @@ class PPO(Algorithm):
         scenario: ScenarioConfig,
         env: EnvBase,
         device: str | torch.device,
+        *,
+        context: BuildContext | None = None,
     ) -> None:
-        super().__init__(cfg, model, scenario, env, device)
+        super().__init__(cfg, model, scenario, env, device, context=context)
         self.check_model(model)
         action_spec = env.full_action_spec[ACTION]
         value_key, target_key = STATE_VALUE, VALUE_TARGET

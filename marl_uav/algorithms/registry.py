@@ -14,6 +14,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from marl_uav.algorithms.capabilities import check_capabilities
 from marl_uav.checks import ConfigError
 from marl_uav.console.plugins import ENTRY_POINT_GROUP, KEY, load_entry_points, loading_plugin
 
@@ -54,13 +55,18 @@ def register_algorithm(
     nor ``conf/algorithm/<name>.yaml`` exists, ``config_class(name=name)``: so
     ``algorithm=<name>`` composes, with or without a yaml.
 
+    The class's ``capabilities`` (``marl_uav.algorithms.capabilities``) are checked first: a
+    declared capability that it does not implement is refused here, not in the trainer.
+
     Raises:
-        ConfigError: ``name`` is taken by another module (both are named).
+        ConfigError: ``name`` is taken by another module (both are named), or the class
+            declares a capability it does not implement (the missing pieces are named).
     """
 
     def decorate(builder: type[Algorithm]) -> type[Algorithm]:
         from hydra.core.config_store import ConfigStore
 
+        check_capabilities(name, builder, config_class)
         plugin = loading_plugin()
         if plugin is None and not builder.__module__.startswith(BUILT_IN):
             plugin = builder.__module__  # imported directly (a test, a notebook)

@@ -28,6 +28,7 @@ from torchrl.objectives import LossModule, TD3Loss
 
 from marl_uav.algorithms.actor_critic import Networks
 from marl_uav.algorithms.base import Losses
+from marl_uav.algorithms.capabilities import BuildContext
 from marl_uav.algorithms.config import ModelConfig
 from marl_uav.algorithms.off_policy import OffPolicyAlgorithm, OffPolicyConfig
 from marl_uav.algorithms.registry import register_algorithm
@@ -89,8 +90,10 @@ class TD3(OffPolicyAlgorithm):
         scenario: ScenarioConfig,
         env: EnvBase,
         device: str | torch.device,
+        *,
+        context: BuildContext | None = None,
     ) -> None:
-        super().__init__(cfg, model, scenario, env, device)
+        super().__init__(cfg, model, scenario, env, device, context=context)
         spec = per_agent_action_spec(env.full_action_spec[ACTION])
         self.exploration = AdditiveGaussianModule(
             spec=spec,

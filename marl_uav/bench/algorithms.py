@@ -76,7 +76,7 @@ def bench_one(overrides: list[str], batch_size: int, steps: int, device: str) ->
     algo = build_algorithm(settings, env)
     params = sum(p.numel() for p in algo.optimizer.param_groups[0]["params"])
     num_envs = settings.env.num_envs
-    if algo.on_policy:
+    if algo.capabilities.on_policy:
         frames = PPO_MINIBATCHES * batch_size
         batch = _collect(env, algo.policy, -(-frames // num_envs) * num_envs, False)
         algo.cfg.ppo_epochs = 1

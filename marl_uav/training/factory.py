@@ -1,5 +1,6 @@
 """Builds a run's parts from its settings, as TorchRL's sota ``utils.py``: the training
-env, the algorithm (with its trained proposal policy, for mppi), a policy's evaluation, and
+env, the algorithm (handed its ``BuildContext``: the seed, the run directory and, where it
+declares ``Capabilities.proposal``, the trained proposal policy), a policy's evaluation, and
 ``load_trained``, the one way from a checkpoint, a run directory, an export or an export's
 name to a ready algorithm (``marl_uav.evaluate``, ``marl_uav.results.runs`` and the
 generalisation experiment all call it). The trainer and the exports import it; it imports
@@ -13,8 +14,10 @@ from typing import Any
 
 from torchrl.envs import EnvBase
 
-from marl_uav.algorithms import get_algorithm
+from marl_uav.algorithms import AlgorithmSpec, get_algorithm
 from marl_uav.algorithms.base import Algorithm
+from marl_uav.algorithms.capabilities import BuildContext
+from marl_uav.algorithms.heuristic import EvaluationOnly
 from marl_uav.training.checkpoint import is_policy_export, load_source
 from marl_uav.training.config import Settings, resolve_compile, validate_config
 from marl_uav.training.environment import make_environment, model_window
@@ -39,17 +42,42 @@ def make_train_env(settings: Settings, num_envs: int | None = None) -> EnvBase:
     )
 
 
-def build_algorithm(settings: Settings, env: EnvBase | None = None) -> Algorithm:
+def build_algorithm(
+    settings: Settings,
+    env: EnvBase | None = None,
+    run_dir: str | Path | None = None,
+    frames: int = 0,
+) -> Algorithm | EvaluationOnly:
+    """The registered algorithm of ``settings`` (a learner, or an evaluation-only policy).
+
+    Args:
+        settings: the run's validated config.
+        env: the training env whose specs it is built for (default: one of one env).
+        run_dir: the run's directory (a training run's; ``None`` elsewhere).
+        frames: the frames behind the weights the caller loads next (``load_trained``).
+    """
     env = env if env is not None else make_train_env(settings, num_envs=1)
     settings.algorithm.compile = resolve_compile(settings)
     spec = get_algorithm(settings.algorithm.name)
-    algo = spec.builder(settings.algorithm, settings.model, settings.scenario, env, settings.device)
-    algo.seed = settings.seed
-    proposal = getattr(settings.algorithm, "proposal", None)
-    if proposal is not None:  # algorithm=mppi: a trained policy's plan as one more candidate
-        trained, _ = load_trained(proposal, settings.device, scenario=settings.scenario)
-        algo.proposal_policy = trained.evaluation_policy(deterministic=True)
-    return algo
+    context = BuildContext(
+        seed=settings.seed,
+        run_dir=None if run_dir is None else Path(run_dir),
+        proposal=_proposal(spec, settings),
+        frames=frames,
+    )
+    return spec.builder(
+        settings.algorithm, settings.model, settings.scenario, env, settings.device, context=context
+    )
+
+
+def _proposal(spec: AlgorithmSpec, settings: Settings) -> Any:
+    """``algorithm.proposal``'s trained policy (deterministic), for a class that declares
+    ``Capabilities.proposal`` and names one; otherwise ``None``."""
+    source = settings.algorithm.proposal if spec.builder.capabilities.proposal else None
+    if source is None:
+        return None
+    trained, _ = load_trained(source, settings.device, scenario=settings.scenario)
+    return trained.evaluation_policy(deterministic=True)
 
 
 def evaluate_policy(
@@ -97,10 +125,9 @@ def load_trained(
         config["model"] = {**config.get("model", {}), "compile": False}
         config["algorithm"] = {**config["algorithm"], "compile": False}
     settings = validate_config(config)
-    algo = build_algorithm(settings)
+    algo = build_algorithm(settings, frames=int(state["frames"]))
     if is_policy_export(state):
         algo.policy.load_state_dict(state["policy"])
     else:
         algo.load_state_dict(state["algorithm"])
-    algo.frames = int(state["frames"])
     return algo, settings

@@ -39,6 +39,7 @@ from tqdm.contrib.logging import logging_redirect_tqdm
 
 from marl_uav.algorithms import get_algorithm
 from marl_uav.algorithms.base import Algorithm
+from marl_uav.algorithms.heuristic import EvaluationOnly
 from marl_uav.console.plugins import load_plugins, parse_plugins
 from marl_uav.console.progress import (
     plain_torchrl_log,
@@ -173,8 +174,7 @@ def _train(
     # Env and algorithm.
     env = make_train_env(settings)
     env.set_seed(settings.seed)
-    algo = build_algorithm(settings, env)
-    algo.run_dir = run_dir
+    algo = build_algorithm(settings, env, run_dir=run_dir)
     metrics_csv = MetricsCSV(run_dir / METRICS)
     if not algo.trainable:  # a heuristic: evaluation only, same outputs as a trained run
         result = evaluate_policy(algo, settings, trainer_cfg.eval_episodes, trainer_cfg.eval_seed)
@@ -185,7 +185,7 @@ def _train(
     run = RunState.fresh(trainer_cfg)
     if checkpoint is not None:
         run = _restore(checkpoint, algo, env, settings, metrics_csv)
-    elif _init_actor(settings) is not None:  # a fine-tune: the trained actor, scored at frame 0
+    elif algo.pretrained_actor is not None:  # Capabilities.pretrained_start, scored at frame 0
         run.last_eval = _start_from_trained(algo, settings, metrics_csv)
     if run.frames >= trainer_cfg.total_frames:  # e.g. checkpoint= a finished run: evaluate it again
         return _finish(algo, settings, run_dir, run.frames, started)
@@ -314,20 +314,16 @@ def _restore(
     )
 
 
-def _init_actor(settings: Settings) -> str | None:
-    """``algorithm.init_actor``: the trained actor a fine-tune starts from (or ``None``)."""
-    return getattr(settings.algorithm, "init_actor", None)
-
-
 def _start_from_trained(
     algo: Algorithm, settings: Settings, metrics_csv: MetricsCSV
 ) -> dict[str, float]:
     """Load ``algorithm.init_actor``'s actor into a fresh run's algorithm (the one loader,
-    ``load_trained``) and write its evaluation as ``metrics.csv``'s frame-0 row, before any
-    update: the curve starts at the student as loaded."""
+    ``load_trained``; the hooks of ``Capabilities.pretrained_start``) and write its
+    evaluation as ``metrics.csv``'s frame-0 row, before any update: the curve starts at the
+    student as loaded."""
     from marl_uav.checks import ConfigError
 
-    source = _init_actor(settings)
+    source = algo.pretrained_actor
     try:
         state, _ = load_source(source)
     except FileNotFoundError as error:
@@ -369,13 +365,10 @@ def _make_collector(
     warm-up beyond the budget included): ``_say_budget`` says what will actually run instead.
     """
     trainer_cfg = settings.trainer
-    # Random warm-up frames carry no log-probs: on-policy learners start from their policy,
-    # and so does a fine-tune from a trained actor (its own actions are the exploration).
-    random_frames = (
-        0
-        if algo.on_policy or _init_actor(settings) is not None
-        else max(0, trainer_cfg.init_random_frames - frames)
-    )
+    # As the algorithm declares (Capabilities.random_warmup); a start from a trained actor
+    # has none either: its own actions are the exploration.
+    warm_up = algo.capabilities.random_warmup and algo.pretrained_actor is None
+    random_frames = max(0, trainer_cfg.init_random_frames - frames) if warm_up else 0
     with warnings.catch_warnings():
         warnings.filterwarnings("ignore", message=r"(total|init_random)_frames \(\d+\) is not")
         collector = Collector(
@@ -487,7 +480,7 @@ def _say_done(
 
 
 def _finish(
-    algo: Algorithm, settings: Settings, run_dir: Path, frames: int, started: float
+    algo: Algorithm | EvaluationOnly, settings: Settings, run_dir: Path, frames: int, started: float
 ) -> dict[str, float]:
     """The final evaluation on held-out episodes into ``evaluation.json`` (and the GIF), and
     the run's last line (``frames`` reached, wall time since ``started``)."""
@@ -507,7 +500,9 @@ def _finish(
     return result
 
 
-def _write_gif(algo: Algorithm, settings: Settings, run_dir: Path, progress: bool) -> Path:
+def _write_gif(
+    algo: Algorithm | EvaluationOnly, settings: Settings, run_dir: Path, progress: bool
+) -> Path:
     """One deterministic evaluation episode (the first evaluation seed) as ``episode.gif``."""
     from marl_uav.training.gif import save_episode_gif
 
