@@ -201,6 +201,7 @@ def test_heuristic_algorithms_evaluate_like_their_names(name: str) -> None:
     cfg = make_scenario("small")
     spec = get_algorithm(name)
     assert not spec.builder.trainable and not issubclass(spec.builder, Algorithm)
+    assert spec.plugin is None  # built in: a run records no plugin module for it
     config = spec.config_class(name=name)
     algo = spec.builder(config, ModelConfig("mlp", 1), cfg, context=BuildContext(seed=5))
     # ``evaluate`` takes the algorithm itself and asks it for its evaluation policy.

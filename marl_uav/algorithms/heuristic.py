@@ -80,7 +80,10 @@ class Heuristic(EvaluationOnly):
 
 
 for _name in HEURISTICS:
-    register_algorithm(_name, HeuristicConfig)(type(f"{_name.title()}Heuristic", (Heuristic,), {}))
+    # __module__ given: type() under ABCMeta would say "abc", and the registry would record
+    # that as the plugin module of a built-in heuristic (algorithm_plugin: abc).
+    _class = type(f"{_name.title()}Heuristic", (Heuristic,), {"__module__": __name__})
+    register_algorithm(_name, HeuristicConfig)(_class)
 
 
 @dataclass
