@@ -33,8 +33,8 @@ TINY = ["scenario=small", "trainer=tiny", "device=cpu", "env.num_envs=4", "+mode
 # Two random batches of 200 frames, were the warm-up collected.
 WARM_UP = ["trainer.init_random_frames=400"]
 # What the toys saw: one entry per collected batch, and the starts they were handed.
-BATCHES: list[dict[str, Any]] = []
-STARTS: list[dict[str, Any]] = []
+seen_batches: list[dict[str, Any]] = []
+seen_starts: list[dict[str, Any]] = []
 
 
 @dataclass
@@ -76,7 +76,7 @@ class Toy(Algorithm):
     def samples(self, batch: TensorDictBase) -> Iterator[TensorDictBase]:
         actions = batch.get(ACTION)
         mine = torch.tanh(self.net.bias.detach()).expand_as(actions)
-        BATCHES.append({"name": self.name, "by_policy": bool(torch.equal(actions, mine))})
+        seen_batches.append({"name": self.name, "by_policy": bool(torch.equal(actions, mine))})
         yield batch
 
     def losses(self, sample: TensorDictBase, step_actor: bool) -> Losses:
@@ -94,11 +94,11 @@ class Toy(Algorithm):
 
     # ----------------------------------------------------------------- pretrained_start
     def check_student(self, config: dict[str, Any]) -> None:
-        STARTS.append({"checked": config["algorithm"]["name"]})
+        seen_starts.append({"checked": config["algorithm"]["name"]})
 
     def load_actor(self, trained: Algorithm) -> None:
         self.net.load_state_dict(trained.net.state_dict())
-        STARTS.append({"loaded_frames": trained.frames, "bias": trained.net.bias.tolist()})
+        seen_starts.append({"loaded_frames": trained.frames, "bias": trained.net.bias.tolist()})
 
 
 class ToyWithWarmUp(Toy):
@@ -117,29 +117,29 @@ def metric_frames(run_dir: Path) -> list[int]:
 
 
 def test_the_trainer_honours_a_declared_warm_up_and_a_pretrained_start(tmp_path: Path) -> None:
-    BATCHES.clear()
-    STARTS.clear()
+    seen_batches.clear()
+    seen_starts.clear()
     # No warm-up declared: every batch is the policy's, although init_random_frames asks 400.
     first = tmp_path / "first"
     train(compose_config([*TINY, "algorithm=toy_start", *WARM_UP]), first)
-    assert [b["by_policy"] for b in BATCHES] == [True] * 4
-    assert metric_frames(first) == [400, 800] and not STARTS  # no init_actor: a fresh start
+    assert [b["by_policy"] for b in seen_batches] == [True] * 4
+    assert metric_frames(first) == [400, 800] and not seen_starts  # no init_actor: a fresh start
 
     # A start from the first run's actor: checked, loaded and scored at frame 0.
-    BATCHES.clear()
+    seen_batches.clear()
     second = tmp_path / "second"
     train(compose_config([*TINY, "algorithm=toy_start", f"algorithm.init_actor={first}"]), second)
     trained = torch.load(first / "checkpoints" / "last.pt", weights_only=False)
     bias = trained["algorithm"]["net"]["bias"].tolist()
     assert bias != [0.0, 0.0]  # it learned: the loaded weights are not a fresh build's
-    assert STARTS == [{"checked": "toy_start"}, {"loaded_frames": 800, "bias": bias}]
+    assert seen_starts == [{"checked": "toy_start"}, {"loaded_frames": 800, "bias": bias}]
     assert metric_frames(second) == [0, 400, 800]
-    assert [b["by_policy"] for b in BATCHES] == [True] * 4
+    assert [b["by_policy"] for b in seen_batches] == [True] * 4
 
     # The default declaration: the trainer's random warm-up comes first.
-    BATCHES.clear()
+    seen_batches.clear()
     train(compose_config([*TINY, "algorithm=toy_warm_up", *WARM_UP]), tmp_path / "warm_up")
-    assert [b["by_policy"] for b in BATCHES] == [False, False, True, True]
+    assert [b["by_policy"] for b in seen_batches] == [False, False, True, True]
 
 
 def test_a_build_context_reaches_the_constructor(tmp_path: Path) -> None:
