@@ -1,23 +1,62 @@
 """Evaluation steps the env a method trains on: the same episodes, bit for bit, as the
-raw-simulator loop it replaced, for a heuristic and for a learner with a window."""
+raw-simulator loop it replaced (``old_run_episodes``, kept here as the reference), for a
+heuristic and for a learner with a window."""
 
 from __future__ import annotations
 
 import dataclasses
+from typing import Any
 
 import pytest
 import torch
 from tensordict import TensorDict
 
-from marl_uav.bench.eval_path import main as eval_path_main
-from marl_uav.bench.eval_path import old_run_episodes
 from marl_uav.core import Simulator, make_scenario
 from marl_uav.envs.keys import ACTION, OBSERVATION, STEP_COUNT, WINDOW
 from marl_uav.policies.modules import ObservationPolicy
 from marl_uav.training.config import compose_config, validate_config
 from marl_uav.training.environment import make_environment, model_window
-from marl_uav.training.episodes import evaluation_policy, make_evaluation_env, run_episodes
+from marl_uav.training.episodes import (
+    EpisodeStats,
+    evaluation_policy,
+    make_evaluation_env,
+    run_episodes,
+)
 from marl_uav.training.trainer import build_algorithm, make_train_env
+
+
+@torch.no_grad()
+def old_run_episodes(policy: Any, simulator: Simulator) -> EpisodeStats:
+    """The raw-simulator loop of ``run_episodes`` before it stepped the training env:
+    ``policy(simulator.observations())`` on a bare ``Simulator`` (a learner behind
+    ``LearnedPolicy``, with its own window), the metrics from each slot's ``SlotResult``."""
+    c = simulator.config
+    steps = c.episode_length
+    simulator.reset()
+    reset = getattr(policy, "reset", None)
+    if callable(reset):
+        reset(torch.ones(simulator.num_envs, dtype=torch.bool, device=simulator.device))
+    trajectory = [simulator.uav_pos.clone()]
+    slots = []
+    for _ in range(steps):
+        slots.append(simulator.step(policy(simulator.observations())))
+        trajectory.append(simulator.uav_pos.clone())
+
+    def stack(name: str) -> torch.Tensor:
+        return torch.stack([getattr(s, name) for s in slots], 1)
+
+    return EpisodeStats(
+        rewards=stack("reward"),
+        energy=stack("energy").sum(1),
+        aoi=stack("aoi_mean"),
+        q=stack("q_fraction"),
+        coverage=stack("served").sum(1).to(torch.float32) / (c.n_sn * steps),
+        rate_bs=stack("rate_bs"),
+        speed=stack("speed"),
+        collisions=stack("collision").sum(1),
+        out_of_bounds=stack("out_of_bounds").sum(1),
+        trajectories=torch.stack(trajectory, 1),
+    )
 
 
 def assert_same_episodes(old, new) -> None:
@@ -93,15 +132,3 @@ def test_run_episodes_refuses_more_slots_than_an_episode():
     cfg = make_scenario("small")
     with pytest.raises(ValueError, match="max_steps"):
         run_episodes("greedy", Simulator(cfg, 1, seed=0), max_steps=cfg.episode_length + 1)
-
-
-def test_the_eval_path_bench_prints_the_ratio(capsys):
-    eval_path_main(
-        ["--scenario", "small", "--episodes", "2", "--repeats", "1", "--methods", "greedy"]
-    )
-    out = capsys.readouterr().out
-    assert "| greedy |" in out and "env / old" in out
-    breakdown = out.split("| stack | ms / slot |")[1].splitlines()[2:]
-    costs = {row.split("|")[1].strip(): float(row.split("|")[2]) for row in breakdown if row}
-    assert list(costs) == ["simulator", "native env", "+ StepCounter", "+ RewardSum"]
-    assert all(ms > 0 for ms in costs.values())

@@ -1,7 +1,7 @@
 """Benches (the experiments layer): timings, each ``python -m marl_uav.bench.<name>``.
 
 ``throughput`` (training frames per second), ``env`` (env steps per second), ``startup``,
-``onpolicy``, ``algorithms``, ``labeller`` and ``eval_path``; ``docs/benchmarks.md`` gives
+``onpolicy``, ``algorithms`` and ``labeller``; ``docs/benchmarks.md`` gives
 their figures. The research experiments (``generalisation``, ``learning_check``,
 ``proposal``, ``dagger_loss``, ``teacher_labels``) are in ``marl_uav.experiments.research``;
 their old paths here still run them.
