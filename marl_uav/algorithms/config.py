@@ -57,7 +57,13 @@ class ModelConfig:
     def any_size(self) -> bool:
         """Do the networks take any ``n_sn`` and ``n_uav``? Only with the set encoder, a
         decentralised critic and no agent one-hot (the state and the one-hot are sized)."""
-        return self.obs_encoder == "set" and not self.centralised_critic and not self.agent_id
+        return self.policy_any_size and not self.centralised_critic
+
+    @property
+    def policy_any_size(self) -> bool:
+        """Does the policy alone (what an export keeps) take any ``n_sn`` and ``n_uav``? With
+        the set encoder and no agent one-hot: the critic, centralised or not, is not in it."""
+        return self.obs_encoder == "set" and not self.agent_id
 
     @property
     def uses_shared_encoder(self) -> bool:

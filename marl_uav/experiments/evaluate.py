@@ -17,8 +17,10 @@ A checkpoint brings its run's config: the policy is rebuilt from it and evaluate
 run's scenario. ``policy=NAME`` does the same for a policy export (``docs/results/policies/
 NAME.pt``, or a path to one; ``checkpoint=`` takes an export's path too). Scenario keys
 given on the command line are applied on top of that scenario
-(e.g. ``scenario.resample_sns=true`` to test generalisation), except ``n_sn`` and ``n_uav``:
-the networks' input sizes depend on them, so changing them is an error.
+(e.g. ``scenario.resample_sns=true`` to test generalisation). ``n_sn`` and ``n_uav`` change
+only for a size-free policy (the set encoder without an agent one-hot:
+``policy=dagger_set_layouts scenario.n_uav=6 scenario.n_sn=100``), and the run says the size
+is zero-shot; a fixed-size one is refused with one line naming what it trained on.
 """
 
 from __future__ import annotations
@@ -109,24 +111,33 @@ def _scenario_overrides(overrides: Sequence[str]) -> set[str] | None:
     return keys
 
 
-def check_sizes(trained: Mapping[str, Any], wanted: Mapping[str, Any], model: ModelConfig) -> None:
-    """Refuses an ``n_sn`` / ``n_uav`` the checkpoint's networks cannot take.
+def check_sizes(
+    trained: Mapping[str, Any],
+    wanted: Mapping[str, Any],
+    model: ModelConfig,
+    export: str | None = None,
+) -> None:
+    """Refuses an ``n_sn`` / ``n_uav`` the checkpoint's or the export's networks cannot take.
 
     Args:
         trained: the run's scenario values.
         wanted: the scenario values to evaluate on.
-        model: the run's model config (``ModelConfig.any_size``: the set encoder with a
-            decentralised critic and no agent one-hot takes any size).
+        model: the run's model config. A checkpoint takes any size with
+            ``ModelConfig.any_size`` (the set encoder with a decentralised critic and no
+            agent one-hot); an export, which holds the policy alone, with
+            ``ModelConfig.policy_any_size`` (a size-free policy).
+        export: the policy export's path, or ``None`` for a checkpoint.
 
     Raises:
-        ValueError: a size changed that the networks depend on (the keys are named).
+        ValueError: a size changed that the networks depend on (the keys are named; for an
+            export also the export, the size it trained on and that it is not size-free).
     """
     changed = [k for k in SIZE_KEYS if wanted[k] != trained[k]]
-    if not changed or model.any_size:
+    if not changed or (model.policy_any_size if export else model.any_size):
         return
     detail = ", ".join(f"scenario.{k}={wanted[k]} (trained with {trained[k]})" for k in changed)
     if model.obs_encoder == "set":
-        sized = "model.centralised_critic=true" if model.centralised_critic else "model.agent_id"
+        sized = "model.centralised_critic=true" if model.policy_any_size else "model.agent_id"
         why = f"its set encoder takes any size, but {sized} is sized by n_uav and n_sn"
     else:
         obs_dim = 2 * trained["n_uav"] + 3 * trained["n_sn"]
@@ -134,10 +145,39 @@ def check_sizes(trained: Mapping[str, Any], wanted: Mapping[str, Any], model: Mo
             f"its networks (model.obs_encoder=flat) read flat observations of "
             f"2 n_uav + 3 n_sn = {obs_dim} values (model.obs_encoder=set takes any size)"
         )
+    if export:
+        trained_size = f"n_uav={trained['n_uav']}, n_sn={trained['n_sn']}"
+        raise ValueError(
+            f"policy export {export} is not size-free: it trained at {trained_size} and "
+            f"cannot run at {detail}: {why}; leave the override out to evaluate at its size"
+        )
     raise ValueError(
         f"{detail}: the checkpoint cannot change {' and '.join(changed)}: {why}; leave the "
         "override out to evaluate at the run's own sizes"
     )
+
+
+def size_record(trained: Mapping[str, Any] | None, scenario: ScenarioConfig) -> dict[str, Any]:
+    """What ``evaluation.json`` records of the size: ``n_uav``, ``n_sn`` evaluated at, the
+    ``trained_n_uav`` / ``trained_n_sn`` (``None`` for a heuristic), ``size_free`` and
+    ``zero_shot`` (a learned policy at a size it did not train on).
+
+    Args:
+        trained: ``marl_uav.training.checkpoint.policy_sizes`` of the checkpoint or export,
+            or ``None`` for a heuristic (which takes every size and trained on none).
+        scenario: the scenario evaluated on.
+    """
+    record = {
+        "n_uav": scenario.n_uav,
+        "n_sn": scenario.n_sn,
+        "trained_n_uav": None if trained is None else trained["n_uav"],
+        "trained_n_sn": None if trained is None else trained["n_sn"],
+        "size_free": True if trained is None else bool(trained["size_free"]),
+    }
+    record["zero_shot"] = trained is not None and any(
+        record[k] != record[f"trained_{k}"] for k in SIZE_KEYS
+    )
+    return record
 
 
 def checkpoint_scenario(
@@ -145,6 +185,7 @@ def checkpoint_scenario(
     requested: dict[str, Any],
     overrides: Sequence[str],
     model: ModelConfig | None = None,
+    export: str | None = None,
 ) -> ScenarioConfig:
     """The run's scenario with the command line's scenario keys applied on top.
 
@@ -153,6 +194,7 @@ def checkpoint_scenario(
         requested: the composed ``scenario`` of the evaluate app.
         overrides: the command line's overrides (``scenario=small``, ``scenario.n_sn=30``).
         model: the run's model config (``None``: flat, sized networks).
+        export: the policy export's path (``None``: a checkpoint), as ``check_sizes``.
 
     Raises:
         ValueError: the overrides change ``n_sn`` or ``n_uav`` and the networks cannot take
@@ -162,7 +204,7 @@ def checkpoint_scenario(
     values = dict(saved)
     for key in requested if keys is None else keys:
         values[key] = requested[key]
-    check_sizes(saved, values, model or ModelConfig())
+    check_sizes(saved, values, model or ModelConfig(), export)
     return make_scenario(values)
 
 
@@ -179,7 +221,13 @@ def algorithm_to_evaluate(
             checkpoint, an algorithm that disagrees with the checkpoint's, or a size change.
     """
     from marl_uav.algorithms import get_algorithm, registered_algorithms
-    from marl_uav.training.checkpoint import export_path, load_policy_export, load_source
+    from marl_uav.training.checkpoint import (
+        export_path,
+        is_policy_export,
+        load_policy_export,
+        load_source,
+        policy_sizes,
+    )
     from marl_uav.training.config import validate_config
     from marl_uav.training.factory import load_trained
     from marl_uav.training.trainer import build_algorithm
@@ -207,10 +255,12 @@ def algorithm_to_evaluate(
             OmegaConf.to_container(cfg.scenario, resolve=True),
             overrides,
             ModelConfig(**OmegaConf.to_container(saved.model, resolve=True)),
+            export=str(path) if is_policy_export(checkpoint) else None,
         )
         check_memory(scenario, {"episodes": options.episodes}, device)
         algo, settings = load_trained(checkpoint, device, scenario=scenario)
-        source = {"checkpoint": str(path), "frames": algo.frames}
+        size = size_record(policy_sizes(checkpoint), settings.scenario)
+        source = {"checkpoint": str(path), "frames": algo.frames, "size": size}
         return algo, settings.scenario, source
 
     heuristics = [n for n in registered_algorithms() if not get_algorithm(n).builder.trainable]
@@ -235,7 +285,8 @@ def algorithm_to_evaluate(
         }
     )
     check_memory(settings.scenario, {"episodes": options.episodes}, device)
-    return build_algorithm(settings), settings.scenario, {"checkpoint": None, "frames": 0}
+    source = {"checkpoint": None, "frames": 0, "size": size_record(None, settings.scenario)}
+    return build_algorithm(settings), settings.scenario, source
 
 
 def run_evaluation(
@@ -255,7 +306,8 @@ def run_evaluation(
         What ``evaluation.json`` holds: the metrics of ``marl_uav.training.episodes.summarize``
         (``time_avg_aoi``, ``energy_kj``, ``q_fraction``, ``coverage``, ``return_mean``,
         ``return_uav_{j}``, ...), plus ``algorithm``, ``frames`` (0 for a heuristic),
-        ``checkpoint``, ``scenario`` (its name), ``scenario_config`` (every scenario value,
+        ``checkpoint``, ``size`` (``size_record``: the sizes evaluated at and trained on, and
+        ``zero_shot``), ``scenario`` (its name), ``scenario_config`` (every scenario value,
         command-line overrides applied), ``seed`` and ``gif`` (the GIF's path or ``None``).
     """
     from marl_uav.console.progress import plain_torchrl_log
@@ -285,6 +337,13 @@ def run_evaluation(
         options.episodes,
         options.seed,
     )
+    size = source["size"]
+    if size["zero_shot"]:
+        log.info(
+            "zero-shot size: n_uav=%d, n_sn=%d, not a trained size (trained at n_uav=%d, "
+            "n_sn=%d; the policy is size-free)",
+            *(size[k] for k in ("n_uav", "n_sn", "trained_n_uav", "trained_n_sn")),
+        )
     # The policy as trained (a learner's TorchRL module), on the env it trains on.
     metrics = evaluate(
         algo,
@@ -322,11 +381,14 @@ def run_evaluation(
     (run_dir / EVALUATION).write_text(json.dumps(result, indent=2))
     # The last line, with or without a terminal: the headline and where the files are.
     log.info(
-        "done: %s (%s frames), %d episodes in %.1f s: AoI %.3f, energy %.2f kJ, return %.2f "
-        "(q_fraction %.3f, coverage %.3f); run directory %s",
+        "done: %s (%s frames), %d episodes at n_uav=%d, n_sn=%d%s in %.1f s: AoI %.3f, "
+        "energy %.2f kJ, return %.2f (q_fraction %.3f, coverage %.3f); run directory %s",
         algo.name,
         f"{source['frames']:,}",
         options.episodes,
+        size["n_uav"],
+        size["n_sn"],
+        " (zero-shot)" if size["zero_shot"] else "",
         time.perf_counter() - started,
         *(result[k] for k in ("time_avg_aoi", "energy_kj", "return_mean", "q_fraction")),
         result["coverage"],

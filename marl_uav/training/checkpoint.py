@@ -42,7 +42,8 @@ CONVERT_COMMAND = "python -m marl_uav.training.checkpoint convert"
 # What ``export_policy`` writes: ``EXPORT_FORMAT`` in its ``format`` key, and where named
 # exports live (``load_policy_export("sac_tla_paper")``).
 EXPORT_FORMAT = "marl_uav.policy_export"
-EXPORT_VERSION = 1
+# 2: ``sizes`` (``policy_sizes``) recorded; 1 lacks it and loads the same.
+EXPORT_VERSION = 2
 EXPORT_DIR = Path(__file__).resolve().parents[2] / "docs" / "results" / "policies"
 
 
@@ -420,9 +421,10 @@ def load_policy_export(name_or_path: str | Path) -> dict[str, Any]:
 
     Returns:
         ``{"format", "version", "name", "config", "frames", "policy", "evaluation", "check",
-        "source"}``: ``policy`` is the policy module's ``state_dict``, ``config`` the run's,
-        ``evaluation`` its ``evaluation.json`` and ``check`` a short evaluation made when it
-        was exported (``episodes``, ``seed``, ``time_avg_aoi``, ``energy_kj``).
+        "source", "sizes"}``: ``policy`` is the policy module's ``state_dict``, ``config`` the
+        run's, ``evaluation`` its ``evaluation.json``, ``check`` a short evaluation made when
+        it was exported (``episodes``, ``seed``, ``time_avg_aoi``, ``energy_kj``) and
+        ``sizes`` what ``policy_sizes`` returns (filled in for a version 1 export).
 
     Raises:
         FileNotFoundError: no such export (the known names are listed).
@@ -441,7 +443,37 @@ def load_policy_export(name_or_path: str | Path) -> dict[str, Any]:
             f"{path} is not a policy export (no format={EXPORT_FORMAT!r}); a training "
             "checkpoint loads with checkpoint=PATH"
         )
+    state.setdefault("sizes", policy_sizes(state))
     return state
+
+
+def policy_sizes(state: dict[str, Any]) -> dict[str, Any]:
+    """The sizes a checkpoint's or an export's policy trained on, and whether it takes others.
+
+    An export written since ``EXPORT_VERSION`` 2 records them in its ``sizes``; for an older
+    export or a checkpoint they follow from its config: the scenario's ``n_uav`` and
+    ``n_sn`` (a run trained across layouts still has one size), and ``size_free`` from the
+    model (``ModelConfig.policy_any_size`` for an export, which holds the policy alone;
+    ``ModelConfig.any_size`` for a checkpoint, whose critics load too).
+
+    Returns:
+        ``{"size_free": bool, "n_uav": int, "n_sn": int}``.
+    """
+    import dataclasses
+
+    from marl_uav.algorithms.config import ModelConfig
+
+    export = is_policy_export(state)
+    if export and "sizes" in state:
+        return dict(state["sizes"])
+    known = {f.name for f in dataclasses.fields(ModelConfig)}
+    model = ModelConfig(**{k: v for k, v in state["config"].get("model", {}).items() if k in known})
+    scenario = state["config"]["scenario"]
+    return {
+        "size_free": model.policy_any_size if export else model.any_size,
+        "n_uav": int(scenario["n_uav"]),
+        "n_sn": int(scenario["n_sn"]),
+    }
 
 
 def find_export(run_dir: str | Path) -> Path | None:

@@ -23,6 +23,7 @@ from marl_uav.training.checkpoint import (
     convert_checkpoint,
     is_policy_export,
     load_source,
+    policy_sizes,
 )
 from marl_uav.training.factory import evaluate_policy, load_trained
 from marl_uav.training.rundir import EVALUATION, GIT
@@ -41,7 +42,9 @@ def export_policy(
     ``evaluation.json`` (when the run directory has one) and ``git.json``'s commit, and a
     ``check``: ``check_episodes`` deterministic episodes from ``check_seed`` (default the
     run's ``trainer.final_eval_seed``) scored with the export's policy alone, which must
-    equal the full checkpoint's score on the same episodes.
+    equal the full checkpoint's score on the same episodes; and its ``sizes``
+    (``policy_sizes``): the ``n_uav`` and ``n_sn`` it trained on and whether it is
+    ``size_free`` (runs at any other).
 
     Args:
         source: a checkpoint file or a run directory.
@@ -74,6 +77,8 @@ def export_policy(
         "check": None,
         "source": {"run": str(run or source), "commit": None},
     }
+    # The sizes it trained on (one per run, also across layouts) and whether it takes others.
+    export["sizes"] = policy_sizes(export)
     if (run_dir / EVALUATION).exists():
         export["evaluation"] = json.loads((run_dir / EVALUATION).read_text())
     if (run_dir / GIT).exists():

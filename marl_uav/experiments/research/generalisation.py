@@ -253,7 +253,7 @@ def load_checkpoint_factory(
     """
     from omegaconf import OmegaConf
 
-    from marl_uav.training.checkpoint import load_source
+    from marl_uav.training.checkpoint import is_policy_export, load_source
     from marl_uav.training.factory import load_trained
 
     state, path = load_source(checkpoint)
@@ -264,6 +264,7 @@ def load_checkpoint_factory(
         dataclasses.asdict(trained),
         dataclasses.asdict(scenario),
         ModelConfig(**OmegaConf.to_container(saved.model, resolve=True)),
+        export=str(path) if is_policy_export(state) else None,
     )
     info = {
         "algorithm": str(saved.algorithm.name),
