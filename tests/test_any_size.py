@@ -10,8 +10,12 @@ shuffling the SNs changes no action. A flat export at another size is refused in
 
 from __future__ import annotations
 
+import json
+import re
+
 import pytest
 import torch
+from conftest import REPO
 from tensordict import TensorDict
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
@@ -154,3 +158,23 @@ def test_a_fixed_size_export_at_another_size_is_refused_in_one_line(tmp_path):
     assert "\n" not in message
     for part in (f"{FIXED}.pt", "is not size-free", "trained at n_uav=4, n_sn=60"):
         assert part in message, part
+
+
+def test_generalisation_page_fleet_table_is_the_committed_evaluations():
+    """docs/generalisation.md's fleet-size table: each cell from its ``evaluation.json``."""
+    results = REPO / "docs" / "results" / "generalisation" / "fleet_sizes"
+    markdown = (REPO / "docs" / "generalisation.md").read_text(encoding="utf-8")
+    lines = markdown[markdown.index("| UAVs, SNs | layout |") :].splitlines()
+    rows = [[c.strip() for c in line.strip("|").split("|")] for line in lines[2:]]
+    rows = rows[: next(i for i, line in enumerate(lines[2:]) if not line.startswith("|"))]
+    assert len(rows) == 6
+    for sizes, layout, *cells in rows:
+        n_uav, n_sn = (int(n) for n in re.findall(r"\d+", sizes.split("(")[0]))
+        scenario = "paper" if layout == "paper layout" else "paper_resample"
+        for cell, method in zip(cells, ("dagger", "greedy"), strict=True):
+            path = results / f"{scenario}_{method}_{n_uav}uav_{n_sn}sn.json"
+            result = json.loads(path.read_text())
+            assert (result["seed"], result["episodes"], result["scenario"]) == (4242, 16, scenario)
+            assert result["size"]["zero_shot"] == (method == "dagger" and "zero-shot" in sizes)
+            assert (result["size"]["n_uav"], result["size"]["n_sn"]) == (n_uav, n_sn)
+            assert cell == f"{result['time_avg_aoi']:.2f} / {result['energy_kj']:.1f}", path.name
