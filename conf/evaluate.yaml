@@ -2,7 +2,7 @@
 # deterministic episodes; every field is typed by marl_uav.evaluate.EvaluateConfig.
 defaults:
   - base_evaluate
-  # used by heuristics; a checkpoint brings its own (n_sn and n_uav cannot change)
+  # used by heuristics; a checkpoint brings its own (n_sn and n_uav change for a size-free one)
   - scenario: paper
   # null: taken from the checkpoint; set it (random, static, greedy) to evaluate a heuristic
   - algorithm: null

@@ -20,6 +20,7 @@ template: |-
                        (all options: ${marl_uav_options:algorithm})
     scenario=NAME      for a heuristic: ${marl_uav_options:scenario} (default paper);
                        a policy brings its own, scenario.KEY=VALUE changes it
+                       (scenario.n_uav, scenario.n_sn: a size-free policy only, zero-shot)
 
   Common keys (key=value, with their defaults):
     episodes=10        episodes, each from its own start
@@ -34,6 +35,7 @@ template: |-
     python -m marl_uav.evaluate policy=sac_tla_paper gif=false
     python -m marl_uav.evaluate checkpoint=outputs/<run>/checkpoints/last.pt episodes=20
     python -m marl_uav.evaluate algorithm=greedy scenario=small scenario.n_sn=30
+    python -m marl_uav.evaluate policy=dagger_set_layouts scenario.n_uav=6 scenario.n_sn=100
 
   Flags: --cfg job prints the composed config instead of evaluating; --hydra-help lists
   Hydra's own flags. Every option: docs/guide.md
