@@ -119,3 +119,13 @@ def test_an_unknown_key_is_named(tmp_path, key, message):
     with pytest.raises(quotes.QuoteError, match=re.escape(message)) as error:
         quotes.refresh(f"<!-- q:{key} -->1.0<!-- /q -->", cell)
     assert key in str(error.value)
+
+
+def test_a_pages_own_rows_block_is_those_rows_and_a_bad_one_is_named():
+    table, pairs = lb.read_leaderboard(RESULTS)
+    rows = lb.block("rows=greedy,mppi", table, pairs).splitlines()[2:]
+    assert [r.split(" | ")[1] for r in rows] == ["MPPI 256x30x3", "greedy"]  # leaderboard order
+    with pytest.raises(ValueError, match="no row nosuch"):
+        lb.block("rows=greedy,nosuch", table, pairs)
+    with pytest.raises(ValueError, match="leaderboard:bogus: not one of short, full, comparison"):
+        lb.block("bogus", table, pairs)
