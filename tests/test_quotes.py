@@ -18,6 +18,10 @@ QUOTED_SECTIONS = (
     ("README.md", "## Results"),
     ("docs/results.md", "## The standard-budget comparison"),
     ("docs/onpolicy.md", "## Results"),
+    ("docs/distillation.md", "## The flat student, 3 seeds (measured)"),
+    ("docs/distillation.md", "## The set-encoder student across layouts, 3 seeds (measured)"),
+    ("docs/distillation.md", "## Status"),
+    ("docs/generalisation.md", "## The set encoder: `model.obs_encoder=set`"),
 )
 
 
@@ -28,8 +32,10 @@ def _section(text: str, heading: str) -> str:
 
 
 def _unquoted(text: str) -> str:
-    """``text`` without quotes, leaderboard blocks, code blocks and links' targets."""
+    """``text`` without quotes, leaderboard blocks, code blocks, links' targets and targets
+    (``<= 2.45``: a goal set beforehand, not a result)."""
     text = re.sub(r"```.*?```", "", text, flags=re.S)
+    text = re.sub(r"[<>]= ?\d+\.\d+", "", text)
     text = re.sub(re.escape("<!-- leaderboard:") + r".*?" + re.escape(lb.END), "", text, flags=re.S)
     text = quotes.QUOTE.sub("", text)
     return re.sub(r"\]\([^)]*\)", "]", text)
