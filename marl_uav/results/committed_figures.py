@@ -365,7 +365,8 @@ def _curves_results(
     fig.savefig(path, dpi=110)
     for note in notes:
         print(f"note: {note}")
-    return {"curves": path, "drawn": {m: len(groups[m]) for m in methods}}
+    drawn = [*methods, ONPOLICY_HEURISTIC]  # the learners' curves and greedy's line
+    return {"curves": path, "drawn": {m: len(groups[m]) for m in drawn if m in groups}}
 
 
 def _frames_formatter() -> FuncFormatter:
