@@ -126,6 +126,26 @@ def shared_encoder(model: ModelConfig, scenario: ScenarioConfig) -> TensorDictMo
     return TensorDictModule(encoder, in_keys=observation_keys(model), out_keys=[EMBEDDING])
 
 
+def resize_networks(module: nn.Module, scenario: ScenarioConfig) -> None:
+    """Make every set module under ``module`` (``SetEncoder``, ``CentralisedSetValueNet``)
+    read ``scenario``'s sizes from now on, with the same weights (training across sizes).
+
+    Raises:
+        ValueError: ``module`` holds an encoder sized by the scenario (a flat one, an agent
+            one-hot) whose size would change.
+    """
+    for part in module.modules():
+        if isinstance(part, (SetEncoder, CentralisedSetValueNet)):
+            part.resize(scenario)
+        elif isinstance(part, WithAgentId) and part.n_agents != scenario.n_uav:
+            raise ValueError(f"model.agent_id fixes n_uav={part.n_agents}: cannot resize")
+        elif isinstance(part, (MLPEncoder, TLAEncoder)) and part.obs_dim != scenario.obs_dim:
+            raise ValueError(
+                f"{type(part).__name__} is sized by n_uav and n_sn (model.obs_encoder=flat): "
+                "cannot resize"
+            )
+
+
 def tanh_normal_actor(module: TensorDictModule, action_spec: object) -> ProbabilisticActor:
     """A ``TanhNormal`` policy on ``module``'s ``LOC`` / ``SCALE``, with log-probs."""
     return ProbabilisticActor(

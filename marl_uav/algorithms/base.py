@@ -28,6 +28,7 @@ from torch import nn
 from torchrl.envs import EnvBase
 from torchrl.objectives import SoftUpdate
 
+from marl_uav.algorithms.actor_critic import resize_networks
 from marl_uav.algorithms.capabilities import BuildContext, Capabilities
 from marl_uav.algorithms.config import AlgorithmConfig, ModelConfig
 from marl_uav.algorithms.policy_callable import LearnedPolicy
@@ -156,6 +157,34 @@ class Algorithm(ABC):
                 counts[k] += 1  # per key: e.g. TD3's actor loss exists on delayed steps only
         # One host sync per collected batch, not one per gradient step.
         return {k: float(v) / counts[k] for k, v in sums.items()}
+
+    def set_scenario(self, scenario: ScenarioConfig, env: EnvBase | None = None) -> None:
+        """Act and learn at ``scenario``'s size from now on (training across sizes; an
+        evaluation at the run's own size): ``sized_modules`` read its observations, with the
+        same weights; ``env`` is the env of that size, if any. At the same size, nothing
+        changes.
+
+        Raises:
+            ConfigError: another size for a class that does not declare ``any_size``.
+        """
+        size = (scenario.n_uav, scenario.n_sn, scenario.area_size, scenario.comm_radius)
+        same = size == (
+            self.scenario.n_uav,
+            self.scenario.n_sn,
+            self.scenario.area_size,
+            self.scenario.comm_radius,
+        )
+        if not same and not self.capabilities.any_size:
+            raise ConfigError(
+                f"algorithm {self.name!r} trains at one size (Capabilities.any_size is "
+                f"false): cannot switch to n_uav={scenario.n_uav}, n_sn={scenario.n_sn}"
+            )
+        self.scenario = scenario
+        if env is not None:
+            self.env = env
+        if not same:
+            for module in self.sized_modules():
+                resize_networks(module, scenario)
 
     def refill_frames(self, warmup_frames: int) -> int:
         """Frames to collect without learning when a run resumes (its memory is empty)."""

@@ -3,7 +3,8 @@
 As BenchMARL's ``AlgorithmConfig`` says what the experiment must do for it (``on_policy()``,
 ``supports_continuous_actions()``), a class here declares ``capabilities`` (a
 ``Capabilities``): whether the trainer collects random warm-up frames first, whether a
-fresh run may start from a trained actor, whether it takes a trained proposal policy.
+fresh run may start from a trained actor, whether it takes a trained proposal policy,
+whether it trains across sizes.
 ``register_algorithm`` checks that what is declared is implemented
 (``check_capabilities``), so a wrong declaration fails at registration, naming the
 algorithm; ``marl_uav.training.factory.build_algorithm`` hands the constructor a
@@ -28,6 +29,8 @@ from marl_uav.checks import ConfigError
 # called with the trained run's saved config before it is built (a misfit fails in one line),
 # then ``load_actor(trained)`` with the loaded algorithm.
 PRETRAINED_HOOKS = ("check_student", "load_actor")
+# What a class that declares ``any_size`` implements: the modules ``set_scenario`` resizes.
+ANY_SIZE_HOOKS = ("sized_modules",)
 # The config field each capability reads.
 INIT_ACTOR, PROPOSAL = "init_actor", "proposal"
 
@@ -48,6 +51,10 @@ class Capabilities:
     # algorithm.proposal may name a trained policy: build_algorithm loads it and hands its
     # deterministic evaluation policy in as BuildContext.proposal
     proposal: bool = False
+    # trains across sizes (scenario.n_uav_choices / n_sn_choices): the trainer switches it
+    # to each batch's size with Algorithm.set_scenario, which resizes sized_modules() (the
+    # same weights); whatever it keeps between batches keeps each sample's size
+    any_size: bool = False
 
 
 @dataclass(frozen=True)
@@ -89,6 +96,12 @@ def check_capabilities(name: str, builder: type, config_class: type) -> None:
         ]
         if INIT_ACTOR not in fields:
             missing.append(f"pretrained_start=True needs {config_class.__name__}.{INIT_ACTOR}")
+    if caps.any_size:
+        missing += [
+            f"any_size=True needs a method {hook}()"
+            for hook in ANY_SIZE_HOOKS
+            if not callable(getattr(builder, hook, None))
+        ]
     if caps.proposal and PROPOSAL not in fields:
         missing.append(f"proposal=True needs {config_class.__name__}.{PROPOSAL}")
     if not _takes_context(builder):

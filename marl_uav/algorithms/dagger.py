@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import dataclasses
 import itertools
+import json
 import math
 import shutil
 import tempfile
@@ -79,6 +80,9 @@ from marl_uav.policies.labeller import (
 from marl_uav.policies.mppi import check_planner_settings, state_from_observations
 
 LOSSES = ("nll", "mse")
+# A round's (n_uav, n_sn), beside its states and labels.
+ROUND_SIZE = "size.json"
+Size = tuple[int, int]
 # Which rows of a collected batch the planner acted in (their labels came with them).
 LABELLED = "labelled"
 # The planner noise of the collection's calls is seeded apart from the shards' seeds.
@@ -169,6 +173,11 @@ class DAggerConfig(PlannerConfig):
         )
 
 
+def size_of(scenario: ScenarioConfig) -> Size:
+    """``(n_uav, n_sn)``: what a label storage holds one of."""
+    return scenario.n_uav, scenario.n_sn
+
+
 class PlannerMixture(TensorDictModuleBase):
     """After the student's action: with probability ``beta`` per env, the planner's action
     instead, with its label (``LABELLED`` marks those rows)."""
@@ -213,7 +222,10 @@ class DAgger(StartsFromTrained, Algorithm):
 
     # No random warm-up: every round labels the current student's (or the planner's) own
     # visits. algorithm.init_actor: a second round from a trained (fine-tuned) actor.
-    capabilities: ClassVar[Capabilities] = Capabilities(random_warmup=False, pretrained_start=True)
+    # Across sizes (scenario.n_uav_choices / n_sn_choices): one label storage per size.
+    capabilities: ClassVar[Capabilities] = Capabilities(
+        random_warmup=False, pretrained_start=True, any_size=True
+    )
 
     def __init__(
         self,
@@ -237,8 +249,11 @@ class DAgger(StartsFromTrained, Algorithm):
         self.rounds = 0
         self.plan_calls = 0
         self.mixture_generator = torch.Generator().manual_seed(int(cfg.seed))
-        self._labeller: Labeller | None = None
-        self._buffer: TensorDictReplayBuffer | None = None
+        # The run's own scenario: it names the datasets and sizes a round without size.json.
+        self.built_scenario = scenario
+        self._labellers: dict[Size, Labeller] = {}
+        self._buffers: dict[Size, TensorDictReplayBuffer] | None = None
+        self._scenarios: dict[Size, ScenarioConfig] = {size_of(scenario): scenario}
         self._policy = TensorDictSequential(self.actor, PlannerMixture(self))
         self._round_metrics: dict[str, float] = {}
         self.setup_optimizer()
@@ -257,13 +272,17 @@ class DAgger(StartsFromTrained, Algorithm):
         """The current round's teacher (rebuilt where the schedule moves to a new stage)."""
         c: DAggerConfig = self.cfg
         settings = c.teacher_at(self.rounds)
-        if self._labeller is not None and self._labeller.settings != settings:
-            self._labeller = None
-        if self._labeller is None:
+        size = size_of(self.scenario)  # one teacher per size (training across sizes)
+        labeller = self._labellers.get(size)
+        if labeller is not None and (
+            labeller.settings != settings or labeller.scenario != self.scenario
+        ):
+            labeller = None
+        if labeller is None:
             proposal = None
             if c.student_proposal:
                 proposal = LearnedPolicy(self.actor, self.model.window, deterministic=True)
-            self._labeller = Labeller(
+            labeller = Labeller(
                 self.scenario,
                 settings,
                 chunk=c.chunk,
@@ -271,7 +290,12 @@ class DAgger(StartsFromTrained, Algorithm):
                 num_threads=c.num_threads,
                 proposal=proposal,
             )
-        return self._labeller
+            self._labellers[size] = labeller
+        return labeller
+
+    def sized_modules(self) -> list[torch.nn.Module]:
+        """The student (the labellers follow ``self.scenario``)."""
+        return [self.actor]
 
     def label_dir(self) -> Path:
         """Where the rounds' states and labels go (``algorithm.label_dir``, or the run's)."""
@@ -309,23 +333,25 @@ class DAgger(StartsFromTrained, Algorithm):
         self.rounds = int(state["rounds"])
         self.plan_calls = int(state["plan_calls"])
         self.mixture_generator.set_state(state["mixture_generator"])
-        self._buffer = None  # rebuilt from the label directory before the next update
+        self._buffers = None  # rebuilt from the label directory before the next update
 
     # ----------------------------------------------------------------- hooks of a learner
     def samples(self, batch: TensorDictBase) -> Iterator[TensorDictBase]:
         start = time.perf_counter()
-        buffer = self._dataset()
+        buffers = self._dataset()
         online, labels = self._label_round(batch)
+        size = size_of(self.scenario)
+        self._scenarios[size] = self.scenario
         for part in (online, labels):
             if part.shape[0]:
-                buffer.extend(self._training_rows(part))
+                self._size_buffer(size).extend(self._training_rows(part))
         labelled = online.shape[0] + labels.shape[0]
         seconds = time.perf_counter() - start
         updates = self.cfg.bc_updates if self.rounds == 0 else self.cfg.updates_per_round
         self._round_metrics = {
             "beta": self.beta,
             "round": float(self.rounds),
-            "labels": float(len(buffer)),
+            "labels": float(sum(len(b) for b in buffers.values())),
             "planner_actions": float(online.shape[0]),
             "label_seconds": seconds,
             "labels_per_second": labelled / seconds if seconds > 0 else math.nan,
@@ -336,8 +362,26 @@ class DAgger(StartsFromTrained, Algorithm):
             self._round_metrics["teacher_iterations"] = float(teacher.iterations)
         self.rounds += 1
         self.beta *= self.cfg.beta_decay
+        yield from self._minibatches(updates)
+
+    def _minibatches(self, updates: int) -> Iterator[TensorDictBase]:
+        """``updates`` minibatches, each of one size's storage: with several sizes, one is
+        drawn per minibatch in proportion to its labels (torch's generator, which the
+        checkpoint keeps) and the student switched to it for that step; then back to the
+        round's size."""
+        round_scenario = self.scenario
+        sizes = list(self._buffers)
+        weights = torch.tensor([len(self._buffers[s]) for s in sizes], dtype=torch.float)
         for _ in range(updates):
-            yield buffer.sample()
+            size = sizes[0] if len(sizes) == 1 else sizes[int(torch.multinomial(weights, 1))]
+            self.set_scenario(self._scenario_at(size))
+            yield self._buffers[size].sample()
+        self.set_scenario(round_scenario)
+
+    def _scenario_at(self, size: Size) -> ScenarioConfig:
+        if size not in self._scenarios:  # a round before a resume
+            self._scenarios[size] = self.built_scenario.at_size(*size)
+        return self._scenarios[size]
 
     def losses(self, sample: TensorDictBase, step_actor: bool) -> Losses:
         dist = self.actor.get_dist(sample)
@@ -358,24 +402,43 @@ class DAgger(StartsFromTrained, Algorithm):
     def _training_rows(self, rows: TensorDictBase) -> TensorDict:
         return rows.select(*self.input_keys, LABEL_ACTION).to_tensordict().to("cpu")
 
-    def _dataset(self) -> TensorDictReplayBuffer:
-        """Every label of the rounds done so far (rebuilt from disk after a resume)."""
-        if self._buffer is not None:
-            return self._buffer
-        path = self.label_dir() / "dataset"
-        if path.exists():
-            shutil.rmtree(path)
-        self._buffer = TensorDictReplayBuffer(
-            storage=LazyMemmapStorage(self.cfg.dataset_size, scratch_dir=path),
-            sampler=RandomSampler(),
-            batch_size=self.cfg.batch_size,
-        )
+    def _dataset(self) -> dict[Size, TensorDictReplayBuffer]:
+        """Every label of the rounds done so far, one storage per ``(n_uav, n_sn)`` (rebuilt
+        from disk after a resume, each round at the size its ``size.json`` says)."""
+        if self._buffers is not None:
+            return self._buffers
+        self._buffers = {}
         for r in range(self.rounds):
-            online, labels = self._load_round(self._round_dir(r))
-            for part in (online, labels):
+            rdir = self._round_dir(r)
+            size = self._round_size(rdir)
+            for part in self._load_round(rdir):
                 if part.shape[0]:
-                    self._buffer.extend(self._training_rows(part))
-        return self._buffer
+                    self._size_buffer(size).extend(self._training_rows(part))
+        return self._buffers
+
+    def _size_buffer(self, size: Size) -> TensorDictReplayBuffer:
+        """The labels of one size: ``<label_dir>/dataset`` (``dataset_<U>uav_<N>sn`` when
+        the run draws its sizes), made empty when first asked for."""
+        if size not in self._buffers:
+            name = "dataset"
+            if self.built_scenario.draws_sizes:
+                name = f"dataset_{size[0]}uav_{size[1]}sn"
+            path = self.label_dir() / name
+            if path.exists():
+                shutil.rmtree(path)
+            self._buffers[size] = TensorDictReplayBuffer(
+                storage=LazyMemmapStorage(self.cfg.dataset_size, scratch_dir=path),
+                sampler=RandomSampler(),
+                batch_size=self.cfg.batch_size,
+            )
+        return self._buffers[size]
+
+    def _round_size(self, rdir: Path) -> Size:
+        path = rdir / ROUND_SIZE
+        if not path.exists():  # a round of a run at one size
+            return size_of(self.built_scenario)
+        size = json.loads(path.read_text())
+        return int(size["n_uav"]), int(size["n_sn"])
 
     def _round_dir(self, r: int) -> Path:
         return self.label_dir() / f"round_{r:05d}"
@@ -394,6 +457,9 @@ class DAgger(StartsFromTrained, Algorithm):
             online = rows[done]
             if online.shape[0]:
                 online.memmap(rdir / "online")
+            size = dict(zip(("n_uav", "n_sn"), size_of(self.scenario), strict=True))
+            rdir.mkdir(parents=True, exist_ok=True)
+            (rdir / ROUND_SIZE).write_text(json.dumps(size))
             save_states(
                 rows[~done].exclude(LABEL_ACTION, LABEL_VALUE, GREEDY_VALUE), rdir / "states"
             )

@@ -117,7 +117,10 @@ class PPO(Algorithm):
     centralised critic)."""
 
     # Learns from its own rollouts: no random warm-up (random actions have no log-probs).
-    capabilities: ClassVar[Capabilities] = Capabilities(on_policy=True, random_warmup=False)
+    # Each batch is used once, so a batch of any size (one size a batch) trains it.
+    capabilities: ClassVar[Capabilities] = Capabilities(
+        on_policy=True, random_warmup=False, any_size=True
+    )
     # Its logged means were sums of Python floats (float64): kept, so the numbers repeat.
     metric_dtype: ClassVar[torch.dtype] = torch.float64
     loss_keys: ClassVar[tuple[str, ...]] = ("loss_objective", "loss_critic", "loss_entropy")
@@ -187,6 +190,10 @@ class PPO(Algorithm):
     @property
     def policy(self) -> TensorDictModule:
         return self.nets.policy
+
+    def sized_modules(self) -> list[torch.nn.Module]:
+        """The policy and the value (with GAE's and the loss's, the same modules)."""
+        return [self.nets.policy, self.nets.value]
 
     def check_model(self, model: ModelConfig) -> None:
         """Refuse a model this variant cannot train (``mappo`` and ``ippo`` fix the critic)."""

@@ -18,6 +18,8 @@ from marl_uav.core import physics
 from marl_uav.paths import conf_dir  # noqa: F401  re-exported: its home before marl_uav.paths
 
 BEAMFORMING_CHOICES = ("coherent", "single")
+# How the field's side follows a drawn n_sn (training across sizes, ``ScenarioConfig.at_size``).
+AREA_RULES = ("density", "fixed")
 G2A_TIMING_CHOICES = ("sum", "parallel")
 
 
@@ -69,6 +71,13 @@ class ScenarioConfig:
     air_density: float = physics.AIR_DENSITY
     rotor_solidity: float = physics.ROTOR_SOLIDITY
     rotor_disc_area: float = physics.ROTOR_DISC_AREA
+    # Training across sizes: each collected batch draws its fleet and field from these
+    # (None: n_uav / n_sn alone); evaluations stay at n_uav / n_sn (docs/generalisation.md).
+    n_uav_choices: list[int] | None = None
+    n_sn_choices: list[int] | None = None
+    # A drawn size's field: density (area_size * sqrt(drawn n_sn / n_sn): this SN density)
+    # or fixed (area_size at every size)
+    area_rule: str = "density"
 
     def __post_init__(self) -> None:
         for key in ("n_sn", "n_uav", "episode_length"):
@@ -134,6 +143,40 @@ class ScenarioConfig:
             raise ValueError(
                 f"scenario.g2a_timing must be one of {G2A_TIMING_CHOICES}, got {self.g2a_timing!r}"
             )
+        for key in ("n_uav_choices", "n_sn_choices"):
+            _check_choices(key, getattr(self, key))
+        if self.area_rule not in AREA_RULES:
+            raise ValueError(
+                f"scenario.area_rule must be one of {list(AREA_RULES)}, got {self.area_rule!r}"
+            )
+
+    @property
+    def draws_sizes(self) -> bool:
+        """Does training draw its size per batch (``n_uav_choices`` or ``n_sn_choices``)?"""
+        return self.n_uav_choices is not None or self.n_sn_choices is not None
+
+    def size_choices(self) -> list[tuple[int, int]]:
+        """The ``(n_uav, n_sn)`` sizes a batch may have, in order: every pair of the choices
+        (a missing list is this scenario's own count); ``[(n_uav, n_sn)]`` without choices."""
+        uavs = self.n_uav_choices if self.n_uav_choices is not None else [self.n_uav]
+        sns = self.n_sn_choices if self.n_sn_choices is not None else [self.n_sn]
+        return [(u, n) for u in dict.fromkeys(uavs) for n in dict.fromkeys(sns)]
+
+    def at_size(self, n_uav: int, n_sn: int) -> ScenarioConfig:
+        """This scenario with ``n_uav`` UAVs and ``n_sn`` SNs: one size to train at, its field
+        by ``area_rule`` and a new SN layout at every reset; no choices of its own."""
+        area = self.area_size
+        if self.area_rule == "density":  # n_sn / area_size**2 stays this scenario's
+            area = self.area_size * math.sqrt(n_sn / self.n_sn)
+        return dataclasses.replace(
+            self,
+            n_uav=n_uav,
+            n_sn=n_sn,
+            area_size=area,
+            resample_sns=True,
+            n_uav_choices=None,
+            n_sn_choices=None,
+        )
 
     @property
     def obs_dim(self) -> int:
@@ -144,6 +187,17 @@ class ScenarioConfig:
     def state_dim(self) -> int:
         """Global state size: UAV positions, SN positions and SN AoI."""
         return 2 * self.n_uav + 3 * self.n_sn
+
+
+def _check_choices(key: str, choices: Any) -> None:
+    """Refuse ``scenario.<key>`` unless it is null or a non-empty list of integers >= 1."""
+    if choices is None:
+        return
+    values = list(choices) if isinstance(choices, (list, tuple)) else None
+    if not values or any(isinstance(v, bool) or not isinstance(v, int) or v < 1 for v in values):
+        raise ValueError(
+            f"scenario.{key} must be null or a non-empty list of integers >= 1, got {choices!r}"
+        )
 
 
 SCENARIO_KEYS = tuple(f.name for f in dataclasses.fields(ScenarioConfig))

@@ -19,7 +19,8 @@ encoder            inputs                                        output
 
 ``obs_dim`` may be ``2 N_UAV + 3 N_SN`` for any ``N_SN`` (``N_SN`` is inferred per call);
 to run the same weights with another ``N_UAV``, build the encoder for it and load the
-state dict (it holds no size-dependent tensor).
+state dict (it holds no size-dependent tensor), or ``resize`` it in place (training across
+sizes switches the size of the same modules between batches).
 """
 
 from __future__ import annotations
@@ -322,6 +323,12 @@ class SetEncoder(nn.Module):
     @property
     def n_uav(self) -> int:
         return self.layout.n_uav
+
+    def resize(self, scenario: ScenarioConfig) -> None:
+        """Read ``scenario``'s observations from now on (its ``n_uav``, ``n_sn`` and DPAM
+        radius in its field's units); the weights stay as they are."""
+        self.layout = ObservationLayout.from_scenario(scenario)
+        self.comm_radius = normalised_comm_radius(scenario)
 
     @property
     def obs_dim(self) -> int:

@@ -26,9 +26,10 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor, nn
 
+from marl_uav.core.config import ScenarioConfig
 from marl_uav.core.observation import ObservationLayout, StateParts
 from marl_uav.models.encoders import Activation, mlp
-from marl_uav.models.set_encoder import ElementMLP
+from marl_uav.models.set_encoder import ElementMLP, normalised_comm_radius
 
 __all__ = ["SN_STATE_FEATURES", "UAV_STATE_FEATURES", "CentralisedSetValueNet"]
 
@@ -74,6 +75,12 @@ class CentralisedSetValueNet(nn.Module):
         self.embed_dim = embed_dim
         # own embedding + mean and max of the UAV set + mean and max of the SN set
         self.head = mlp(5 * embed_dim, hidden_sizes, 1, activation)
+
+    def resize(self, scenario: ScenarioConfig) -> None:
+        """Read ``scenario``'s states from now on (its ``n_uav`` and DPAM radius in its
+        field's units); the weights stay as they are."""
+        self.n_uav = scenario.n_uav
+        self.comm_radius = normalised_comm_radius(scenario)
 
     def split(self, state: Tensor) -> StateParts:
         """``state (..., 2 N_UAV + 3 N_SN)`` into UAV ``(..., U, 2)``, SN ``(..., N, 2)``

@@ -197,6 +197,8 @@ def _validate(cfg: DictConfig) -> Settings:
     # numpy's global seed (set before anything is written) takes 0 <= seed < 2**32 only.
     if not 0 <= seed <= MAX_SEED:
         raise ValueError(f"seed must be an integer in [0, {MAX_SEED}], got {given!r}")
+    model = _section(ModelConfig, cfg.get("model", {}), "model")
+    check_size_choices(name, spec.builder, model, scenario)
     return Settings(
         seed=seed,
         device=resolve_device(str(cfg.get("device", "auto"))),
@@ -204,11 +206,39 @@ def _validate(cfg: DictConfig) -> Settings:
         checkpoint=cfg.get("checkpoint"),
         scenario=scenario,
         env=_section(EnvConfig, cfg.get("env", {}), "env"),
-        model=_section(ModelConfig, cfg.get("model", {}), "model"),
+        model=model,
         trainer=_section(TrainerConfig, cfg.get("trainer", {}), "trainer"),
         logger=_section(LoggerConfig, cfg.get("logger", {}), "logger"),
         algorithm=_section(spec.config_class, algo_cfg, "algorithm"),
     )
+
+
+def check_size_choices(name: str, builder: type, model: ModelConfig, scenario: Any) -> None:
+    """Refuse ``scenario.n_uav_choices`` / ``n_sn_choices`` (training across sizes) for an
+    algorithm that does not declare ``Capabilities.any_size`` and for networks sized by
+    ``n_uav`` or ``n_sn``.
+
+    Raises:
+        ConfigError: one line naming the algorithm or the model keys, and the scenario key.
+    """
+    if not scenario.draws_sizes:
+        return
+    key = "n_uav_choices" if scenario.n_uav_choices is not None else "n_sn_choices"
+    if not builder.capabilities.any_size:
+        able = [
+            n for n in registered_algorithms() if get_algorithm(n).builder.capabilities.any_size
+        ]
+        raise ConfigError(
+            f"algorithm {name!r} cannot train across sizes (scenario.{key}); those that can: "
+            f"{able} (off-policy replay learners keep no per-size memory yet)"
+        )
+    if model.obs_encoder != "set" or model.agent_id:
+        raise ConfigError(
+            f"scenario.{key} needs size-free networks: model.obs_encoder=set and "
+            f"model.agent_id=false (got model.obs_encoder={model.obs_encoder}, "
+            f"model.agent_id={str(model.agent_id).lower()}); a flat encoder is sized by "
+            "n_uav and n_sn"
+        )
 
 
 # Below this many bytes the simulator's tensors are not compared with the free memory.
@@ -278,6 +308,10 @@ def check_run_memory(settings: Settings) -> None:
         "trainer.final_eval_episodes": trainer.final_eval_episodes,
     }
     check_memory(settings.scenario, envs, settings.device)
+    if settings.scenario.draws_sizes:  # every size the training envs may be drawn at
+        for n_uav, n_sn in settings.scenario.size_choices():
+            sized = settings.scenario.at_size(n_uav, n_sn)
+            check_memory(sized, {"env.num_envs": settings.env.num_envs}, settings.device)
 
 
 def resolve_compile(settings: Settings) -> bool:

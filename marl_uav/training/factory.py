@@ -85,7 +85,10 @@ def evaluate_policy(
 ) -> dict[str, float]:
     """Deterministic episodes on fixed seeds, with the metrics of ``marl_uav.training.episodes``:
     the policy as trained, on the training env with ``episodes`` environments seeded with
-    ``seed`` (``progress``: a bar over the slots, on a terminal)."""
+    ``seed`` (``progress``: a bar over the slots, on a terminal), at the scenario's own
+    ``n_uav`` / ``n_sn`` (a run across sizes too)."""
+    if isinstance(algo, Algorithm):  # trained across sizes: back at the scenario's own
+        algo.set_scenario(settings.scenario)
     policy = evaluation_policy(algo, settings.scenario)
     env = make_evaluation_env(policy, settings.scenario, episodes, seed, settings.device)
     return summarize(run_episodes(policy, env, progress=progress))

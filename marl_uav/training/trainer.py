@@ -85,6 +85,7 @@ from marl_uav.training.rundir import (
     record_provenance,
     record_run,
 )
+from marl_uav.training.sizes import SizeDrawnCollector, describe_sizes
 
 log = logging.getLogger(__name__)
 
@@ -172,6 +173,8 @@ def _train(
         run_dir,
         "" if checkpoint is None else f", from a checkpoint at {checkpoint['frames']:,} frames",
     )
+    if settings.scenario.draws_sizes:
+        log.info("across sizes: %s, one a batch", describe_sizes(settings.scenario))
 
     # Env and algorithm.
     env = make_train_env(settings)
@@ -215,7 +218,10 @@ def _train(
             continue
         run.frames += batch.numel()
         notice.frames = run.frames
-        update_metrics.append(algo.update(batch))
+        metrics = algo.update(batch)
+        if isinstance(collector, SizeDrawnCollector):  # which size the batch had
+            metrics.update(collector.batch_metrics())
+        update_metrics.append(metrics)
         train_returns += finished_episode_returns(batch)
         out_of_time = trainer_cfg.max_wall_seconds is not None and (
             clock.session() > trainer_cfg.max_wall_seconds
@@ -361,8 +367,10 @@ def _save_checkpoint(
 
 def _make_collector(
     env: EnvBase, algo: Algorithm, settings: Settings, frames: int, refill: int
-) -> Collector:
-    """The rest of the budget (plus the refill), with the random warm-up of off-policy runs.
+) -> Collector | SizeDrawnCollector:
+    """The rest of the budget (plus the refill), with the random warm-up of off-policy runs;
+    a ``SizeDrawnCollector`` of one endless collector per size when the scenario draws sizes
+    (the algorithms that can have no warm-up and no refill).
 
     TorchRL's collector rounds both up to whole batches and warns in its own terms (a
     warm-up beyond the budget included): ``_say_budget`` says what will actually run instead.
@@ -372,18 +380,25 @@ def _make_collector(
     # has none either: its own actions are the exploration.
     warm_up = algo.capabilities.random_warmup and algo.pretrained_actor is None
     random_frames = max(0, trainer_cfg.init_random_frames - frames) if warm_up else 0
-    with warnings.catch_warnings():
-        warnings.filterwarnings("ignore", message=r"(total|init_random)_frames \(\d+\) is not")
-        collector = Collector(
-            env,
-            algo.policy,
-            frames_per_batch=trainer_cfg.frames_per_batch,
-            total_frames=trainer_cfg.total_frames - frames + refill,
-            init_random_frames=random_frames,
-            exploration_type=ExplorationType.RANDOM,
-            device=settings.device,
-            auto_register_policy_transforms=False,  # the env has every transform it needs
-        )
+
+    def collector_on(env: EnvBase, total_frames: int) -> Collector:
+        with warnings.catch_warnings():
+            warnings.filterwarnings("ignore", message=r"(total|init_random)_frames \(\d+\) is not")
+            return Collector(
+                env,
+                algo.policy,
+                frames_per_batch=trainer_cfg.frames_per_batch,
+                total_frames=total_frames,
+                init_random_frames=random_frames,
+                exploration_type=ExplorationType.RANDOM,
+                device=settings.device,
+                auto_register_policy_transforms=False,  # the env has every transform it needs
+            )
+
+    if settings.scenario.draws_sizes:
+        collector = SizeDrawnCollector(settings, algo, lambda e: collector_on(e, -1), frames)
+    else:
+        collector = collector_on(env, trainer_cfg.total_frames - frames + refill)
     _say_budget(trainer_cfg, collector.requested_frames_per_batch, frames, refill, random_frames)
     return collector
 
