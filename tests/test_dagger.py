@@ -172,7 +172,7 @@ def test_a_killed_round_labels_the_states_it_saved(tmp_path: Path) -> None:
     resumed = load_labels(shards)
     assert torch.equal(resumed["uav_pos"], whole["uav_pos"])
     assert torch.equal(resumed[LABEL_ACTION], whole[LABEL_ACTION])
-    assert len(other._dataset()) == 10 and other.rounds == 1
+    assert other.label_count() == 10 and other.rounds == 1
 
 
 def test_dagger_figure_keeps_the_students_apart(tmp_path):

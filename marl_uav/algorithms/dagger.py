@@ -24,6 +24,11 @@ Loss (``algorithm.loss``): ``nll``, the negative log-likelihood of the planner's
 under the student's tanh-Gaussian, or ``mse``, the squared error of its deterministic action
 (the tanh of the mean) minus ``entropy_coef`` times the Gaussian's entropy.
 
+Across sizes (``scenario.n_uav_choices`` / ``n_sn_choices``, ``Capabilities.any_size``): a
+round is labelled at its batch's size (its ``size.json``), the labels go into that size's
+own storage (``<label_dir>/dataset_<U>uav_<N>sn``) and each minibatch comes from one size's
+storage, drawn in proportion to its labels, with the student switched to that size.
+
 Labels live outside git: ``algorithm.label_dir``, by default ``<run directory>/labels``. A
 resumed run rebuilds the dataset from the rounds its checkpoint counted and labels the next
 round from the states the killed process saved, if it saved them (no label twice).
@@ -338,7 +343,7 @@ class DAgger(StartsFromTrained, Algorithm):
     # ----------------------------------------------------------------- hooks of a learner
     def samples(self, batch: TensorDictBase) -> Iterator[TensorDictBase]:
         start = time.perf_counter()
-        buffers = self._dataset()
+        self._dataset()
         online, labels = self._label_round(batch)
         size = size_of(self.scenario)
         self._scenarios[size] = self.scenario
@@ -351,7 +356,7 @@ class DAgger(StartsFromTrained, Algorithm):
         self._round_metrics = {
             "beta": self.beta,
             "round": float(self.rounds),
-            "labels": float(sum(len(b) for b in buffers.values())),
+            "labels": float(self.label_count()),
             "planner_actions": float(online.shape[0]),
             "label_seconds": seconds,
             "labels_per_second": labelled / seconds if seconds > 0 else math.nan,
@@ -415,6 +420,10 @@ class DAgger(StartsFromTrained, Algorithm):
                 if part.shape[0]:
                     self._size_buffer(size).extend(self._training_rows(part))
         return self._buffers
+
+    def label_count(self) -> int:
+        """Every label the student trains on, over the sizes' storages."""
+        return sum(len(buffer) for buffer in self._dataset().values())
 
     def _size_buffer(self, size: Size) -> TensorDictReplayBuffer:
         """The labels of one size: ``<label_dir>/dataset`` (``dataset_<U>uav_<N>sn`` when
