@@ -96,8 +96,9 @@ def test_copies_of_seen_uavs_and_sns_leave_a_uavs_action_unchanged():
 
 def test_exports_say_whether_they_are_size_free():
     # The committed exports are version 1 (no ``sizes``): inferred from their config.
-    assert load_policy_export(SIZE_FREE)["sizes"] == {"size_free": True, "n_uav": 4, "n_sn": 60}
-    assert load_policy_export(FIXED)["sizes"] == {"size_free": False, "n_uav": 4, "n_sn": 60}
+    one = {"n_uav": 4, "n_sn": 60, "trained_sizes": [[4, 60]]}
+    assert load_policy_export(SIZE_FREE)["sizes"] == {"size_free": True, **one}
+    assert load_policy_export(FIXED)["sizes"] == {"size_free": False, **one}
     # MAPPO's policy is size-free with the set encoder: its centralised critic is not kept.
     state = {
         "format": "marl_uav.policy_export",
@@ -106,7 +107,12 @@ def test_exports_say_whether_they_are_size_free():
             "model": {"obs_encoder": "set", "centralised_critic": True},
         },
     }
-    assert policy_sizes(state) == {"size_free": True, "n_uav": 3, "n_sn": 12}
+    assert policy_sizes(state) == {
+        "size_free": True,
+        "n_uav": 3,
+        "n_sn": 12,
+        "trained_sizes": [[3, 12]],
+    }
     checkpoint = {"algorithm": {}, "config": state["config"]}  # its critic loads too
     assert policy_sizes(checkpoint)["size_free"] is False
     agent_id = {
@@ -115,7 +121,7 @@ def test_exports_say_whether_they_are_size_free():
     }
     assert policy_sizes(agent_id)["size_free"] is False
     recorded = {**state, "sizes": {"size_free": False, "n_uav": 3, "n_sn": 12}}
-    assert policy_sizes(recorded) == recorded["sizes"]
+    assert policy_sizes(recorded) == {**recorded["sizes"], "trained_sizes": [[3, 12]]}
 
 
 def test_size_record_says_zero_shot():
@@ -128,6 +134,7 @@ def test_size_record_says_zero_shot():
         "trained_n_uav": 4,
         "trained_n_sn": 60,
         "size_free": True,
+        "trained_sizes": [[4, 60]],
         "zero_shot": True,
     }
     assert size_record(None, make_scenario("small"))["zero_shot"] is False  # a heuristic
@@ -178,3 +185,17 @@ def test_generalisation_page_fleet_table_is_the_committed_evaluations():
             assert result["size"]["zero_shot"] == (method == "dagger" and "zero-shot" in sizes)
             assert (result["size"]["n_uav"], result["size"]["n_sn"]) == (n_uav, n_sn)
             assert cell == f"{result['time_avg_aoi']:.2f} / {result['energy_kj']:.1f}", path.name
+
+
+def test_a_run_across_sizes_is_not_zero_shot_at_a_size_it_drew():
+    from marl_uav.core.config import make_scenario
+    from marl_uav.experiments.evaluate import size_record
+    from marl_uav.training.checkpoint import policy_sizes
+
+    scenario = {"n_uav": 4, "n_sn": 60, "n_uav_choices": [2, 4], "n_sn_choices": [30, 60]}
+    state = {"config": {"scenario": scenario, "model": {"obs_encoder": "set"}}}
+    sizes = policy_sizes(state)
+    assert sizes["trained_sizes"] == [[2, 30], [2, 60], [4, 30], [4, 60]]
+    drawn = size_record(sizes, make_scenario("paper", n_uav=2, n_sn=30))
+    assert drawn["zero_shot"] is False and drawn["trained_sizes"] == sizes["trained_sizes"]
+    assert size_record(sizes, make_scenario("paper", n_uav=6, n_sn=100))["zero_shot"] is True

@@ -159,8 +159,9 @@ def check_sizes(
 
 def size_record(trained: Mapping[str, Any] | None, scenario: ScenarioConfig) -> dict[str, Any]:
     """What ``evaluation.json`` records of the size: ``n_uav``, ``n_sn`` evaluated at, the
-    ``trained_n_uav`` / ``trained_n_sn`` (``None`` for a heuristic), ``size_free`` and
-    ``zero_shot`` (a learned policy at a size it did not train on).
+    ``trained_n_uav`` / ``trained_n_sn`` (``None`` for a heuristic), ``trained_sizes`` (every
+    size a run across sizes drew from), ``size_free`` and ``zero_shot`` (a learned policy at
+    a size it did not train on).
 
     Args:
         trained: ``marl_uav.training.checkpoint.policy_sizes`` of the checkpoint or export,
@@ -174,9 +175,13 @@ def size_record(trained: Mapping[str, Any] | None, scenario: ScenarioConfig) -> 
         "trained_n_sn": None if trained is None else trained["n_sn"],
         "size_free": True if trained is None else bool(trained["size_free"]),
     }
-    record["zero_shot"] = trained is not None and any(
-        record[k] != record[f"trained_{k}"] for k in SIZE_KEYS
+    sizes = (
+        []
+        if trained is None
+        else trained.get("trained_sizes") or [[trained["n_uav"], trained["n_sn"]]]
     )
+    record["trained_sizes"] = None if trained is None else sizes
+    record["zero_shot"] = trained is not None and [scenario.n_uav, scenario.n_sn] not in sizes
     return record
 
 

@@ -269,7 +269,7 @@ def episodes_at_size(
         wanted = dataclasses.asdict(scenario)
         check_sizes(sizes, wanted, model, str(path) if is_policy_export(state) else None)
         played, _ = load_trained(state, device, scenario=scenario, compile=False)
-        zero_shot = (sizes["n_uav"], sizes["n_sn"]) != (scenario.n_uav, scenario.n_sn)
+        zero_shot = [scenario.n_uav, scenario.n_sn] not in sizes["trained_sizes"]
         trained = f"trained at {sizes['n_uav']} UAVs, {sizes['n_sn']} SNs"
         source = f"{path.stem} ({'zero-shot, ' if zero_shot else ''}{trained})"
     resolved = evaluation_policy(played, scenario)

@@ -457,22 +457,28 @@ def policy_sizes(state: dict[str, Any]) -> dict[str, Any]:
     ``ModelConfig.any_size`` for a checkpoint, whose critics load too).
 
     Returns:
-        ``{"size_free": bool, "n_uav": int, "n_sn": int}``.
+        ``{"size_free": bool, "n_uav": int, "n_sn": int, "trained_sizes": [[n_uav, n_sn],
+        ...]}`` (the base size, and every size a run across sizes drew from).
     """
     import dataclasses
 
     from marl_uav.algorithms.config import ModelConfig
 
     export = is_policy_export(state)
+    scenario = state["config"]["scenario"]
+    # Trained across sizes (scenario.n_uav_choices / n_sn_choices): every pair it drew from.
+    uavs = scenario.get("n_uav_choices") or [scenario["n_uav"]]
+    sns = scenario.get("n_sn_choices") or [scenario["n_sn"]]
+    trained = [[int(u), int(n)] for u in uavs for n in sns]
     if export and "sizes" in state:
-        return dict(state["sizes"])
+        return {"trained_sizes": trained, **state["sizes"]}
     known = {f.name for f in dataclasses.fields(ModelConfig)}
     model = ModelConfig(**{k: v for k, v in state["config"].get("model", {}).items() if k in known})
-    scenario = state["config"]["scenario"]
     return {
         "size_free": model.policy_any_size if export else model.any_size,
         "n_uav": int(scenario["n_uav"]),
         "n_sn": int(scenario["n_sn"]),
+        "trained_sizes": trained,
     }
 
 
