@@ -26,6 +26,7 @@ from marl_uav.algorithms.capabilities import BuildContext, Capabilities
 from marl_uav.algorithms.config import AlgorithmConfig
 from marl_uav.checks import ConfigError
 from marl_uav.envs.keys import ACTION, OBSERVATION
+from marl_uav.training.checkpoint import load_checkpoint
 from marl_uav.training.config import compose_config
 from marl_uav.training.trainer import train
 
@@ -129,7 +130,7 @@ def test_the_trainer_honours_a_declared_warm_up_and_a_pretrained_start(tmp_path:
     seen_batches.clear()
     second = tmp_path / "second"
     train(compose_config([*TINY, "algorithm=toy_start", f"algorithm.init_actor={first}"]), second)
-    trained = torch.load(first / "checkpoints" / "last.pt", weights_only=False)
+    trained = load_checkpoint(first / "checkpoints" / "last.pt")
     bias = trained["algorithm"]["net"]["bias"].tolist()
     assert bias != [0.0, 0.0]  # it learned: the loaded weights are not a fresh build's
     assert seen_starts == [{"checked": "toy_start"}, {"loaded_frames": 800, "bias": bias}]

@@ -175,10 +175,10 @@ def test_every_command_line_run_ends_with_one_line_also_in_its_log(tmp_path):
     proc = run_module("marl_uav.evaluate", *args, f"hydra.run.dir={evaluation}")
     assert proc.returncode == 0, proc.stderr[-2000:]
     last = proc.stdout.strip().splitlines()[-1]
-    assert "done: greedy (0 frames), 2 episodes in" in last, last
+    assert "done: greedy (0 frames), 2 episodes at n_uav=2, n_sn=12 in" in last, last
     assert f"run directory {evaluation}" in last
     assert "AoI" in last and "kJ" in last and "return" in last
-    assert "2 episodes in" in (evaluation / "evaluate.log").read_text()
+    assert last.split("] - ", 1)[1] in (evaluation / "evaluate.log").read_text()
 
 
 @pytest.mark.slow

@@ -65,7 +65,12 @@ def test_export_of_a_fresh_run_acts_as_its_checkpoint(tiny_run, tmp_path):
     assert state["evaluation"] == json.loads((tiny_run / "evaluation.json").read_text())
     assert written["check"]["episodes"] == 2
     # The sizes it trained on; the flat encoder takes no other (tests/test_any_size.py).
-    assert state["sizes"] == {"size_free": False, "n_uav": 2, "n_sn": 12}
+    assert state["sizes"] == {
+        "size_free": False,
+        "n_uav": 2,
+        "n_sn": 12,
+        "trained_sizes": [[2, 12]],
+    }
     assert path.stat().st_size < (tiny_run / "checkpoints" / "last.pt").stat().st_size / 2
 
     full, settings = load_trained(tiny_run)

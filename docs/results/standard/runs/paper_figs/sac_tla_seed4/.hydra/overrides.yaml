@@ -1,0 +1,5 @@
+- algorithm=sac_tla
+- seed=4
+- experiment=paper_figs
+- budget=standard
+- resume=True
