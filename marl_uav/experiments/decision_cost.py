@@ -56,7 +56,9 @@ class Timed:
         return out
 
 
-def _ms_per_slot(policy, scenario, slots: int) -> float:
+def ms_per_slot(policy, scenario, slots: int) -> float:
+    """Milliseconds per slot of ``policy``'s calls (an ``EvaluationPolicy``) on one env of
+    ``scenario`` over ``slots`` slots (the env's own step not counted)."""
     from marl_uav.training.episodes import make_evaluation_env, run_episodes
 
     timed = Timed(policy.module)
@@ -73,8 +75,8 @@ def decision_ms(record: Record, slots: int, repeats: int) -> float:
     settings = _settings(record)
     algo = build_algorithm(settings, make_train_env(settings, num_envs=1))
     policy = evaluation_policy(algo, settings.scenario)
-    _ms_per_slot(policy, settings.scenario, 2)  # first calls: allocation, lazy modules
-    return statistics.median(_ms_per_slot(policy, settings.scenario, slots) for _ in range(repeats))
+    ms_per_slot(policy, settings.scenario, 2)  # first calls: allocation, lazy modules
+    return statistics.median(ms_per_slot(policy, settings.scenario, slots) for _ in range(repeats))
 
 
 def main(argv: Sequence[str] | None = None) -> int:
