@@ -69,7 +69,7 @@ def run_cost(methods: Sequence[Any], base: Any, args: argparse.Namespace) -> lis
     from marl_uav.bench.env import bench_native
     from marl_uav.console.progress import progress_bar
     from marl_uav.experiments.decision_cost import ms_per_slot
-    from marl_uav.experiments.research.sizes import player
+    from marl_uav.experiments.research.size_methods import player
     from marl_uav.training.episodes import evaluation_policy
 
     timed = [m for m in methods if m.kind != "heuristic"]
@@ -100,12 +100,19 @@ def run_cost(methods: Sequence[Any], base: Any, args: argparse.Namespace) -> lis
     for what in dict.fromkeys(r["what"] for r in rows):
         mine = [r for r in rows if r["what"] == what]
         b, c = fit_orders(
-            [r["n_uav"] for r in mine], [r["n_sn"] for r in mine],
+            [r["n_uav"] for r in mine],
+            [r["n_sn"] for r in mine],
             [r["seconds_per_unit"] for r in mine],
         )
         orders.append(
-            {"what": what, "order_n_uav": b, "order_n_sn": c, "points": len(mine),
-             "machine": machine, "threads": torch.get_num_threads()}
+            {
+                "what": what,
+                "order_n_uav": b,
+                "order_n_sn": c,
+                "points": len(mine),
+                "machine": machine,
+                "threads": torch.get_num_threads(),
+            }
         )
         print(f"[cost] {what}: time ~ n_uav^{b:.2f} n_sn^{c:.2f}")
     _write(out / "cost_order.csv", ORDER_COLUMNS, orders)
@@ -117,8 +124,14 @@ def run_cost(methods: Sequence[Any], base: Any, args: argparse.Namespace) -> lis
 
 
 def _row(what: str, n_uav: int, n_sn: int, value: float, unit: str, seconds: float) -> dict:
-    return {"what": what, "n_uav": n_uav, "n_sn": n_sn, "value": value, "unit": unit,
-            "seconds_per_unit": seconds}
+    return {
+        "what": what,
+        "n_uav": n_uav,
+        "n_sn": n_sn,
+        "value": value,
+        "unit": unit,
+        "seconds_per_unit": seconds,
+    }
 
 
 def _write(path: Path, columns: Sequence[str], rows: Sequence[dict]) -> None:

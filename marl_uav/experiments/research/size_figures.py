@@ -36,8 +36,13 @@ def plot_sizes(rows: Sequence[dict[str, Any]]):
         for i, method in enumerate(methods):
             for j, mode in enumerate(modes):
                 mine = sorted(
-                    (r for r in rows if str(r["method"]) == method and int(r["n_sn"]) == n_sn
-                     and str(r["beamforming"]) == mode),
+                    (
+                        r
+                        for r in rows
+                        if str(r["method"]) == method
+                        and int(r["n_sn"]) == n_sn
+                        and str(r["beamforming"]) == mode
+                    ),
                     key=lambda r: int(r["n_uav"]),
                 )
                 if not mine:
@@ -50,20 +55,37 @@ def plot_sizes(rows: Sequence[dict[str, Any]]):
                     err = [_num(r, f"{metric}_ci95") for r in mine]
                     err = [0.0 if e != e else e for e in err]  # NaN: one episode
                     colour = colours[i % len(colours)]
-                    ax.errorbar(x, y, yerr=err, color=colour, capsize=2,
-                                linestyle=LINESTYLES[j % len(LINESTYLES)], linewidth=1.2,
-                                label=label if col == 0 and row_i == 0 else None)
+                    ax.errorbar(
+                        x,
+                        y,
+                        yerr=err,
+                        color=colour,
+                        capsize=2,
+                        linestyle=LINESTYLES[j % len(LINESTYLES)],
+                        linewidth=1.2,
+                        label=label if col == 0 and row_i == 0 else None,
+                    )
                     for xi, yi, r in zip(x, y, mine, strict=True):
                         hollow = _zero_shot(r)
-                        ax.plot(xi, yi, "o", color=colour, markersize=5,
-                                markerfacecolor="white" if hollow else colour)
+                        ax.plot(
+                            xi,
+                            yi,
+                            "o",
+                            color=colour,
+                            markersize=5,
+                            markerfacecolor="white" if hollow else colour,
+                        )
         area = next(float(r["area_size"]) for r in rows if int(r["n_sn"]) == n_sn)
         axes[0][col].set_title(f"{n_sn} SNs ({area:.0f} m field)")
         axes[1][col].set_xlabel("UAVs")
     axes[0][0].set_ylabel("time-averaged AoI (slots)")
     axes[1][0].set_ylabel("energy per episode (kJ)")
-    fig.legend(loc="lower center", ncol=min(len(methods) * len(modes), 5), frameon=False,
-               bbox_to_anchor=(0.5, -0.06))
+    fig.legend(
+        loc="lower center",
+        ncol=min(len(methods) * len(modes), 5),
+        frameon=False,
+        bbox_to_anchor=(0.5, -0.06),
+    )
     fig.suptitle("Sizing study (hollow marker: zero-shot size for a learned policy)")
     fig.tight_layout()
     return fig
@@ -83,8 +105,13 @@ def plot_cost(rows: Sequence[dict[str, Any]], orders: Sequence[dict[str, Any]]):
         mine = [r for r in rows if r["what"] == what]
         for j, n_sn in enumerate(sorted({int(r["n_sn"]) for r in mine})):
             line = sorted((r for r in mine if int(r["n_sn"]) == n_sn), key=lambda r: r["n_uav"])
-            ax.plot([int(r["n_uav"]) for r in line], [float(r["value"]) for r in line],
-                    "o", linestyle=LINESTYLES[j % len(LINESTYLES)], label=f"{n_sn} SNs")
+            ax.plot(
+                [int(r["n_uav"]) for r in line],
+                [float(r["value"]) for r in line],
+                "o",
+                linestyle=LINESTYLES[j % len(LINESTYLES)],
+                label=f"{n_sn} SNs",
+            )
         order = next(o for o in orders if o["what"] == what)
         ax.set_xscale("log")
         ax.set_yscale("log")

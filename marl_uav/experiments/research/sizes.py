@@ -33,15 +33,15 @@ import math
 import sys
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
+
+from marl_uav.experiments.research.size_methods import Method, player, resolve_methods
 
 DEFAULT_OUT = Path("docs/results/sizes")
 N_UAV = (2, 3, 4, 6, 8)
 N_SN = (30, 60, 100, 200)
 METHODS = ("greedy", "static", "mppi", "dagger_set_layouts")
-HEURISTIC_NAMES = ("greedy", "static", "random")
 METRICS = ("time_avg_aoi", "energy_kj", "return_mean")
 # A cell's identity: resuming skips a row with these values.
 KEY = ("method", "n_uav", "n_sn", "beamforming")
@@ -113,76 +113,6 @@ def interval95(std: float, k: int) -> float:
     return float(stats.t.ppf(0.975, k - 1) * std / math.sqrt(k))
 
 
-@dataclass
-class Method:
-    """What plays a row: ``name`` (the CSV's ``method``), ``kind`` (``heuristic``,
-    ``planner`` or ``policy``), the export or checkpoint ``source`` of a policy, and the
-    planner's ``budget``."""
-
-    name: str
-    kind: str
-    source: str | None = None
-    budget: tuple[int, int, int] | None = None
-
-
-def resolve_methods(names: Sequence[str], budget: tuple[int, int, int]) -> list[Method]:
-    """The methods named, in order, each once.
-
-    Raises:
-        ValueError: a name that is no heuristic, no ``mppi`` and no export or checkpoint.
-    """
-    from marl_uav.training.checkpoint import load_source
-
-    out: dict[str, Method] = {}
-    for name in names:
-        if name in HEURISTIC_NAMES:
-            method = Method(name, "heuristic")
-        elif name == "mppi":
-            method = Method("mppi_{}x{}x{}".format(*budget), "planner", budget=budget)
-        else:
-            try:
-                _, path = load_source(name)
-            except (FileNotFoundError, OSError, ValueError) as error:
-                raise ValueError(f"--methods/--policy: {name!r}: {error}") from None
-            method = Method(path.stem, "policy", source=name)
-        out.setdefault(method.name, method)
-    return list(out.values())
-
-
-def player(method: Method, scenario: Any, seed: int) -> tuple[Any, bool]:
-    """What ``evaluate`` plays for ``method`` at ``scenario``, and whether it is zero-shot.
-
-    Raises:
-        ValueError: a fixed-size policy at a size it cannot take (``check_sizes``).
-    """
-    if method.kind == "heuristic":
-        return method.name, False
-    if method.kind == "planner":
-        from marl_uav.policies.mppi import MPPIPlanner
-
-        samples, horizon, iterations = method.budget
-        planner = MPPIPlanner(
-            scenario, samples=samples, horizon=horizon, iterations=iterations, seed=seed
-        )
-        return planner, False
-    import dataclasses
-
-    from marl_uav.algorithms.config import ModelConfig
-    from marl_uav.experiments.evaluate import check_sizes, size_record
-    from marl_uav.training.checkpoint import is_policy_export, load_source, policy_sizes
-    from marl_uav.training.factory import load_trained
-
-    state, path = load_source(method.source)
-    sizes = policy_sizes(state)
-    known = {f.name for f in dataclasses.fields(ModelConfig)}
-    model = ModelConfig(**{k: v for k, v in state["config"]["model"].items() if k in known})
-    check_sizes(
-        sizes, dataclasses.asdict(scenario), model, str(path) if is_policy_export(state) else None
-    )
-    played, _ = load_trained(state, "cpu", scenario=scenario, compile=False)
-    return played, bool(size_record(sizes, scenario)["zero_shot"])
-
-
 def score_cell(method: Method, scenario: Any, episodes: int, seed: int) -> dict[str, Any]:
     """One CSV row: ``method`` over ``episodes`` episodes of ``scenario`` from ``seed``."""
     from marl_uav.training.episodes import evaluate
@@ -218,8 +148,12 @@ def cell_key(row: dict[str, Any]) -> tuple[str, ...]:
 def planned_key(method: Method, scenario: Any) -> tuple[str, ...]:
     """The ``KEY`` of the row ``method`` at ``scenario`` would write."""
     return cell_key(
-        {"method": method.name, "n_uav": scenario.n_uav, "n_sn": scenario.n_sn,
-         "beamforming": scenario.beamforming}
+        {
+            "method": method.name,
+            "n_uav": scenario.n_uav,
+            "n_sn": scenario.n_sn,
+            "beamforming": scenario.beamforming,
+        }
     )
 
 
