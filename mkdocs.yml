@@ -29,6 +29,7 @@ nav:
       - Scenarios and the environment: scenarios.md
       - Adding an algorithm: adding_an_algorithm.md
       - Policies for any sensor field: generalisation.md
+      - Sizing the fleet: sizing.md
       - Distilling the planner (DAgger): distillation.md
       - On-policy at scale (MAPPO, IPPO): onpolicy.md
   - Model:

@@ -29,6 +29,7 @@ def plot_sizes(rows: Sequence[dict[str, Any]]):
     methods = list(dict.fromkeys(str(r["method"]) for r in rows))
     modes = sorted({str(r["beamforming"]) for r in rows})
     colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    labelled: set[str] = set()
     fig, axes = plt.subplots(
         2, len(fields), figsize=(3.6 * len(fields), 6.2), squeeze=False, sharex=True
     )
@@ -48,6 +49,8 @@ def plot_sizes(rows: Sequence[dict[str, Any]]):
                 if not mine:
                     continue
                 label = method if mode == "coherent" else f"{method} ({mode})"
+                first = label not in labelled
+                labelled.add(label)
                 for row_i, metric in enumerate(("time_avg_aoi", "energy_kj")):
                     ax = axes[row_i][col]
                     x = [int(r["n_uav"]) for r in mine]
@@ -63,7 +66,7 @@ def plot_sizes(rows: Sequence[dict[str, Any]]):
                         capsize=2,
                         linestyle=LINESTYLES[j % len(LINESTYLES)],
                         linewidth=1.2,
-                        label=label if col == 0 and row_i == 0 else None,
+                        label=label if first and row_i == 0 else None,
                     )
                     for xi, yi, r in zip(x, y, mine, strict=True):
                         hollow = _zero_shot(r)
