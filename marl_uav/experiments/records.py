@@ -244,6 +244,18 @@ _SET = _dagger(
     "model.obs_encoder=set",
     paper="dagger/paper_layout/resample_set_seed{seed}.json",
 )
+# Issue 38: the set student trained across fleet and field sizes (one size per batch of
+# labels, the field by scenario.area_rule=density), scored at the paper's size as the others.
+_SIZES = _dagger(
+    "dagger_set_sizes",
+    "DAgger student (set, across sizes)",
+    "sizes_set",
+    "scenario=paper_resample",
+    "model.obs_encoder=set",
+    "scenario.n_uav_choices=[2,3,4,6]",
+    "scenario.n_sn_choices=[30,60,100]",
+    paper="dagger/paper_layout/sizes_set_seed{seed}.json",
+)
 
 RECORDS: tuple[Record, ...] = (
     # The paper's comparison (docs/results.md): 200,000 frames, the standard sweep's commit.
@@ -289,6 +301,7 @@ RECORDS: tuple[Record, ...] = (
     _FLAT,
     _TLA,
     _SET,
+    _SIZES,
     _finetune("sac_tla_finetune", "SAC-TLA from the tla student", _TLA),
     _finetune("sac_critic_ln_finetune", "SAC + critic LN from the flat student", _FLAT),
     # Issue 37's fading behaviour-cloning term, against none: 40,000 frames from the flat
