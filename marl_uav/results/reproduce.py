@@ -472,7 +472,11 @@ def reproduce(
     if any(o.status == "done" for o in outcomes.values()):
         from marl_uav.results.leaderboard import write_leaderboard
 
-        write_leaderboard(results, records, docs_root=REPO if results == DEFAULT_RESULTS else None)
+        board = records
+        if results == DEFAULT_RESULTS:  # the committed table keeps every built-in row
+            own = {r.name for r in records}
+            board = (*records, *(r for r in RECORDS if r.name not in own))
+        write_leaderboard(results, board, docs_root=REPO if results == DEFAULT_RESULTS else None)
         if figures and results == DEFAULT_RESULTS:
             subprocess.run(
                 [sys.executable, "-m", "marl_uav.results.plots", f"results={results}"],
