@@ -350,6 +350,7 @@ EXPORTS: dict[str, tuple[str, int]] = {
     "mappo_paper": ("mappo", 0),
     "dagger_paper": ("dagger", 0),
     "dagger_set_layouts": ("dagger_set", 0),
+    "dagger_set_sizes": ("dagger_set_sizes", 0),
     "sac_tla_set_layouts": ("sac_tla_set_layouts", 0),
 }
 

@@ -33,6 +33,7 @@ import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 from marl_uav.experiments.records import (
     EXPORTS,
@@ -140,7 +141,17 @@ def _overrides(run_dir: Path) -> list[str] | None:
     return list(yaml.safe_load(path.read_text()) or [])
 
 
-def _as_dict(overrides: Sequence[str]) -> dict[str, str]:
+def _value(text: str) -> Any:
+    """An override's value as Hydra reads it: a multirun writes ``true`` back as ``True``."""
+    import yaml
+
+    try:
+        return yaml.safe_load(text)
+    except yaml.YAMLError:
+        return text
+
+
+def _as_dict(overrides: Sequence[str]) -> dict[str, Any]:
     out = {}
     for item in overrides:
         key, _, value = item.partition("=")
@@ -149,7 +160,7 @@ def _as_dict(overrides: Sequence[str]) -> dict[str, str]:
             continue
         if key in PATH_KEYS and value not in ("null", ""):
             value = Path(value).name
-        out[key] = value
+        out[key] = _value(value)
     return out
 
 
