@@ -16,6 +16,7 @@ from pathlib import Path
 import pytest
 import torch
 from tensordict import TensorDict
+from test_dagger import TINY as DAGGER_TINY
 
 from marl_uav.algorithms.capabilities import Capabilities, check_capabilities
 from marl_uav.algorithms.config import AlgorithmConfig
@@ -30,27 +31,15 @@ from marl_uav.training.trainer import train
 
 SIZES = ["scenario.n_uav_choices=[2,3]", "scenario.n_sn_choices=[10,20]"]
 SET = ["model.obs_encoder=set", "scenario=small", "device=cpu"]
-# A tiny planner and budget (tests/test_dagger.py's): 4 rounds of 40 states.
+# tests/test_dagger.py's tiny planner and budget (4 rounds of 40 states), an evaluation a round.
 DAGGER = [
-    "algorithm=dagger",
-    "model=mlp",
-    "trainer=tiny",
-    "scenario.episode_length=20",
-    "env.num_envs=4",
-    "trainer.total_frames=160",
-    "trainer.frames_per_batch=40",
+    *(
+        o
+        for o in DAGGER_TINY
+        if o.partition("=")[0] not in ("scenario", "device", "trainer.eval_every_frames")
+    ),
     "trainer.eval_every_frames=40",
-    "trainer.checkpoint_every_frames=80",
-    "trainer.eval_episodes=2",
-    "trainer.num_threads=1",
-    "algorithm.samples=8",
-    "algorithm.horizon=4",
-    "algorithm.iterations=1",
-    "algorithm.elites=4",
-    "algorithm.chunk=16",
-    "algorithm.bc_updates=20",
-    "algorithm.updates_per_round=10",
-    "algorithm.batch_size=32",
+    "model=mlp",
     *SET,
     *SIZES,
 ]

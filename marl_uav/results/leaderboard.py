@@ -121,17 +121,25 @@ def iqm_interval(values: np.ndarray, seed: int = 0) -> tuple[float, float, float
     return float(point["row"][0]), float(interval["row"][0, 0]), float(interval["row"][1, 0])
 
 
+def _metrics(record: Record, results: Path, seed: int) -> pd.DataFrame:
+    path = record.committed(results, seed) / "metrics.csv"
+    return pd.read_csv(path) if path.exists() else pd.DataFrame()
+
+
+def _frames_and_hours_of(metrics: pd.DataFrame) -> tuple[float, float]:
+    """One run's training frames and wall hours from its ``metrics.csv`` (NaN if empty)."""
+    if not len(metrics):
+        return math.nan, math.nan
+    frames = float(metrics["frames"].max()) if "frames" in metrics else 0.0
+    seconds = metrics["wall_seconds"].iloc[-1] if "wall_seconds" in metrics else math.nan
+    return frames, float(seconds) / 3600
+
+
 def _frames_and_hours(record: Record, results: Path, seeds: Sequence[int]) -> tuple[float, float]:
     """Mean training frames and wall hours over the seeds' ``metrics.csv`` (NaN if none)."""
-    frames, hours = [], []
-    for seed in seeds:
-        path = record.committed(results, seed) / "metrics.csv"
-        metrics = pd.read_csv(path) if path.exists() else pd.DataFrame()
-        if not len(metrics):
-            continue
-        frames.append(float(metrics["frames"].max()) if "frames" in metrics else 0.0)
-        if "wall_seconds" in metrics:
-            hours.append(float(metrics["wall_seconds"].iloc[-1]) / 3600)
+    pairs = [_frames_and_hours_of(_metrics(record, results, s)) for s in seeds]
+    frames = [f for f, _ in pairs if not math.isnan(f)]
+    hours = [h for _, h in pairs if not math.isnan(h)]
     return (
         float(np.mean(frames)) if frames else math.nan,
         float(np.mean(hours)) if hours else math.nan,
@@ -193,10 +201,10 @@ def seed_rows(results: Path, records: Sequence[Record] = RECORDS) -> pd.DataFram
                 if which == "paper":
                     row["paper_coverage"] = scores.get("coverage", math.nan)
                     row["paper_q_fraction"] = scores.get("q_fraction", math.nan)
-            metrics = record.committed(results, seed) / "metrics.csv"
-            curve = pd.read_csv(metrics) if metrics.exists() else pd.DataFrame()
-            row["aoi_over_training"] = Run(metrics.parent, {}, curve).aoi_over_training()
-            row["frames"], row["wall_hours"] = _frames_and_hours(record, results, [seed])
+            curve = _metrics(record, results, seed)  # read once: the curve, frames, hours
+            folder = record.committed(results, seed)
+            row["aoi_over_training"] = Run(folder, {}, curve).aoi_over_training()
+            row["frames"], row["wall_hours"] = _frames_and_hours_of(curve)
             row["commit"] = run_commit(record.committed(results, seed))
             rows.append(row)
     return pd.DataFrame(rows)
@@ -382,19 +390,18 @@ def write_leaderboard(
     pairs.to_csv(results / PAIRS, index=False, float_format="%.6g")
     seed_rows(results, records).to_csv(results / SEEDS, index=False, float_format="%.6g")
     # Rendered from the files just written: the docs show what the data holds, digit for digit.
-    text = blocks(*read_leaderboard(results))
+    written, written_pairs = read_leaderboard(results)
+    text = blocks(written, written_pairs)
     (results / RENDERED).write_text(
         "# Leaderboard\n\nEvery reported row, sorted by the paper layout's return "
         "(`python -m marl_uav.results.leaderboard` writes this page from "
         f"`{LEADERBOARD}`).\n\n" + text["full"] + "\n"
     )
     if docs_root is not None:  # every page's blocks, then the numbers quoted in prose
-        table, pairs = read_leaderboard(results)
         for path in pages(docs_root):
-            if (
-                BLOCK.search(old := path.read_text())
-                and (new := render_blocks(old, table, pairs)) != old
-            ):
+            old = path.read_text()
+            new = render_blocks(old, written, written_pairs) if BLOCK.search(old) else old
+            if new != old:
                 path.write_text(new)
         refresh_pages(docs_root, results)
     return table
