@@ -9,36 +9,60 @@ import pandas as pd
 import pytest
 
 from marl_uav.results import leaderboard as lb
-from marl_uav.results import quotes
+from marl_uav.results import quotes, tables
 
 REPO = Path(__file__).resolve().parents[1]
 RESULTS = REPO / "docs" / "results"
-# Sections whose every decimal is a quote or inside a leaderboard block: (page, heading).
-QUOTED_SECTIONS = (
-    ("README.md", "## Results"),
-    ("docs/results.md", "## The standard-budget comparison"),
-    ("docs/onpolicy.md", "## Results"),
-    ("docs/distillation.md", "## The flat student, 3 seeds (measured)"),
-    ("docs/distillation.md", "## The set-encoder student across layouts, 3 seeds (measured)"),
-    ("docs/distillation.md", "## Status"),
-    ("docs/generalisation.md", "## The set encoder: `model.obs_encoder=set`"),
-)
+# Sections that state no result, so their decimals are the model's constants, set-up steps
+# or config values: (page, heading; "" for the text above the first heading). Every other
+# section's decimals are quotes, leaderboard blocks or table blocks.
+NOT_RESULTS = {
+    ("docs/MODEL.md", ""): "the specification's constants",
+    ("docs/MODEL.md", "## One time slot (length `tau = 1` s), in this order"): "its equations",
+    (
+        "docs/MODEL.md",
+        "## Config keys (the `scenario` group; also keyword overrides of `parallel_env`)",
+    ): "defaults",
+    ("docs/scenarios.md", "## Scenario presets and keys"): "the presets' values",
+    ("docs/guide.md", "## Install"): "versions",
+    ("README.md", "## Two commands"): "versions and the quickstart's budget",
+}
 
 
-def _section(text: str, heading: str) -> str:
-    start = text.index(heading + "\n")
-    end = text.find("\n## ", start + 1)
-    return text[start : end if end >= 0 else len(text)]
+def sections(text: str) -> dict[str, str]:
+    """The page's sections by heading (``""`` above the first ``## ``), code blocks out."""
+    text = re.sub(r"```.*?```", "", text, flags=re.S)
+    parts = re.split(r"\n(?=## )", "\n" + text)
+    out = {"": parts[0]}
+    for part in parts[1:]:
+        heading, _, body = part.partition("\n")
+        out[heading] = body
+    return out
 
 
 def _unquoted(text: str) -> str:
-    """``text`` without quotes, leaderboard blocks, code blocks, links' targets and targets
-    (``<= 2.45``: a goal set beforehand, not a result)."""
+    """``text`` without quotes, leaderboard and table blocks, code, links' targets and
+    targets (``<= 2.45``: a goal set beforehand, not a result)."""
     text = re.sub(r"```.*?```", "", text, flags=re.S)
+    text = re.sub(r"`[^`\n]*`", "", text)  # a config value or a command, not a result
     text = re.sub(r"[<>]= ?\d+\.\d+", "", text)
     text = re.sub(re.escape("<!-- leaderboard:") + r".*?" + re.escape(lb.END), "", text, flags=re.S)
+    text = tables.BLOCK.sub("", text)
     text = quotes.QUOTE.sub("", text)
     return re.sub(r"\]\([^)]*\)", "]", text)
+
+
+def hand_numbers(page: Path) -> dict[str, list[str]]:
+    """The decimals written by hand in each result-stating section of ``page``."""
+    name = page.relative_to(REPO).as_posix()
+    found = {}
+    for heading, body in sections(page.read_text()).items():
+        if (name, heading) in NOT_RESULTS:
+            continue
+        numbers = re.findall(r"(?<![\w.])\d+\.\d+", _unquoted(body))
+        if numbers:
+            found[heading or "(top)"] = numbers
+    return found
 
 
 @pytest.fixture(scope="module")
@@ -57,11 +81,25 @@ def test_every_quoted_number_is_its_cell(cell):
     assert found > 50  # the comparison's prose is quoted
 
 
-@pytest.mark.parametrize(("page", "heading"), QUOTED_SECTIONS)
-def test_the_quoted_sections_state_no_number_by_hand(page, heading):
-    section = _section((REPO / page).read_text(), heading)
-    assert quotes.QUOTE.search(section) or lb.END in section  # the section quotes data
-    assert re.findall(r"(?<![\w.])\d+\.\d+", _unquoted(section)) == []
+@pytest.mark.parametrize("page", quotes.pages(REPO), ids=lambda p: p.name)
+def test_no_section_states_a_number_by_hand(page):
+    assert hand_numbers(page) == {}, "quote them ({{KEY|DIGITS}}) or write a table block"
+
+
+def test_every_listed_exemption_is_a_section_and_has_decimals():
+    for page, heading in NOT_RESULTS:
+        text = sections((REPO / page).read_text())
+        assert heading in text, f"{page}: no section {heading!r}"
+        assert re.search(r"\d\.\d", _unquoted(text[heading])), f"{page} {heading}: not needed"
+
+
+def test_every_table_block_is_what_its_data_gives():
+    found = 0
+    for page in quotes.pages(REPO):
+        text = page.read_text()
+        found += len(tables.BLOCK.findall(text))
+        assert tables.stale(text, RESULTS) == [], f"{page.name}: rerun marl_uav.results.quotes"
+    assert found > 0
 
 
 def _tiny_results(tmp_path: Path, aoi: float) -> Path:
@@ -135,3 +173,43 @@ def test_a_pages_own_rows_block_is_those_rows_and_a_bad_one_is_named():
         lb.block("rows=greedy,nosuch", table, pairs)
     with pytest.raises(ValueError, match="leaderboard:bogus: not one of short, full, comparison"):
         lb.block("bogus", table, pairs)
+
+
+def test_a_table_block_is_written_by_the_function_it_names(tmp_path):
+    results = _tiny_results(tmp_path, 4.0)
+    pd.DataFrame(
+        {"method": ["greedy", "mppi", "greedy"], "n": [2, 2, 4], "aoi": [5.125, 3.0, 1.0]}
+    ).to_csv(results / "cells.csv", index=False)
+    writer = "marl_uav.results.tables:csv_table"
+    page = (
+        f"intro\n<!-- table:{writer} file=cells.csv columns=method,aoi where=n:2 "
+        "headers=method,AoI_(slots) -->\nold\n<!-- /table -->\nend\n"
+    )
+    assert tables.stale(page, results) == [writer]
+    new = tables.refresh(page, results)
+    assert new.splitlines()[2:6] == [
+        "| method | AoI (slots) |",
+        "|---|---:|",
+        "| greedy | 5.12 |",
+        "| mppi | 3.00 |",
+    ]
+    assert new.endswith("<!-- /table -->\nend\n") and tables.stale(new, results) == []
+    cell = quotes.lookup(results)  # a CSV row picked by two columns
+    assert cell("cells.csv?method=greedy&n=4#aoi") == 1.0
+
+
+@pytest.mark.parametrize(
+    ("block", "message"),
+    [
+        ("os:getcwd", "must be a marl_uav module's function"),
+        ("marl_uav.results.tables:nosuch", "no such function"),
+        ("marl_uav.results.tables:csv_table file=none.csv columns=a", "no file none.csv"),
+        ("marl_uav.results.tables:csv_table file=cells.csv columns=x", "has no column x"),
+        ("marl_uav.results.tables:csv_table file=cells.csv columns=n where=n:9", "no row"),
+        ("marl_uav.results.tables:csv_table file=cells.csv bogus=1", "unexpected keyword"),
+    ],
+)
+def test_a_bad_table_block_is_named(tmp_path, block, message):
+    pd.DataFrame({"n": [1]}).to_csv(tmp_path / "cells.csv", index=False)
+    with pytest.raises(tables.TableError, match=re.escape(message)):
+        tables.refresh(f"<!-- table:{block} -->\n<!-- /table -->\n", tmp_path)

@@ -8,14 +8,15 @@ A result quoted in prose carries the cell it comes from, invisible once rendered
 ``python -m marl_uav.results.leaderboard`` keeps the prose true when a row changes), and
 ``stale`` lists the quotes that no longer match. To quote a number, write ``{{KEY|DIGITS}}``
 where it goes and run ``python -m marl_uav.results.quotes PAGE.md``: each becomes a quote of
-the cell at that many decimals. The keys:
+the cell at that many decimals (and every table block, :mod:`marl_uav.results.tables`, is
+written). The keys:
 
 | key | the cell |
 |---|---|
 | ``NAME.COLUMN`` | ``leaderboard.csv``: row ``NAME``, ``COLUMN`` (``paper_aoi``, ...) |
 | ``NAME@SEED.COLUMN`` | ``leaderboard_seeds.csv``: one seed of row ``NAME`` |
 | ``PATH#KEY.KEY`` | a JSON file under ``docs/results`` (``bench/x.json#ms_per_slot.mppi``) |
-| ``PATH?COL=VALUE#COLUMN`` | a CSV row whose ``COL`` is ``VALUE`` (``m.csv?frames=0#aoi``) |
+| ``PATH?COL=VALUE&...#COLUMN`` | the one CSV row where each ``COL`` is its ``VALUE`` (``m.csv?frames=0#aoi``) |
 """
 
 from __future__ import annotations
@@ -29,6 +30,7 @@ from pathlib import Path
 import pandas as pd
 
 from marl_uav.experiments.records import LEADERBOARD
+from marl_uav.results import tables
 
 SEEDS = "leaderboard_seeds.csv"
 TEMPLATE = re.compile(r"\{\{(?P<key>[^|}]+)\|(?P<digits>\d)\}\}")
@@ -53,19 +55,21 @@ def _number(value: float, shown: str) -> str:
 def _csv_cell(results: Path, key: str) -> float:
     where, _, column = key.partition("#")
     path, _, condition = where.partition("?")
-    name, _, wanted = condition.partition("=")
     file = results / path
     if not file.is_file():
         raise QuoteError(f"q:{key}: no file {path} under {results.name}/")
-    frame = pd.read_csv(file)
-    if name not in frame.columns or column not in frame.columns:
-        raise QuoteError(f"q:{key}: {path} has no column {name if name not in frame else column!r}")
-    try:
-        match = frame[frame[name].astype(float) == float(wanted)]
-    except ValueError:
-        match = frame[frame[name].astype(str) == wanted]
+    match = pd.read_csv(file)
+    for term in condition.split("&"):
+        name, _, wanted = term.partition("=")
+        for col in (name, column):
+            if col not in match.columns:
+                raise QuoteError(f"q:{key}: {path} has no column {col!r}")
+        try:
+            match = match[match[name].astype(float) == float(wanted)]
+        except ValueError:
+            match = match[match[name].astype(str) == wanted]
     if len(match) != 1:
-        raise QuoteError(f"q:{key}: {len(match)} rows of {path} have {name}={wanted}, not 1")
+        raise QuoteError(f"q:{key}: {len(match)} rows of {path} have {condition}, not 1")
     return float(match[column].iloc[0])
 
 
@@ -160,11 +164,15 @@ def pages(root: Path, patterns: Iterable[str] = PAGES) -> list[Path]:
 
 
 def refresh_pages(root: Path, results: Path) -> list[Path]:
-    """Rewrite the quotes of every page under ``root`` from ``results``; the changed pages."""
+    """Rewrite the table blocks and quotes of every page under ``root`` from ``results``;
+    the changed pages."""
     cell, changed = lookup(results), []
     for path in pages(root):
         text = path.read_text()
-        if "<!-- q:" in text and (new := refresh(text, cell)) != text:
+        new = tables.refresh(text, results) if tables.END in text else text
+        if "<!-- q:" in new:
+            new = refresh(new, cell)
+        if new != text:
             path.write_text(new)
             changed.append(path)
     return changed
@@ -176,7 +184,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         prog="python -m marl_uav.results.quotes",
         description="Write each {{KEY|DIGITS}} of the pages as a quote of its cell, and "
-        "refresh the quotes already there.",
+        "refresh the quotes and table blocks already there.",
     )
     parser.add_argument("pages", nargs="+", type=Path)
     parser.add_argument("--results", type=Path, default=Path("docs/results"))
@@ -184,8 +192,8 @@ def main(argv: list[str] | None = None) -> int:
     cell = lookup(args.results)
     for path in args.pages:
         try:
-            text = refresh(bind(path.read_text(), cell), cell)
-        except QuoteError as error:
+            text = tables.refresh(refresh(bind(path.read_text(), cell), cell), args.results)
+        except (QuoteError, tables.TableError) as error:
             parser.exit(2, f"{path}: {error}\n")
         path.write_text(text)
     return 0
