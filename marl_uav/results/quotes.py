@@ -16,7 +16,7 @@ written). The keys:
 | ``NAME.COLUMN`` | ``leaderboard.csv``: row ``NAME``, ``COLUMN`` (``paper_aoi``, ...) |
 | ``NAME@SEED.COLUMN`` | ``leaderboard_seeds.csv``: one seed of row ``NAME`` |
 | ``PATH#KEY.KEY`` | a JSON file under ``docs/results`` (``bench/x.json#ms_per_slot.mppi``) |
-| ``PATH?COL=VALUE&...#COLUMN`` | the one CSV row where each ``COL`` is its ``VALUE`` (``m.csv?frames=0#aoi``) |
+| ``PATH?COL=V&...#COLUMN`` | the CSV row where each ``COL`` is ``V`` (``m.csv?frames=0#aoi``) |
 """
 
 from __future__ import annotations
