@@ -26,6 +26,9 @@ NOT_RESULTS = {
     ("docs/scenarios.md", "## Scenario presets and keys"): "the presets' values",
     ("docs/guide.md", "## Install"): "versions",
     ("README.md", "## Two commands"): "versions and the quickstart's budget",
+    ("README.md", ""): "the paper's arXiv id and the model's BS distance",
+    ("docs/index.md", ""): "the paper's arXiv id and the model's BS distance",
+    ("docs/decisions.md", ""): "MODEL.md's reference figures, which the tests reproduce",
 }
 
 
@@ -213,3 +216,22 @@ def test_a_bad_table_block_is_named(tmp_path, block, message):
     pd.DataFrame({"n": [1]}).to_csv(tmp_path / "cells.csv", index=False)
     with pytest.raises(tables.TableError, match=re.escape(message)):
         tables.refresh(f"<!-- table:{block} -->\n<!-- /table -->\n", tmp_path)
+
+
+def derived_for_test(results: Path) -> dict:
+    """A derived-figures function for the test below (what a page module's ``derived`` is)."""
+    aoi = pd.read_csv(results / "leaderboard.csv")["paper_aoi"]
+    return {"greedy": {"twice": 2 * float(aoi.iloc[0])}}
+
+
+def test_a_derived_figure_is_quoted_from_the_function_that_computes_it(tmp_path, monkeypatch):
+    import sys
+
+    results = _tiny_results(tmp_path, 4.0312)
+    monkeypatch.setitem(sys.modules, "marl_uav.test_derived", sys.modules[__name__])
+    cell = quotes.lookup(results)
+    assert cell("marl_uav.test_derived:derived_for_test#greedy.twice") == pytest.approx(8.0624)
+    with pytest.raises(quotes.QuoteError, match="gives no 'greedy.half'"):
+        cell("marl_uav.test_derived:derived_for_test#greedy.half")
+    with pytest.raises(quotes.QuoteError, match="no such function"):
+        cell("marl_uav.results.tables:nosuch#a")

@@ -17,6 +17,7 @@ written). The keys:
 | ``NAME@SEED.COLUMN`` | ``leaderboard_seeds.csv``: one seed of row ``NAME`` |
 | ``PATH#KEY.KEY`` | a JSON file under ``docs/results`` (``bench/x.json#ms_per_slot.mppi``) |
 | ``PATH?COL=V&...#COLUMN`` | the CSV row where each ``COL`` is ``V`` (``m.csv?frames=0#aoi``) |
+| ``MODULE:FUNCTION#KEY.KEY`` | a figure derived from the data: ``FUNCTION(results)``'s dict |
 """
 
 from __future__ import annotations
@@ -86,9 +87,25 @@ def _json_cell(results: Path, key: str) -> float:
     return float(value)
 
 
+def _derived_cell(results: Path, key: str, computed: dict[str, dict]) -> float:
+    name, _, inner = key.partition("#")
+    if name not in computed:
+        try:
+            computed[name] = tables.writer(name)(results)
+        except tables.TableError as error:
+            raise QuoteError(f"q:{key}: {error}") from None
+    value = computed[name]
+    for part in inner.split(".") if inner else ():
+        if not isinstance(value, dict) or part not in value:
+            raise QuoteError(f"q:{key}: {name} gives no {inner!r}")
+        value = value[part]
+    return float(value)
+
+
 def lookup(results: Path) -> Callable[[str], float]:
     """A reader of quote keys over the committed data in ``results`` (cached tables)."""
     tables: dict[str, pd.DataFrame] = {}
+    computed: dict[str, dict] = {}
 
     def table(name: str) -> pd.DataFrame:
         if name not in tables:
@@ -97,6 +114,8 @@ def lookup(results: Path) -> Callable[[str], float]:
         return tables[name]
 
     def cell(key: str) -> float:
+        if ":" in key.partition("#")[0]:
+            return _derived_cell(results, key, computed)
         if "?" in key:
             return _csv_cell(results, key)
         if "#" in key:
