@@ -1,0 +1,178 @@
+"""docs/sizing.md's tables and derived figures, from the sizing study's ``sizes/sizes.csv``
+(``python -m marl_uav.bench.sizes``).
+
+The table writers (:mod:`marl_uav.results.tables`) render every method the CSV holds, so
+a new method's rows appear when the bench adds them. :func:`derived` computes the page's
+figures that no single cell holds (a paired difference, a ratio, a range);
+``python -m marl_uav.results.pages.sizing`` writes them to ``sizes/derived.json``, which
+the page quotes.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from marl_uav.experiments.research.size_figures import _zero_shot
+
+CSV = "sizes/sizes.csv"
+DERIVED = "sizes/derived.json"
+# The methods of the study before the size-trained student: the Answers section's.
+STUDY = ("greedy", "static", "mppi_16x30x1", "dagger_set_layouts")
+
+
+def read(results: Path) -> pd.DataFrame:
+    """The sizing study's rows, ``zero_shot`` as a bool."""
+    frame = pd.read_csv(results / CSV)
+    frame["zero_shot"] = [_zero_shot(r) for r in frame.to_dict("records")]
+    return frame
+
+
+def _methods(frame: pd.DataFrame, methods: str) -> list[str]:
+    """The methods named (comma-separated), or every one in the CSV's order."""
+    return methods.split(",") if methods else list(dict.fromkeys(frame["method"]))
+
+
+def _grid(frame: pd.DataFrame, methods: list[str], cell: Any) -> str:
+    """A method x SNs by UAVs table, each cell ``cell(row)`` or ``-`` (not measured)."""
+    fleets = sorted(frame["n_uav"].unique())
+    lines = [
+        "| method | SNs | " + " | ".join(f"{u} UAVs" for u in fleets) + " |",
+        "|---|---:|" + "---:|" * len(fleets),
+    ]
+    for method in methods:
+        mine = frame[frame["method"] == method]
+        for n_sn in sorted(mine["n_sn"].unique()):
+            cells = []
+            for n_uav in fleets:
+                row = mine[(mine["n_sn"] == n_sn) & (mine["n_uav"] == n_uav)]
+                cells.append(cell(row.iloc[0]) if len(row) else "-")
+            lines.append(f"| {method} | {n_sn} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def grid(
+    results: Path,
+    metric: str = "time_avg_aoi",
+    digits: str = "2",
+    interval: str = "true",
+    beamforming: str = "coherent",
+    methods: str = "",
+) -> str:
+    """``metric`` of every method (or the comma-separated ``methods``) at every size of one
+    ``beamforming`` mode, at ``digits`` decimals; ``± ci95`` when ``interval`` is
+    ``true``; ``*`` marks a zero-shot size."""
+    frame = read(results)
+    frame = frame[frame["beamforming"] == beamforming]
+    places = int(digits)
+
+    def cell(row: pd.Series) -> str:
+        text = f"{row[metric]:.{places}f}"
+        ci = float(row[f"{metric}_ci95"])
+        if interval == "true" and math.isfinite(ci):
+            text += f" ± {ci:.{places}f}"
+        return text + ("*" if row["zero_shot"] else "")
+
+    return _grid(frame, _methods(frame, methods), cell)
+
+
+def gains(frame: pd.DataFrame) -> pd.DataFrame:
+    """Per method and size with both modes: ``gain``, the AoI with the best single UAV
+    minus the AoI with coherent beamforming (the same episodes: a paired difference)."""
+    keys = ["method", "n_uav", "n_sn"]
+    coherent = frame[frame["beamforming"] == "coherent"].set_index(keys)["time_avg_aoi"]
+    single = frame[frame["beamforming"] == "single"].set_index(keys)["time_avg_aoi"]
+    both = single.index.intersection(coherent.index)
+    gain = (single[both] - coherent[both]).rename("gain").reset_index()
+    order = {m: i for i, m in enumerate(dict.fromkeys(frame["method"]))}
+    return gain.sort_values(keys, key=lambda c: c.map(order) if c.name == "method" else c)
+
+
+def gain(results: Path, methods: str = "") -> str:
+    """Coherent beamforming's gain (:func:`gains`) of every method measured both ways (or
+    the comma-separated ``methods``), signed, at 2 decimals."""
+    table = gains(read(results))
+    return _grid(table, _methods(table, methods), lambda row: f"{row['gain']:+.2f}")
+
+
+def _range(values: pd.Series) -> dict[str, float]:
+    return {"min": float(values.min()), "max": float(values.max())}
+
+
+def derived(results: Path) -> dict[str, Any]:
+    """The page's figures that no single cell of ``sizes.csv`` holds, coherent rows."""
+    frame = read(results)
+    coherent = frame[frame["beamforming"] == "coherent"]
+    aoi = coherent.pivot_table(index=["n_sn", "n_uav"], columns="method", values="time_avg_aoi")
+    energy = coherent.pivot_table(index=["n_sn", "n_uav"], columns="method", values="energy_kj")
+    per_uav = energy.div(energy.index.get_level_values("n_uav"), axis=0)
+    fleet = energy.index.get_level_values("n_uav")
+    heuristics = energy[["greedy", "static"]]
+    student, planner = energy["dagger_set_layouts"], energy["mppi_16x30x1"]
+    saving = 100 * (1 - student / energy["greedy"])
+    gain = gains(frame).set_index(["method", "n_sn", "n_uav"])["gain"]
+    near = aoi.loc[[(30, 4), (30, 6), (30, 8)]]  # greedy's and the planner's near-zero cells
+    study = aoi[list(STUDY)]
+    sizes = aoi["dagger_set_sizes"]
+    return {
+        "source": f"{CSV}, coherent rows unless named; python -m marl_uav.results.pages.sizing",
+        "energy": {
+            "heuristics_per_uav_kj": float(per_uav[["greedy", "static"]].to_numpy().mean()),
+            "student_per_uav_kj": float(per_uav["dagger_set_layouts"].mean()),
+            "heuristics_2uav_kj": _range(heuristics[fleet == 2].stack()),
+            "heuristics_8uav_kj": _range(heuristics[fleet == 8].stack()),
+            "student_2uav_kj": _range(student[fleet == 2]),
+            "student_8uav_kj": _range(student[fleet == 8]),
+            "planner_2uav_kj": _range(planner[fleet == 2]),
+            "planner_8uav_kj": _range(planner[fleet == 8]),
+            "student_below_greedy_pct": _range(saving),
+        },
+        "gain": {
+            "30sn_max_abs": float(gain.xs(30, level="n_sn").abs().max()),
+            "60_100sn_4uav_up": _range(
+                gain[
+                    gain.index.get_level_values("n_sn").isin([60, 100])
+                    & (gain.index.get_level_values("n_uav") >= 4)
+                ]
+            ),
+            **{
+                f"{m}_200sn_{u}uav": float(gain[(m, 200, u)])
+                for m in ("greedy", "dagger_set_layouts")
+                for u in (2, 4, 8)
+            },
+        },
+        "planner": {
+            "lowest_of_study": int((study.idxmin(axis=1) == "mppi_16x30x1").sum()),
+            "greedy_edge_max": float((near["mppi_16x30x1"] - near["greedy"]).max()),
+            "student_within_tenth": int(
+                ((study["dagger_set_layouts"] - study["mppi_16x30x1"]) <= 0.1).sum()
+            ),
+        },
+        "zero_shot": {"near_zero_max": float(near[["greedy", "dagger_set_layouts"]].max().max())},
+        "sizes_student": {
+            "below_greedy": int((sizes < aoi["greedy"]).sum()),
+            "energy_at_or_below_greedy": int(
+                (energy["dagger_set_sizes"] <= energy["greedy"]).sum()
+            ),
+            "near_zero_max": float(near[["greedy", "mppi_16x30x1"]].max().max()),
+            "near_zero_above_greedy_max": float((near["dagger_set_sizes"] - near["greedy"]).max()),
+            "ratio_6x100": float(sizes[(100, 6)] / aoi["greedy"][(100, 6)]),
+            "ratio_2x30": float(sizes[(30, 2)] / aoi["greedy"][(30, 2)]),
+        },
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Write :func:`derived` of ``docs/results`` (or ``argv[0]``) to its ``derived.json``."""
+    results = Path(argv[0] if argv else "docs/results")
+    (results / DERIVED).write_text(json.dumps(derived(results), indent=2) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main(sys.argv[1:]))
