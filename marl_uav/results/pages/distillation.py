@@ -174,7 +174,9 @@ def _bench_figures(results: Path) -> dict[str, dict]:
     def students(names: tuple[str, ...]) -> list[float]:
         return [s["time_avg_aoi"] for n in names for s in teachers[n]["students"]]
 
-    rate = _read(results, LABELLER)["states_per_second"][DEFAULT_TEACHER]["chunk_64"]
+    bench_file = _read(results, LABELLER)
+    rate = bench_file["states_per_second"][DEFAULT_TEACHER]["chunk_64"]
+    step = bench_file["compiled_step"]
     return {
         "proposal_4ep": {
             "source": PROPOSAL,
@@ -188,6 +190,10 @@ def _bench_figures(results: Path) -> dict[str, dict]:
             "rate_ratio": teachers["64x30x1"]["labels_per_second"]
             / teachers[DEFAULT_TEACHER]["labels_per_second"],
             "action_error": {n: r["action_error"] for n, r in teachers.items()},
+        },
+        "labeller_compile": {
+            "source": LABELLER,
+            "speedup": step["eager_ms"] / step["compiled_ms"],
         },
         "labelling_at_defaults": {
             "source": LABELLER,
