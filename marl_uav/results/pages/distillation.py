@@ -2,8 +2,7 @@
 
 The table writers (``labeller``, ``proposal``, ``teacher_labels``, ``loss``) fill the page's
 table blocks; :func:`derived` computes the differences, ratios and ranges its prose quotes,
-which ``python -m marl_uav.results.pages.distillation`` writes to ``dagger/derived.json``
-(quoted as ``dagger/derived.json#...``).
+quoted as ``marl_uav.results.pages.distillation:derived#KEY`` (computed at each refresh).
 """
 
 from __future__ import annotations
@@ -13,7 +12,6 @@ from pathlib import Path
 
 import pandas as pd
 
-DERIVED = "dagger/derived.json"
 LABELLER = "dagger/labeller_bench.json"
 PROPOSAL = "dagger/proposal_4ep.json"
 TEACHERS = "dagger/teacher_labels/flat_seed0.json"
@@ -259,18 +257,3 @@ def derived(results: Path) -> dict[str, object]:
     figures = {**_bench_figures(results), **_standard_figures(results)}
     note = "written by python -m marl_uav.results.pages.distillation; do not edit"
     return {"note": note, **_rounded(figures)}
-
-
-def main(argv: list[str] | None = None) -> int:
-    """Write :func:`derived` of ``--results`` (docs/results) to its ``dagger/derived.json``."""
-    import argparse
-
-    parser = argparse.ArgumentParser(prog="python -m marl_uav.results.pages.distillation")
-    parser.add_argument("--results", type=Path, default=Path("docs/results"))
-    args = parser.parse_args(argv)
-    (args.results / DERIVED).write_text(json.dumps(derived(args.results), indent=2) + "\n")
-    return 0
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())

@@ -4,15 +4,13 @@ one JSON per checkpoint or per set of heuristics, and its ``*_table.txt`` tables
 fleet-size evaluations under ``generalisation/fleet_sizes/``.
 
 :func:`derived` computes the page's figures that no single cell holds (a mean over seeds,
-a difference, a range); ``python -m marl_uav.results.pages.generalisation`` writes them to
-``generalisation/derived.json``, which the page quotes.
+a difference, a range), quoted as ``marl_uav.results.pages.generalisation:derived#KEY``.
 """
 
 from __future__ import annotations
 
 import json
 import re
-import sys
 from pathlib import Path
 from statistics import mean
 from typing import Any
@@ -20,7 +18,6 @@ from typing import Any
 import pandas as pd
 
 FOLDER = "generalisation"
-DERIVED = f"{FOLDER}/derived.json"
 KINDS = ("training_layout", "unseen_layouts")
 SEEDS = (0, 1, 2)
 
@@ -185,14 +182,3 @@ def derived(results: Path) -> dict[str, Any]:
         },
         "sn_counts": by_count,
     }
-
-
-def main(argv: list[str] | None = None) -> int:
-    """Write :func:`derived` of ``docs/results`` (or ``argv[0]``) to its ``derived.json``."""
-    results = Path(argv[0] if argv else "docs/results")
-    (results / DERIVED).write_text(json.dumps(derived(results), indent=2) + "\n")
-    return 0
-
-
-if __name__ == "__main__":
-    raise SystemExit(main(sys.argv[1:]))

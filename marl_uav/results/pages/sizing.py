@@ -3,16 +3,13 @@
 
 The table writers (:mod:`marl_uav.results.tables`) render every method the CSV holds, so
 a new method's rows appear when the bench adds them. :func:`derived` computes the page's
-figures that no single cell holds (a paired difference, a ratio, a range);
-``python -m marl_uav.results.pages.sizing`` writes them to ``sizes/derived.json``, which
-the page quotes.
+figures that no single cell holds (a paired difference, a ratio, a range), quoted as
+``marl_uav.results.pages.sizing:derived#KEY``.
 """
 
 from __future__ import annotations
 
-import json
 import math
-import sys
 from pathlib import Path
 from typing import Any
 
@@ -21,7 +18,6 @@ import pandas as pd
 from marl_uav.experiments.research.size_figures import _zero_shot
 
 CSV = "sizes/sizes.csv"
-DERIVED = "sizes/derived.json"
 # The methods of the study before the size-trained student: the Answers section's.
 STUDY = ("greedy", "static", "mppi_16x30x1", "dagger_set_layouts")
 
@@ -165,14 +161,3 @@ def derived(results: Path) -> dict[str, Any]:
             "ratio_2x30": float(sizes[(30, 2)] / aoi["greedy"][(30, 2)]),
         },
     }
-
-
-def main(argv: list[str] | None = None) -> int:
-    """Write :func:`derived` of ``docs/results`` (or ``argv[0]``) to its ``derived.json``."""
-    results = Path(argv[0] if argv else "docs/results")
-    (results / DERIVED).write_text(json.dumps(derived(results), indent=2) + "\n")
-    return 0
-
-
-if __name__ == "__main__":
-    raise SystemExit(main(sys.argv[1:]))
