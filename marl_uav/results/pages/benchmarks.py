@@ -2,7 +2,7 @@
 
 The tables are written from the committed bench outputs under ``docs/results/bench`` (and
 ``docs/results/sizes``); the ratios and ranges its prose states are :func:`derived` from
-them and written to ``bench/derived.json`` by ``python -m marl_uav.results.pages.benchmarks``.
+them at each refresh (quoted as ``marl_uav.results.pages.benchmarks:derived#KEY``).
 """
 
 from __future__ import annotations
@@ -16,7 +16,6 @@ import pandas as pd
 
 from marl_uav.results.tables import TableError
 
-DERIVED = "bench/derived.json"
 # decision_cost.json's rows as the page names them.
 POLICIES = {
     "mppi": "MPPI 256x30x3 (the planner's defaults)",
@@ -261,16 +260,3 @@ def derived(results: Path) -> dict[str, Any]:
         "hours": float(last["wall_seconds"] / 3600),
     }
     return out
-
-
-def main() -> int:
-    """Write :func:`derived` of ``docs/results`` to ``docs/results/bench/derived.json``."""
-    results = Path("docs/results")
-    note = "derived by python -m marl_uav.results.pages.benchmarks from the files beside it"
-    text = json.dumps({"source": note, **derived(results)}, indent=2) + "\n"
-    (results / DERIVED).write_text(text)
-    return 0
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())

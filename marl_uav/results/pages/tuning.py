@@ -2,8 +2,8 @@
 
 The table blocks name :func:`learning_check`, :func:`tuning_history` and :func:`ppo_stage`.
 The page's prose quotes the derived figures (differences, spreads, ratios) from
-``learning_check/summary.json`` and ``ppo_tuning/summary.json``, which
-``python -m marl_uav.results.pages.tuning`` writes from the same data (:func:`summaries`).
+:func:`check_figures` and :func:`ppo_figures`, computed from the same data at each refresh
+(quoted as ``marl_uav.results.pages.tuning:check_figures#KEY``).
 """
 
 from __future__ import annotations
@@ -252,10 +252,10 @@ def ppo_stage(results: Path, stage: str) -> str:
 
 
 def summaries(results: Path) -> dict[str, dict[str, Any]]:
-    """The derived figures docs/tuning.md quotes, by the file they are written to (under
-    ``results``): each seed's AoI against greedy (with the unpaired standard error the
-    runs' files allow), the spread over seeds, the plain-Q-head runs' greedy standard error,
-    the separate encoders' update cost, and each PPO tuning run's score."""
+    """The derived figures docs/tuning.md quotes, ``{"check": ..., "ppo": ...}``: each
+    seed's AoI against greedy (with the unpaired standard error the runs' files allow),
+    the spread over seeds, the plain-Q-head runs' greedy standard error, the separate
+    encoders' update cost, and each PPO tuning run's score."""
     heuristics = _heuristics(results)
     greedy = heuristics["greedy"]
     runs = {s: _check(results, f"{CHECK}/{s}")["sac_tla"] for s in SEEDS}
@@ -297,14 +297,14 @@ def summaries(results: Path) -> dict[str, dict[str, Any]]:
         "score": ppo,  # by run folder, "." written "_"
         "kept_seed_gap": abs(ppo[f"{kept}1"] - ppo[f"{kept}0"]),
     }
-    return {f"{CHECK}/summary.json": check, "ppo_tuning/summary.json": tuned}
+    return {"check": check, "ppo": tuned}
 
 
-def main(results: Path = Path("docs/results")) -> None:
-    """Write :func:`summaries` under ``results``."""
-    for name, figures in summaries(results).items():
-        (results / name).write_text(json.dumps(figures, indent=2, sort_keys=True) + "\n")
+def check_figures(results: Path) -> dict[str, Any]:
+    """The learning check's derived figures (:func:`summaries`)."""
+    return summaries(results)["check"]
 
 
-if __name__ == "__main__":
-    main()
+def ppo_figures(results: Path) -> dict[str, Any]:
+    """The PPO tuning runs' scores and their seed gap (:func:`summaries`)."""
+    return summaries(results)["ppo"]
