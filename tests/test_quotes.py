@@ -48,7 +48,8 @@ def _unquoted(text: str) -> str:
     targets (``<= 2.45``: a goal set beforehand, not a result)."""
     text = re.sub(r"```.*?```", "", text, flags=re.S)
     text = re.sub(r"`[^`\n]*`", "", text)  # a config value or a command, not a result
-    text = re.sub(r"[<>]= ?\d+\.\d+", "", text)
+    text = re.sub(r"[<>]= ?-?\d+(?:\.\d+)?(?: ?%|x\b)?", "", text)
+    text = text.replace("95 %", "")  # the intervals' level
     text = re.sub(re.escape("<!-- leaderboard:") + r".*?" + re.escape(lb.END), "", text, flags=re.S)
     text = tables.BLOCK.sub("", text)
     text = quotes.QUOTE.sub("", text)
@@ -56,13 +57,14 @@ def _unquoted(text: str) -> str:
 
 
 def hand_numbers(page: Path) -> dict[str, list[str]]:
-    """The decimals written by hand in each result-stating section of ``page``."""
+    """The decimals, percentages and ratios (``12 %``, ``3x``) written by hand in each
+    result-stating section of ``page``."""
     name = page.relative_to(REPO).as_posix()
     found = {}
     for heading, body in sections(page.read_text()).items():
         if (name, heading) in NOT_RESULTS:
             continue
-        numbers = re.findall(r"(?<![\w.])\d+\.\d+", _unquoted(body))
+        numbers = re.findall(r"(?<![\w.])\d+(?:\.\d+|(?: ?%|x\b))", _unquoted(body))
         if numbers:
             found[heading or "(top)"] = numbers
     return found
