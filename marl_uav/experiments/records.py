@@ -351,6 +351,9 @@ EXPORTS: dict[str, tuple[str, int]] = {
     "dagger_paper": ("dagger", 0),
     "dagger_set_layouts": ("dagger_set", 0),
     "dagger_set_sizes": ("dagger_set_sizes", 0),
+    # every seed of the size-trained student, for the sizing study's rows (docs/sizing.md)
+    "dagger_set_sizes_seed1": ("dagger_set_sizes", 1),
+    "dagger_set_sizes_seed2": ("dagger_set_sizes", 2),
     "sac_tla_set_layouts": ("sac_tla_set_layouts", 0),
 }
 
