@@ -16,6 +16,9 @@ LABELLER = "dagger/labeller_bench.json"
 PROPOSAL = "dagger/proposal_4ep.json"
 TEACHERS = "dagger/teacher_labels/flat_seed0.json"
 LOSS = "dagger/loss.json"
+SHORT_RUN = "dagger/short_run.json"
+WALL = "dagger/planner_standard_wall_minutes.json"
+SET_STEP = "dagger/finetune_set_step.json"
 RUNS = "dagger/runs"
 # How the page names the labeller bench's settings and the teacher-label bench's teachers.
 SETTING_NAMES = {"256x30x3": "256x30x3 (defaults)"}
@@ -175,6 +178,8 @@ def _bench_figures(results: Path) -> dict[str, dict]:
     bench_file = _read(results, LABELLER)
     rate = bench_file["states_per_second"][DEFAULT_TEACHER]["chunk_64"]
     step = bench_file["compiled_step"]
+    decision = _read(results, SHORT_RUN)["decision_ms"]
+    set_step = _read(results, SET_STEP)["eager"]
     return {
         "proposal_4ep": {
             "source": PROPOSAL,
@@ -192,6 +197,16 @@ def _bench_figures(results: Path) -> dict[str, dict]:
         "labeller_compile": {
             "source": LABELLER,
             "speedup": step["eager_ms"] / step["compiled_ms"],
+        },
+        "decision": {
+            "source": SHORT_RUN,
+            "planner_over_student": decision["planner_defaults"]
+            / decision["student_learned_policy"],
+            "planner_over_network": decision["planner_defaults"] / decision["student_network"],
+        },
+        "finetune_set_step": {
+            "source": SET_STEP,
+            "set_over_flat_eager": set_step["set_ms"] / set_step["flat_ms"],
         },
         "labelling_at_defaults": {
             "source": LABELLER,
@@ -211,10 +226,11 @@ def _standard_figures(results: Path) -> dict[str, dict]:
     def seed(name: str, n: int) -> float:
         return float(seeds.loc[(name, n), "paper_aoi"])
 
+    minutes = _read(results, WALL)["minutes"]
     pairs = [("mppi_64x30x1", "mppi_64x30x1_student"), ("mppi_16x30x1", "mppi_16x30x1_student")]
     out: dict[str, dict] = {
         "standard_proposal": {
-            "source": "leaderboard.csv",
+            "source": f"leaderboard.csv, {WALL}",
             "aoi_cost": _span([cell(s, "paper_aoi") - cell(p, "paper_aoi") for p, s in pairs]),
             "energy_saving": _span(
                 [cell(p, "paper_energy_kj") - cell(s, "paper_energy_kj") for p, s in pairs]
@@ -224,6 +240,7 @@ def _standard_figures(results: Path) -> dict[str, dict]:
             ),
             "cheap_over_default_energy": cell("mppi_16x30x1_student", "paper_energy_kj")
             - cell("mppi_student", "paper_energy_kj"),
+            "default_over_cheap_wall": minutes["mppi_student"] / minutes["mppi_16x30x1_student"],
         }
     }
     for finetune, student in (

@@ -19,6 +19,9 @@ import pandas as pd
 
 FOLDER = "generalisation"
 KINDS = ("training_layout", "unseen_layouts")
+BENCH = "bench/set_encoder_1thread.json"
+# The set-encoder runs' wall time beside another set-encoder run (transcribed).
+WALL = f"{FOLDER}/set_encoder_wall_beside_set.json"
 SEEDS = (0, 1, 2)
 
 
@@ -104,12 +107,35 @@ def _range(values: list[float]) -> dict[str, float]:
     return {"min": min(values), "max": max(values)}
 
 
+def _pct_range(values: list[float]) -> dict[str, float]:
+    return _range([100 * v for v in values])
+
+
+def _set_encoder_cost(results: Path) -> dict[str, Any]:
+    """The set encoder's update against the flat one's (the 1-thread bench), and a real
+    run's update beside another set-encoder run against the bench's."""
+    bench = json.loads((results / BENCH).read_text())
+    wall = json.loads((results / WALL).read_text())
+    set_eager = bench["eager"]["sac_tla_set"]["update_ms"]
+    ms = {k: 1000 * wall[f"seconds_{k}"] / wall["updates"] for k in ("low", "high")}
+    return {
+        "source": f"{BENCH}, {WALL}",
+        "set_eager_over_flat_eager": set_eager / bench["eager"]["sac_tla"]["update_ms"],
+        "set_eager_over_flat_compiled": set_eager / bench["sac_tla"]["update_ms"],
+        "real_update_ms": {"min": ms["low"], "max": ms["high"]},
+        "real_over_bench_pct": {
+            "min": 100 * (ms["low"] / set_eager - 1),
+            "max": 100 * (ms["high"] / set_eager - 1),
+        },
+    }
+
+
 def derived(results: Path) -> dict[str, Any]:
     """The page's figures that no single cell of the bench's outputs holds."""
     fleet = results / FOLDER / "fleet_sizes"
 
-    def size(scenario: str, method: str, cell: str) -> float:
-        return json.loads((fleet / f"{scenario}_{method}_{cell}.json").read_text())["time_avg_aoi"]
+    def size(scenario: str, method: str, cell: str, metric: str = "time_avg_aoi") -> float:
+        return json.loads((fleet / f"{scenario}_{method}_{cell}.json").read_text())[metric]
 
     aoi = "time_avg_aoi"
     fixed, flat, sets = "sac_tla_fixed_seed{}", "flat_resample_seed{}", "set_resample_seed{}"
@@ -123,6 +149,10 @@ def derived(results: Path) -> dict[str, Any]:
     coverage = {k: _seeds(results, fixed, k, "coverage") for k in KINDS}
     flat_final = []
     collisions = []
+    flat_eval = [
+        json.loads((results / "layouts" / "runs" / f"flat_seed{s}/evaluation.json").read_text())
+        for s in SEEDS
+    ]
     for seed in SEEDS:
         runs = results / "layouts" / "runs"
         flat_final.append(
@@ -131,12 +161,25 @@ def derived(results: Path) -> dict[str, Any]:
         collisions.append(
             json.loads((runs / f"set_seed{seed}/evaluation.json").read_text())["collision_rate"]
         )
-    by_count = {}
+    by_count: dict[str, dict[str, Any]] = {
+        "60sn": {
+            "set_q_pct": _pct_range(
+                [q for k in KINDS for q in _seeds(results, sets, k, "q_fraction")]
+            )
+        }
+    }
     for n_sn in (30, 100):
         g = _json(results, f"heuristics_paper_nsn{n_sn}")["greedy"]
         m = _json(results, f"mppi_paper_nsn{n_sn}")["mppi"]
         name = sets + f"_nsn{n_sn}"
         by_count[f"{n_sn}sn"] = {
+            "heuristic_planner_q_pct": _pct_range(
+                [f[k]["q_fraction"] for f in (g, m) for k in KINDS]
+            ),
+            "planner_training_q_pct": 100 * m[KINDS[0]]["q_fraction"],
+            "set_q_pct": _pct_range(
+                [q for k in KINDS for q in _seeds(results, name, k, "q_fraction")]
+            ),
             "set_training_aoi": mean(_seeds(results, name, KINDS[0], aoi)),
             "set_unseen_aoi": mean(_seeds(results, name, KINDS[1], aoi)),
             "set_unseen_energy_kj": mean(_seeds(results, name, KINDS[1], "energy_kj")),
@@ -150,6 +193,12 @@ def derived(results: Path) -> dict[str, Any]:
         "fleet": {
             "6x100_resampled_student_below_greedy": size("paper_resample", "greedy", "6uav_100sn")
             - size("paper_resample", "dagger", "6uav_100sn"),
+            "6x100_resampled_energy_below_greedy_pct": 100
+            * (
+                1
+                - size("paper_resample", "dagger", "6uav_100sn", "energy_kj")
+                / size("paper_resample", "greedy", "6uav_100sn", "energy_kj")
+            ),
             "2x30_student_below_greedy": _range(
                 [
                     size(s, "greedy", "2uav_30sn") - size(s, "dagger", "2uav_30sn")
@@ -179,6 +228,14 @@ def derived(results: Path) -> dict[str, Any]:
             "fixed_coverage_unseen": _range(coverage[KINDS[1]]),
             "flat_final_entropy": mean(flat_final),
             "set_collision_max_pct": 100 * max(collisions),
+            "set_above_fixed_training_pct": 100 * (set_train / mean(fixed_train) - 1),
+            "set_above_converged_training_pct": 100 * (set_train / converged - 1),
+            "converged_share_of_greedy_gap_pct": 100
+            * (converged - planner[KINDS[0]][aoi])
+            / (greedy[KINDS[0]][aoi] - planner[KINDS[0]][aoi]),
+            "flat_coverage_pct": 100 * mean(e["coverage"] for e in flat_eval),
+            "flat_collision_pct": _pct_range([e["collision_rate"] for e in flat_eval]),
         },
+        "set_encoder_cost": _set_encoder_cost(results),
         "sn_counts": by_count,
     }

@@ -20,6 +20,12 @@ from marl_uav.experiments.research.size_figures import _zero_shot
 CSV = "sizes/sizes.csv"
 # The methods of the study before the size-trained student: the Answers section's.
 STUDY = ("greedy", "static", "mppi_16x30x1", "dagger_set_layouts")
+# The size-trained student's seeds: each seed's method in sizes.csv and row name in
+# leaderboard_seeds.csv; the seeds the CSV does not hold yet are left out.
+SIZE_STUDENTS = {0: "dagger_set_sizes", 1: "dagger_set_sizes_seed1", 2: "dagger_set_sizes_seed2"}
+SIZE_STUDENT, FIXED_STUDENT = "dagger_set_sizes", "dagger_set"
+# Issue 38's target (set beforehand): AoI at most this many percent above the planner's.
+ABOVE_PLANNER_TARGET_PCT = 15
 
 
 def read(results: Path) -> pd.DataFrame:
@@ -100,6 +106,39 @@ def _range(values: pd.Series) -> dict[str, float]:
     return {"min": float(values.min()), "max": float(values.max())}
 
 
+def _size_student(
+    frame: pd.DataFrame, aoi: pd.DataFrame, energy: pd.DataFrame, method: str, near: pd.DataFrame
+) -> dict[str, Any]:
+    """A size-trained student's figures against greedy and the planner (coherent rows)."""
+    mine, greedy = aoi[method], aoi["greedy"]
+    rows = frame[(frame["method"] == method) & (frame["beamforming"] == "coherent")]
+    trained = rows.loc[~rows["zero_shot"], ["n_sn", "n_uav"]].itertuples(index=False)
+    above = {
+        f"{u}x{n}": 100 * float(mine[(n, u)] / aoi["mppi_16x30x1"][(n, u)] - 1) for n, u in trained
+    }
+    return {
+        "below_greedy": int((mine < greedy).sum()),
+        "energy_at_or_below_greedy": int((energy[method] <= energy["greedy"]).sum()),
+        "near_zero_max": float(near[["greedy", "mppi_16x30x1"]].max().max()),
+        "near_zero_above_greedy_max": float((near[method] - near["greedy"]).max()),
+        "ratio_6x100": float(mine[(100, 6)] / greedy[(100, 6)]),
+        "ratio_2x30": float(mine[(30, 2)] / greedy[(30, 2)]),
+        "trained_sizes": len(above),
+        "trained_above_planner_pct": above,
+        "trained_within_planner_target": sum(v <= ABOVE_PLANNER_TARGET_PCT for v in above.values()),
+    }
+
+
+def _above_fixed(board: pd.DataFrame, row: pd.Series) -> dict[str, float]:
+    """A leaderboard row (the mean's or one seed's) against the fixed-size set student's mean,
+    in percent: on the paper layout and on the unseen layouts."""
+    fixed = board.loc[FIXED_STUDENT]
+    return {
+        f"{where}_above_fixed_pct": 100 * float(row[f"{where}_aoi"] / fixed[f"{where}_aoi"] - 1)
+        for where in ("paper", "unseen")
+    }
+
+
 def derived(results: Path) -> dict[str, Any]:
     """The page's figures that no single cell of ``sizes.csv`` holds, coherent rows."""
     frame = read(results)
@@ -114,7 +153,8 @@ def derived(results: Path) -> dict[str, Any]:
     gain = gains(frame).set_index(["method", "n_sn", "n_uav"])["gain"]
     near = aoi.loc[[(30, 4), (30, 6), (30, 8)]]  # greedy's and the planner's near-zero cells
     study = aoi[list(STUDY)]
-    sizes = aoi["dagger_set_sizes"]
+    board = pd.read_csv(results / "leaderboard.csv").set_index("name")
+    seeds = pd.read_csv(results / "leaderboard_seeds.csv").set_index(["name", "seed"])
     return {
         "source": f"{CSV}, coherent rows unless named; python -m marl_uav.results.pages.sizing",
         "energy": {
@@ -136,6 +176,8 @@ def derived(results: Path) -> dict[str, Any]:
                     & (gain.index.get_level_values("n_uav") >= 4)
                 ]
             ),
+            "greedy_200sn_8uav_pct": 100
+            * float(gain[("greedy", 200, 8)] / aoi["greedy"][(200, 8)]),
             **{
                 f"{m}_200sn_{u}uav": float(gain[(m, 200, u)])
                 for m in ("greedy", "dagger_set_layouts")
@@ -150,14 +192,12 @@ def derived(results: Path) -> dict[str, Any]:
             ),
         },
         "zero_shot": {"near_zero_max": float(near[["greedy", "dagger_set_layouts"]].max().max())},
-        "sizes_student": {
-            "below_greedy": int((sizes < aoi["greedy"]).sum()),
-            "energy_at_or_below_greedy": int(
-                (energy["dagger_set_sizes"] <= energy["greedy"]).sum()
-            ),
-            "near_zero_max": float(near[["greedy", "mppi_16x30x1"]].max().max()),
-            "near_zero_above_greedy_max": float((near["dagger_set_sizes"] - near["greedy"]).max()),
-            "ratio_6x100": float(sizes[(100, 6)] / aoi["greedy"][(100, 6)]),
-            "ratio_2x30": float(sizes[(30, 2)] / aoi["greedy"][(30, 2)]),
+        "sizes_student": _size_student(frame, aoi, energy, SIZE_STUDENT, near)
+        | _above_fixed(board, board.loc[SIZE_STUDENT]),
+        "sizes_student_seeds": {
+            f"seed{seed}": _size_student(frame, aoi, energy, method, near)
+            | _above_fixed(board, seeds.loc[(SIZE_STUDENT, seed)])
+            for seed, method in SIZE_STUDENTS.items()
+            if method in aoi.columns and (SIZE_STUDENT, seed) in seeds.index
         },
     }
