@@ -184,12 +184,38 @@ def onpolicy(results: Path, target: str = "5000", bold: str = "2") -> str:
     return _markdown(headers, "lrllrrrrrr", body)
 
 
+def _gemm_ceiling(results: Path) -> dict[str, dict[str, float]]:
+    """Per algorithm, over both runs of ``bench/gemm_ceiling_1thread.txt``, the lowest and
+    highest rate of its matmuls alone (per cent of the matmul rate) and their share of
+    the eager step (per cent)."""
+    path = results / "bench" / "gemm_ceiling_1thread.txt"
+    if not path.is_file():
+        raise TableError(f"benchmarks: no file {path.name} under {results.name}/bench/")
+    found: dict[str, list[tuple[float, float]]] = {}
+    for line in path.read_text().splitlines():
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if len(cells) != 11 or cells[1] != "eager":
+            continue
+        update, gemm, rate = float(cells[2]), float(cells[7]), float(cells[8].rstrip(" %"))
+        found.setdefault(cells[0], []).append((rate, 100 * gemm / update))
+    return {
+        name: {
+            "rate_low_pct": min(r for r, _ in runs),
+            "rate_high_pct": max(r for r, _ in runs),
+            "share_low_pct": min(s for _, s in runs),
+            "share_high_pct": max(s for _, s in runs),
+        }
+        for name, runs in found.items()
+    }
+
+
 def _ratio(runs: dict[str, Any], a: str, b: str) -> float:
     return runs[a]["update_ms"] / runs[b]["update_ms"]
 
 
 def derived(results: Path) -> dict[str, Any]:
-    """The ratios, ranges and conversions the page's prose states, from the committed data."""
+    """The ratios, ranges, shares and conversions the page's prose states, from the committed
+    data (``bench/shares.json`` holds the shares whose page was their only record)."""
     one, two = (
         _read(results, "bench/train_1thread.json"),
         _read(results, "bench/train_2threads.json"),
@@ -212,6 +238,12 @@ def derived(results: Path) -> dict[str, Any]:
             for name in data["eager"]
         },
         "replay_gib_per_million": one["eager"]["sac"]["bytes_per_agent_transition"] * 1e6 / 2**30,
+    }
+    out["gemm_ceiling"] = _gemm_ceiling(results)
+    env = _read(results, "bench/env_throughput.json")
+    out["env_run_gap_pct"] = {
+        name: 100 * abs(1 - env["rows"][name]["env_steps_per_s"] / earlier)
+        for name, earlier in env["earlier_run"].items()
     }
     enc = _read(results, "bench/set_encoder_1thread.json")
     out["set_encoder"] = {
@@ -238,8 +270,10 @@ def derived(results: Path) -> dict[str, Any]:
         "student_aoi": {r["teacher"]: r["time_avg_aoi"] for r in teach},
     }
     b256 = _read(results, "bench/train_batch256.json")["learning_runs"]
+    norm = _read(results, "bench/shares.json")["layer_norm"]
     out["batch256"] = {
-        "compiled_frames_per_minute_gain": b256["eager_minutes"] / b256["compiled_minutes"]
+        "compiled_frames_per_minute_gain": b256["eager_minutes"] / b256["compiled_minutes"],
+        "layer_norm_cost_pct": 100 * (norm["update_ms_with"] / norm["update_ms_without"] - 1),
     }
     slot = _read(results, "bench/decision_cost.json")["ms_per_slot"]
     out["decision_cost"] = {
@@ -252,6 +286,9 @@ def derived(results: Path) -> dict[str, Any]:
         "set_x_flat_update": cpu["mappo_set"]["update_s"] / cpu["mappo"]["update_s"],
         "hours_per_10m": {n: 1e7 / pol[n]["2"]["train_fps"] / 3600 for n in ONPOLICY},
         "minutes_per_10m": {n: 1e7 / pol[n]["2"]["train_fps"] / 60 for n in ONPOLICY},
+        "x_ppo": {n: pol[n]["2"]["train_fps"] / pol["ppo"]["2"]["train_fps"] for n in ONPOLICY},
+        "set_peak_low_pct": 100 * min(r["peak_fraction"] for r in pol["mappo_set"].values()),
+        "set_peak_high_pct": 100 * max(r["peak_fraction"] for r in pol["mappo_set"].values()),
     }
     last = pd.read_csv(results / "onpolicy/runs/mappo_set_seed1/metrics.csv").iloc[-1]
     out["mappo_set_seed1"] = {

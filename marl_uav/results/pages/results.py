@@ -175,3 +175,25 @@ def export_drift(results: Path, export: str, check: str, run: str, processor: st
         "standard errors of the mean apart",
     ]
     return _lines(header, "lllll", [row])
+
+
+def derived(results: Path) -> dict[str, Any]:
+    """The energy savings the page's prose states, in per cent of greedy's energy: the
+    planning grid's MPPI rows from horizon 10 on (3 iterations, ``method=mppi``; lowest and
+    highest) and the privileged planner on the training and the unseen layouts."""
+    grid = _json(results, "planning/mppi_grid.json")["rows"]
+    greedy = next(r for r in grid if r["policy"] == "greedy")["energy_kj"]
+    saved = [
+        100 * (1 - r["energy_kj"] / greedy)
+        for r in grid
+        if r.get("method") == "mppi" and r.get("iterations") == 3 and r.get("horizon", 0) >= 10
+    ]
+    bench = _json(results, "generalisation/heuristics_paper.json")
+    layouts = {
+        kind: 100 * (1 - bench["mppi"][kind]["energy_kj"] / bench["greedy"][kind]["energy_kj"])
+        for kind in ("training_layout", "unseen_layouts")
+    }
+    return {
+        "planning": {"energy_saved_low_pct": min(saved), "energy_saved_high_pct": max(saved)},
+        "layouts": {f"mppi_energy_saved_{kind}_pct": v for kind, v in layouts.items()},
+    }

@@ -284,6 +284,12 @@ def summaries(results: Path) -> dict[str, dict[str, Any]]:
         "aoi_std_max": float(frame[f"{METRIC}_std"].max()),
         "energy_below_greedy_min_kj": min(s["energy_below_greedy_kj"] for s in seeds.values()),
         "energy_below_greedy_max_kj": max(s["energy_below_greedy_kj"] for s in seeds.values()),
+        "energy_below_greedy_min_pct": 100
+        * min(s["energy_below_greedy_kj"] for s in seeds.values())
+        / greedy["energy_kj"],
+        "energy_below_greedy_max_pct": 100
+        * max(s["energy_below_greedy_kj"] for s in seeds.values())
+        / greedy["energy_kj"],
         "plain_q_heads_greedy_se": plain[f"{METRIC}_std"] / math.sqrt(plain["episodes"]),
         "separate_encoder_cost_ratio": cost["separate"] / cost["shared"],
     }
