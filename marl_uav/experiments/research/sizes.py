@@ -287,6 +287,13 @@ def main(argv: Sequence[str] | None = None) -> int:
 
         plot_sizes(rows).savefig(args.out / "sizes.png", dpi=110, bbox_inches="tight")
     print(f"[sizes] {len(rows)} rows in {args.out / 'sizes.csv'}")
+    repo = Path(__file__).resolve().parents[3]
+    if args.out.resolve().parent == repo / "docs" / "results":
+        from marl_uav.results.quotes import refresh_pages
+
+        # The committed study: docs/sizing.md's tables and quotes follow the new rows.
+        changed = refresh_pages(repo, args.out.resolve().parent)
+        print(f"[sizes] rewrote {', '.join(p.name for p in changed) or 'no page'}")
     return 0
 
 
