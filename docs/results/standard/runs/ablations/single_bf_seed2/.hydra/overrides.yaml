@@ -1,0 +1,5 @@
+- +experiment/ablation=single_bf
+- seed=2
+- experiment=ablations
+- budget=standard
+- resume=True
