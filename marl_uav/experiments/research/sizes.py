@@ -288,12 +288,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         plot_sizes(rows).savefig(args.out / "sizes.png", dpi=110, bbox_inches="tight")
     print(f"[sizes] {len(rows)} rows in {args.out / 'sizes.csv'}")
     repo = Path(__file__).resolve().parents[3]
-    if args.out.resolve().parent == repo / "docs" / "results":
-        from marl_uav.results.quotes import refresh_pages
+    if args.out.resolve() == repo / DEFAULT_OUT:
+        import subprocess
 
-        # The committed study: docs/sizing.md's tables and quotes follow the new rows.
-        changed = refresh_pages(repo, args.out.resolve().parent)
-        print(f"[sizes] rewrote {', '.join(p.name for p in changed) or 'no page'}")
+        # The committed study: docs/sizing.md's tables and quotes follow the new rows (the
+        # results layer's command, run as a process: this layer does not import it).
+        page = ["-m", "marl_uav.results.quotes", "docs/sizing.md"]
+        subprocess.run([sys.executable, *page], cwd=repo, check=True)
+        print("[sizes] rewrote docs/sizing.md's tables and quotes")
     return 0
 
 

@@ -1,0 +1,5 @@
+- +experiment/ablation=no_attention
+- seed=2
+- experiment=ablations
+- budget=standard
+- resume=True
