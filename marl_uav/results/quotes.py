@@ -79,10 +79,14 @@ def _json_cell(results: Path, key: str) -> float:
     file = results / path
     if not file.is_file():
         raise QuoteError(f"q:{key}: no file {path} under {results.name}/")
-    value = json.loads(file.read_text())
+    return _at(json.loads(file.read_text()), inner, f"q:{key}: {path} has no {inner!r}")
+
+
+def _at(value: object, inner: str, missing: str) -> float:
+    """The number at the dotted path ``inner`` of nested dicts (``missing``: the error)."""
     for part in inner.split(".") if inner else ():
         if not isinstance(value, dict) or part not in value:
-            raise QuoteError(f"q:{key}: {path} has no {inner!r}")
+            raise QuoteError(missing)
         value = value[part]
     return float(value)
 
@@ -94,12 +98,7 @@ def _derived_cell(results: Path, key: str, computed: dict[str, dict]) -> float:
             computed[name] = tables.writer(name)(results)
         except tables.TableError as error:
             raise QuoteError(f"q:{key}: {error}") from None
-    value = computed[name]
-    for part in inner.split(".") if inner else ():
-        if not isinstance(value, dict) or part not in value:
-            raise QuoteError(f"q:{key}: {name} gives no {inner!r}")
-        value = value[part]
-    return float(value)
+    return _at(computed[name], inner, f"q:{key}: {name} gives no {inner!r}")
 
 
 def lookup(results: Path) -> Callable[[str], float]:
