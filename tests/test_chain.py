@@ -172,3 +172,54 @@ def test_a_bad_stage_value_stops_the_chain_before_any_file_is_written(tmp_path: 
     with pytest.raises(ConfigError, match=r"chain stage 'finetune'.*algorithm\.bc_coef"):
         run_chain(chain, tmp_path / "chain")
     assert not (tmp_path / "chain").exists()
+
+
+@pytest.mark.slow
+def test_the_runner_runs_a_chain_row_up_to_its_stage(tmp_path: Path) -> None:
+    """A chain row of the reproduce runner (issue 37's records): the chain runs up to the
+    row's stage, the stage is committed with chain.json beside it, and the next row's run
+    continues the same chain without touching the finished stage."""
+    import yaml
+
+    from marl_uav.results.reproduce import main
+
+    flat = {"step_frames": 40, "max_frames": 80, "patience": 1, "min_delta": 100.0}
+    chain = tmp_path / "chain.yaml"
+    stages = [
+        {"name": "dagger", "overrides": TINY_DAGGER, "until_flat": flat},
+        {"name": "finetune", "overrides": TINY_FINETUNE, "init_actor_from": "dagger"},
+    ]
+    chain.write_text(yaml.safe_dump({"common": SMALL, "stages": stages}))
+    rows = [
+        {
+            "name": f"tiny_{stage}",
+            "label": stage,
+            "kind": "distillation",
+            "overrides": [],
+            "seeds": [0],
+            "sweep": "tiny_chain",
+            "subdir": f"c_seed{{seed}}/{stage}",
+            "paper": "",
+            "chain": str(chain),
+            "depends": ["tiny_dagger"] if stage == "finetune" else [],
+        }
+        for stage in ("dagger", "finetune")
+    ]
+    records = tmp_path / "records.yaml"
+    records.write_text(yaml.safe_dump(rows))
+    results, runs = tmp_path / "results", tmp_path / "runs"
+    args = ["--records", str(records), "--results", str(results), "--runs", str(runs)]
+    args.append("--no-figures")
+
+    assert main(["tiny_dagger", *args]) == 0
+    out, committed = runs / "tiny_chain" / "c_seed0", results / "tiny_chain" / "c_seed0"
+    assert list(json.loads((out / "chain.json").read_text())) == ["dagger"]
+    assert not (out / "finetune").exists()  # the chain stopped after the row's stage
+    assert list(json.loads((committed / "chain.json").read_text())) == ["dagger"]
+    assert str(runs) not in (committed / "chain.json").read_text()  # no machine path
+    dagger_metrics = (committed / "dagger" / "metrics.csv").stat().st_mtime_ns
+
+    assert main(["tiny_finetune", *args]) == 0
+    assert list(json.loads((committed / "chain.json").read_text())) == ["dagger", "finetune"]
+    assert (committed / "finetune" / "evaluation.json").exists()
+    assert (committed / "dagger" / "metrics.csv").stat().st_mtime_ns == dagger_metrics

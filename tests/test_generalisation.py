@@ -210,3 +210,16 @@ def test_bad_options_are_named():
         main(["--scenario", "small", "--methods", "greedy", "--layouts", "17", "--no-progress"])
     with pytest.raises(ValueError, match="algorithm.samples"):
         main(["--scenario", "small", "--methods", "mppi", "--mppi-samples", "1"])
+
+
+def test_the_planner_takes_a_students_proposal(run_dir):
+    """``--mppi-proposal`` reaches the planner: its scores move with the proposal given."""
+    args = ["--checkpoint", str(run_dir), "--methods", "mppi", "--episodes", "2"]
+    args += ["--layouts", "1", "--no-progress", *MPPI_TINY]
+    plain = main(args)["mppi"]["training_layout"]
+    guided = main([*args, "--mppi-proposal", str(run_dir)])["mppi"]["training_layout"]
+    assert guided["time_avg_aoi"] != plain["time_avg_aoi"] or guided["energy_kj"] != plain[
+        "energy_kj"
+    ]
+    with pytest.raises(FileNotFoundError, match="no_such_run does not exist"):
+        main([*args, "--mppi-proposal", str(run_dir / "no_such_run")])

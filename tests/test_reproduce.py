@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import re
 import shutil
@@ -57,7 +58,9 @@ def test_every_committed_run_folder_is_a_record_and_matches_it():
     claimed = {r.committed(RESULTS, s).resolve() for r in RECORDS for s in r.seeds}
     folders = set()
     for dest in SWEEP_DEST.values():
-        folders |= {p.parent.resolve() for p in (RESULTS / dest).glob("*/config.yaml")}
+        # a chain's stages sit one level deeper (<chain folder>/<stage>)
+        found = [*(RESULTS / dest).glob("*/config.yaml"), *(RESULTS / dest).glob("*/*/config.yaml")]
+        folders |= {p.parent.resolve() for p in found if p.parent.name != ".hydra"}
     assert len(folders) >= 77  # the comparison, ablations, on-policy, DAgger, layouts
     assert folders - claimed == set()
     states = [seed_state(r, s, RESULTS, REPO / "no_runs") for r in RECORDS for s in r.seeds]
@@ -231,3 +234,43 @@ def test_the_readmes_results_are_the_leaderboards():
     outside = section[:start] + section[section.index(lb.END) :]
     assert re.findall(r"\d+\.\d+", outside) == []
     assert len(readme) < 15_000
+
+
+def _chain_stage_folder(record, runs: Path, seed: int, stages: list[str]) -> Path:
+    """A stage's run folder as the chain app leaves it: the composed config of the stage's
+    overrides, a final evaluation, and ``chain.json`` listing ``stages``."""
+    from omegaconf import OmegaConf
+
+    from marl_uav.training.config import compose_config
+
+    folder = record.running(runs, seed)
+    folder.mkdir(parents=True)
+    OmegaConf.save(compose_config(record.stage_overrides(runs, seed)), folder / "config.yaml")
+    (folder / "evaluation.json").write_text("{}")
+    (folder.parent / "chain.json").write_text(json.dumps({s: {} for s in stages}))
+    return folder
+
+
+def test_a_chain_row_is_its_stage_of_the_chain_and_checked_against_it(tmp_path):
+    """Issue 37's rows: a stage's overrides are the chain's (common, the seed, its own, the
+    earlier stage as init_actor), it is finished once chain.json lists it, and its config
+    is checked against those overrides."""
+    records = records_by_name()
+    finetune = records["chain_finetune"]
+    runs = tmp_path / "runs"
+    plan = finetune.stage_overrides(runs, 1)
+    assert "seed=1" in plan and "algorithm=sac_critic_ln_finetune" in plan
+    assert "model.obs_encoder=set" in plan and "scenario=paper_resample" in plan
+    assert f"algorithm.init_actor={runs / 'chain' / 'set_seed1' / 'dagger'}" in plan
+    assert records["mppi_chain_student"].depends == ("chain_dagger2",)
+
+    folder = _chain_stage_folder(finetune, runs, 1, ["dagger"])
+    assert seed_state(finetune, 1, tmp_path / "results", runs).state != "finished"
+    (folder.parent / "chain.json").write_text(json.dumps({"dagger": {}, "finetune": {}}))
+    assert seed_state(finetune, 1, tmp_path / "results", runs).state == "finished"
+
+    config = folder / "config.yaml"
+    config.write_text(config.read_text().replace("obs_encoder: set", "obs_encoder: flat"))
+    state = seed_state(finetune, 1, tmp_path / "results", runs)
+    assert state.state == "mismatch"
+    assert state.problems == ["model.obs_encoder: run 'flat', record 'set'"]

@@ -1,10 +1,11 @@
 """Expert iteration as one command: stages of ``marl_uav.training.trainer.train``, each a run
 folder, resumable as a whole.
 
-``python -m marl_uav.experiments.chain CONFIG --out DIR [OVERRIDE ...]`` runs the stages of
-the chain ``CONFIG`` (a yaml, e.g. ``conf/experiment/chain/set_expert_iteration.yaml``) in
-order, stage ``name`` in ``DIR/name``; the overrides after ``--out`` (``seed=1``) go to every
-stage. A stage is an ordinary training run of the overrides it lists (after the chain's
+``python -m marl_uav.experiments.chain CONFIG --out DIR [--until STAGE] [OVERRIDE ...]``
+runs the stages of the chain ``CONFIG`` (a yaml, e.g.
+``conf/experiment/chain/set_expert_iteration.yaml``) in order, stage ``name`` in
+``DIR/name``, up to ``STAGE`` if given; the overrides after ``--out`` (``seed=1``) go to
+every stage. A stage is an ordinary training run of the overrides it lists (after the chain's
 ``common`` ones), with two additions:
 
 * ``init_actor_from: NAME``: ``algorithm.init_actor`` is stage ``NAME``'s run folder (a
@@ -166,30 +167,38 @@ def periodic_curve(run_dir: Path, up_to: int) -> list[tuple[float, float]]:
 
 
 def run_chain(
-    chain: ChainConfig, out: str | Path, overrides: list[str] | None = None
+    chain: ChainConfig,
+    out: str | Path,
+    overrides: list[str] | None = None,
+    until: str | None = None,
 ) -> dict[str, Any]:
-    """Run (or resume) every stage of ``chain`` under ``out``; returns ``chain.json``'s
-    content. ``overrides`` go to every stage, after the chain's common ones."""
+    """Run (or resume) every stage of ``chain`` under ``out``, or those up to stage ``until``;
+    returns ``chain.json``'s content. ``overrides`` go to every stage, after the chain's
+    common ones."""
     out = Path(out)
-    plans = {stage.name: _stage_overrides(chain, stage, out, overrides) for stage in chain.stages}
+    names = [stage.name for stage in chain.stages]
+    if until is not None and until not in names:
+        raise ConfigError(f"--until must name a stage of the chain ({names}), got {until!r}")
+    plans = {stage.name: stage_overrides(chain, stage, out, overrides) for stage in chain.stages}
     for stage in chain.stages:  # every stage's config, before anything is written
         _check_stage(stage.name, plans[stage.name])
     out.mkdir(parents=True, exist_ok=True)
     record: dict[str, Any] = {}
     for stage in chain.stages:
         run_dir = out / stage.name
-        stage_overrides = plans[stage.name]
         if stage.until_flat is None:
-            result = _train_stage(stage_overrides, run_dir, None)
+            result = _train_stage(plans[stage.name], run_dir, None)
             why = "its trainer.total_frames"
         else:
-            result, why = _train_until_flat(stage_overrides, run_dir, stage.until_flat)
+            result, why = _train_until_flat(plans[stage.name], run_dir, stage.until_flat)
         record[stage.name] = _stage_record(run_dir, result, why)
         _write_json(out / CHAIN_RECORD, record)
+        if stage.name == until:
+            break
     return record
 
 
-def _stage_overrides(
+def stage_overrides(
     chain: ChainConfig, stage: StageConfig, out: Path, overrides: list[str] | None
 ) -> list[str]:
     """A stage's train overrides: the chain's common ones, the command line's, its own."""
@@ -275,7 +284,7 @@ def _write_json(path: Path, data: dict[str, Any]) -> None:
 
 
 def main(argv: list[str] | None = None) -> None:
-    """``python -m marl_uav.experiments.chain CONFIG --out DIR [OVERRIDE ...]``."""
+    """``python -m marl_uav.experiments.chain CONFIG --out DIR [--until STAGE] [OVERRIDE ...]``."""
     from marl_uav.console.cli import one_line_errors
 
     parser = argparse.ArgumentParser(
@@ -283,10 +292,11 @@ def main(argv: list[str] | None = None) -> None:
     )
     parser.add_argument("config", help="the chain's yaml (conf/experiment/chain/*.yaml)")
     parser.add_argument("--out", required=True, help="the chain's folder: one run per stage")
+    parser.add_argument("--until", default=None, help="stop after this stage (default: the last)")
     parser.add_argument("overrides", nargs="*", help="train overrides of every stage (seed=1)")
     args = parser.parse_intermixed_args(argv)
     with one_line_errors("chain"):
-        record = run_chain(load_chain(args.config), args.out, args.overrides)
+        record = run_chain(load_chain(args.config), args.out, args.overrides, args.until)
     for name, stage in record.items():
         ev = stage["evaluation"]
         print(

@@ -42,6 +42,8 @@ SWEEP_DEST = {
     "dagger": "dagger/runs",
     # beside dagger/runs, not in it: the DAgger summary reads every run there by method
     "bc_dip": "dagger/bc_dip/runs",
+    # a chain's folder per seed (chain.json and a folder per stage)
+    "chain": "dagger/chain/runs",
 }
 # The commits the standard sweeps ran at: their new seeds run there too (a git work tree),
 # so that every seed of a row trained on the same code.
@@ -61,6 +63,10 @@ DAGGER = (
     "algorithm.updates_per_round=1500",
 )
 STUDENT_EXPORT = "docs/results/policies/dagger_paper.pt"
+# Issue 37's chain (docs/distillation.md) and the export of its final student.
+CHAIN = "conf/experiment/chain/set_expert_iteration.yaml"
+CHAIN_EXPORT = "docs/results/policies/dagger_set_chain.pt"
+CHAIN_FINAL = "chain_dagger2"  # the row whose seed 0 CHAIN_EXPORT is
 
 
 @dataclass(frozen=True)
@@ -83,6 +89,11 @@ class Record:
         unseen: the unseen-layouts JSON (with ``{seed}``, or ``#KEY``) under the results
             folder, or ``""``.
         depends: rows whose runs it needs (a fine-tune's student).
+        chain: a chain row's chain yaml (``marl_uav.experiments.chain``, from the checkout's
+            root): the row is the stage named by ``subdir``'s last part, run by the chain app
+            with ``--out`` its parent folder and ``overrides`` (and the seed) for every stage.
+        unseen_args: more arguments of the unseen-layouts evaluation (the planner's budget
+            and proposal for a planner row).
     """
 
     name: str
@@ -96,6 +107,26 @@ class Record:
     paper: str | None = None
     unseen: str = ""
     depends: tuple[str, ...] = field(default_factory=tuple)
+    chain: str = ""
+    unseen_args: tuple[str, ...] = ()
+
+    @property
+    def stage(self) -> str:
+        """A chain row's stage: its run folder's name."""
+        return self.subdir.rsplit("/", 1)[-1]
+
+    def stage_overrides(self, runs: Path, seed: int) -> list[str]:
+        """The train overrides of the row's run: a chain row's are its stage's (the chain's
+        common ones, ``overrides``, the stage's own, its ``init_actor``), else ``overrides``."""
+        own = self.train_overrides(runs, seed)
+        if not self.chain:
+            return own
+        from marl_uav.experiments.chain import load_chain, stage_overrides
+
+        chain = load_chain(Path(__file__).resolve().parents[2] / self.chain)
+        (stage,) = [s for s in chain.stages if s.name == self.stage]
+        out = self.running(runs, seed).parent
+        return stage_overrides(chain, stage, out, [*own, f"seed={seed}"])
 
     def folder(self, seed: int) -> str:
         """The run folder of ``seed``, relative to the runs root and to ``SWEEP_DEST``."""
@@ -234,6 +265,50 @@ def _planner(budget: str, student: bool) -> Record:
     )
 
 
+def _chain_stage(stage: str, label: str, *after: str) -> Record:
+    """Issue 37's expert iteration: one row per stage of ``CHAIN``, scored as the set student
+    (the paper layout's 64 held-out episodes and the unseen layouts)."""
+    return Record(
+        f"chain_{stage}",
+        label,
+        "distillation",
+        (),
+        (0, 1, 2),
+        "chain",
+        f"set_seed{{seed}}/{stage}",
+        paper=f"dagger/paper_layout/chain_{stage}_seed{{seed}}.json",
+        unseen=f"generalisation/chain_{stage}_resample_seed{{seed}}.json",
+        depends=after,
+        chain=CHAIN,
+    )
+
+
+def _planner_chain(budget: str) -> Record:
+    """The planner with the chain's exported student (``CHAIN_EXPORT``) as its proposal, on
+    the paper layout and the unseen layouts."""
+    samples, _, iterations = budget.split("x")
+    planner = ("--mppi-samples", samples, "--mppi-iterations", iterations)
+    return Record(
+        f"mppi{'' if budget == '256x30x3' else '_' + budget}_chain_student",
+        f"MPPI {budget} + expert-iteration student proposal",
+        "planner",
+        (
+            "algorithm=mppi",
+            f"algorithm.samples={samples}",
+            f"algorithm.iterations={iterations}",
+            f"algorithm.proposal={CHAIN_EXPORT}",
+            "scenario=paper",
+            "budget=standard",
+        ),
+        (0,),
+        "dagger",
+        f"mppi_{budget}_chain_student_seed{{seed}}",
+        unseen=f"generalisation/mppi_{budget}_chain_student.json#mppi",
+        unseen_args=(*planner, "--mppi-proposal", CHAIN_EXPORT),
+        depends=(CHAIN_FINAL,),
+    )
+
+
 _FLAT = _dagger("dagger", "DAgger student", "paper_flat", "scenario=paper")
 _TLA = _dagger("dagger_tla", "DAgger student (tla)", "paper_tla", "model=tla", "scenario=paper")
 _SET = _dagger(
@@ -333,6 +408,13 @@ RECORDS: tuple[Record, ...] = (
     _planner("64x30x1", student=True),
     _planner("16x30x1", student=False),
     _planner("16x30x1", student=True),
+    # Issue 37: expert iteration with the set student across layouts, a row per stage, and
+    # the planner with its final student as the proposal at its default and a quarter budget.
+    _chain_stage("dagger", "Expert iteration 1: DAgger until flat (set)"),
+    _chain_stage("finetune", "Expert iteration 2: SAC + critic LN fine-tune (set)", "chain_dagger"),
+    _chain_stage("dagger2", "Expert iteration 3: second DAgger round (set)", "chain_finetune"),
+    _planner_chain("256x30x3"),
+    _planner_chain("64x30x3"),
     # Policies for any field (docs/generalisation.md): SAC-TLA across layouts.
     _layouts("flat", "SAC-TLA (flat, across layouts)"),
     _layouts("set", "SAC-TLA (set, across layouts)"),
@@ -355,6 +437,8 @@ EXPORTS: dict[str, tuple[str, int]] = {
     "dagger_set_sizes_seed1": ("dagger_set_sizes", 1),
     "dagger_set_sizes_seed2": ("dagger_set_sizes", 2),
     "sac_tla_set_layouts": ("sac_tla_set_layouts", 0),
+    # issue 37: the chain's final student, the planner rows' proposal (CHAIN_EXPORT)
+    Path(CHAIN_EXPORT).stem: (CHAIN_FINAL, 0),
 }
 
 

@@ -1,4 +1,4 @@
-"""``python -m marl_uav.results.reproduce [ROW ...|all] [--dry-run] [hydra/launcher=...]``.
+"""``python -m marl_uav.results.reproduce [ROW ...|all] [--dry-run] [--jobs N] [LAUNCHER]``.
 
 Every reported row (``marl_uav.experiments.records``) from one command: it trains what is
 missing, resumes what is partial from its checkpoint, skips what is finished, runs a row's
@@ -12,7 +12,8 @@ Hydra's launcher: any ``hydra/launcher=...`` (``joblib_2``, ``slurm``, ``submiti
 or ``hydra.launcher.*`` argument is handed to it. A row pinned to a commit trains in a git
 work tree of that commit under ``<runs>/trees/``. A row that fails leaves the others going;
 the rows that depend on it are reported as blocked, and the end lists each failure with
-its log.
+its log. A chain row (``Record.chain``: a stage of an expert-iteration chain) runs the chain
+app up to its stage instead, one process per seed, ``--jobs N`` seeds side by side.
 
 ``--dry-run`` runs nothing: each row's state (done, done but unscored, finished but not
 yet results, partial at N frames, missing, or a run folder that does not match its record)
@@ -24,6 +25,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import functools
 import math
 import os
 import shutil
@@ -44,6 +46,12 @@ from marl_uav.experiments.records import (
     records_by_name,
     run_commit,
     with_dependencies,
+)
+from marl_uav.results.chains import (
+    copy_chain_record,
+    stage_finished,
+    stage_problems,
+    train_chain_row,
 )
 from marl_uav.results.migrate_methods import migrate_folder
 
@@ -165,18 +173,21 @@ def _as_dict(overrides: Sequence[str]) -> dict[str, Any]:
 
 
 def config_problems(record: Record, run_dir: Path, seed: int, runs: Path) -> list[str]:
-    """How a run folder differs from its record: overrides, seed, pinned commit."""
+    """How a run folder differs from its record: overrides, seed, pinned commit (a chain
+    row's: its stage's config against the stage's overrides, ``results.chains``)."""
     problems = []
-    saved = _overrides(run_dir)
-    if saved is None:
+    if record.chain:
+        problems = stage_problems(record, run_dir, seed, runs, IGNORED_KEYS, PATH_KEYS, _value)
+    elif (saved := _overrides(run_dir)) is None:
         return [f"{run_dir} has no .hydra/overrides.yaml to check against its record"]
-    want, have = _as_dict(record.train_overrides(runs, seed)), _as_dict(saved)
-    for key in sorted(set(want) | set(have)):
-        if want.get(key) != have.get(key):
-            problems.append(f"{key}: run {have.get(key)!r}, record {want.get(key)!r}")
-    seeds = [o.partition("=")[2] for o in saved if o.partition("=")[0] == "seed"]
-    if seeds and int(seeds[0]) != seed:
-        problems.append(f"seed: run {seeds[0]}, record {seed}")
+    else:
+        want, have = _as_dict(record.train_overrides(runs, seed)), _as_dict(saved)
+        for key in sorted(set(want) | set(have)):
+            if want.get(key) != have.get(key):
+                problems.append(f"{key}: run {have.get(key)!r}, record {want.get(key)!r}")
+        seeds = [o.partition("=")[2] for o in saved if o.partition("=")[0] == "seed"]
+        if seeds and int(seeds[0]) != seed:
+            problems.append(f"seed: run {seeds[0]}, record {seed}")
     git = read_json(run_dir / "git.json")
     if record.commit and git.get("commit") and not git["commit"].startswith(record.commit[:7]):
         problems.append(f"commit: run {git['commit'][:10]}, record {record.commit[:10]}")
@@ -211,10 +222,13 @@ def _checkpoint_progress(run_dir: Path) -> tuple[float, float]:
     return float(state.get("frames", 0)), float(state.get("wall_seconds") or "nan")
 
 
-def _finished(run_dir: Path, last: dict[str, str] | None = None) -> bool:
+def _finished(record: Record, run_dir: Path, last: dict[str, str] | None = None) -> bool:
     """``results.runs.Run.finished`` without loading the run (that reader imports torch
     through the algorithms' package; the dry run stays at plain files): the final evaluation
-    written at the budget (a heuristic's at frame 0). ``last``: the metrics row, if read."""
+    written at the budget (a heuristic's at frame 0; a chain stage's: the chain is past it).
+    ``last``: the metrics row, if read."""
+    if record.chain:
+        return stage_finished(record, run_dir)
     if not (run_dir / "evaluation.json").exists():
         return False
     frames = float((_last_metrics(run_dir) if last is None else last).get("frames") or 0)
@@ -251,7 +265,7 @@ def seed_state(record: Record, seed: int, results: Path, runs: Path) -> SeedStat
         state.problems = config_problems(record, folder, seed, runs)
         if state.problems:
             state.state = "mismatch"
-        elif _finished(folder, last):
+        elif _finished(record, folder, last):
             state.state = finished_state
         elif folder == running and (folder / "checkpoints" / "last.pt").exists():
             state.state = "partial"
@@ -302,11 +316,19 @@ def _env(tree: Path | None) -> dict[str, str]:
 
 
 def train_row(
-    record: Record, seeds: Sequence[int], runs: Path, launcher: Sequence[str], log: Path
+    record: Record,
+    seeds: Sequence[int],
+    runs: Path,
+    launcher: Sequence[str],
+    log: Path,
+    jobs: int = 1,
 ) -> int:
     """One Hydra multirun over ``seeds`` with ``resume=true``: missing jobs start, partial
-    ones resume from their checkpoints, finished ones are skipped."""
+    ones resume from their checkpoints, finished ones are skipped. A chain row runs its
+    chain up to its stage per seed, ``jobs`` seeds at a time (``results.chains``)."""
     tree = _worktree(record.commit, runs) if record.commit else None
+    if record.chain:
+        return train_chain_row(record, seeds, runs, log, _env(tree), tree or REPO, jobs)
     cmd = [
         sys.executable,
         "-m",
@@ -389,6 +411,7 @@ def score(record: Record, seed: int, results: Path, runs: Path, log: Path) -> in
             "--no-progress",
             "--json",
             str(dest),
+            *record.unseen_args,
         ]
         table = dest.with_suffix(".txt")
         with table.open("w") as out:
@@ -428,6 +451,7 @@ def reproduce(
     runs: Path,
     launcher: Sequence[str] = (),
     figures: bool = True,
+    jobs: int = 1,
 ) -> list[Outcome]:
     """Bring ``names`` (and what they depend on) to done; one progress line per row."""
     table = records_by_name(records)
@@ -461,16 +485,19 @@ def reproduce(
         status = 0
         if to_train:
             print(f"[run] {record.name}: training seeds {to_train} (log {log})", flush=True)
-            status = train_row(record, to_train, runs, launcher, log)
+            status = train_row(record, to_train, runs, launcher, log, jobs)
         for seed in record.seeds:
             running = record.running(runs, seed)
             if seed_state(record, seed, results, runs).state == "finished" or (
-                seed in to_train and _finished(running)
+                seed in to_train and _finished(record, running)
             ):
                 snapshot(running, record.committed(results, seed), runs)
+                if record.chain:
+                    relative = functools.partial(_relative_paths, runs=runs)
+                    copy_chain_record(running, record.committed(results, seed), relative)
             if (record.committed(results, seed) / "evaluation.json").exists():
                 status |= score(record, seed, results, runs, log)
-            if _finished(running):
+            if _finished(record, running):
                 status |= export(record, seed, results, runs, log)
         final = row_state(record, results, runs)
         minutes = (time.monotonic() - start) / 60
@@ -508,6 +535,9 @@ def _parse(argv: Sequence[str]) -> tuple[argparse.Namespace, list[str]]:
     parser.add_argument("--results", type=Path, default=DEFAULT_RESULTS, help="results folder")
     parser.add_argument("--runs", type=Path, default=DEFAULT_RUNS, help="where runs train")
     parser.add_argument("--no-figures", action="store_true", help="skip redrawing the figures")
+    parser.add_argument(
+        "--jobs", type=int, default=1, help="chain rows: seeds run side by side (default 1)"
+    )
     args, rest = parser.parse_known_args(list(argv))
     # Hydra's key=value arguments land among the rows (a positional list): take them back.
     rest += [a for a in args.rows if "=" in a]
@@ -544,7 +574,13 @@ def main(argv: Sequence[str] | None = None) -> int:
             f"~{left / 3600:.1f} h of compute left{more}"
         )
         return 0
-    outcomes = reproduce(names, records, results, runs, launcher, figures=not args.no_figures)
+    if args.jobs < 1:
+        message = f"--jobs must be >= 1, got {args.jobs}"
+        print(f"marl_uav.results.reproduce: error: {message}", file=sys.stderr)
+        return 2
+    outcomes = reproduce(
+        names, records, results, runs, launcher, figures=not args.no_figures, jobs=args.jobs
+    )
     bad = [o for o in outcomes if o.status != "done"]
     print(f"{len(outcomes) - len(bad)} of {len(outcomes)} rows done")
     for o in bad:

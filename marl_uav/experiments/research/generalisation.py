@@ -4,7 +4,7 @@
         [--json OUT]
         [--methods checkpoint,greedy,static,mppi] [--layouts 16] [--seed 999]
         [--override scenario.KEY=VALUE ...] [--mppi-samples K] [--mppi-horizon H]
-        [--mppi-iterations I] [--device cpu] [--threads 1]
+        [--mppi-iterations I] [--mppi-proposal POLICY] [--device cpu] [--threads 1]
     python -m marl_uav.experiments.research.generalisation --scenario paper --methods greedy,static
 
 Every method is scored on the training layout (the checkpoint's scenario as trained, at its
@@ -25,7 +25,8 @@ metrics, "per_layout": {layout_seed: metrics}}}`` (metrics of
 defaults (256 samples, horizon 30) about 85 s per 8 paper episodes on the loaded 2-core
 development machine, so 17 layouts take some 25 minutes; ``--mppi-samples 64
 --mppi-horizon 15`` took 17 s per layout of 8 paper episodes there. Lower those or leave
-``mppi`` out of ``--methods``. Without ``--checkpoint`` only the heuristics and MPPI are
+``mppi`` out of ``--methods``. ``--mppi-proposal`` gives it a student as its proposal (a run
+folder or a policy export, as ``algorithm.proposal``). Without ``--checkpoint`` only the heuristics and MPPI are
 scored, on the ``--scenario`` preset.
 """
 
@@ -411,6 +412,9 @@ def main(argv: Sequence[str] | None = None) -> dict[str, dict[str, Any]]:
     parser.add_argument("--mppi-samples", type=int, default=None)
     parser.add_argument("--mppi-horizon", type=int, default=None)
     parser.add_argument("--mppi-iterations", type=int, default=None)
+    parser.add_argument(
+        "--mppi-proposal", default=None, help="the planner's proposal: a run folder or export"
+    )
     parser.add_argument("--device", default="cpu", help="cpu, cuda[:N] or auto")
     parser.add_argument("--threads", type=int, default=1, help="intra-op torch threads")
     parser.add_argument("--no-progress", action="store_true", help="no tqdm bar")
@@ -446,6 +450,7 @@ def main(argv: Sequence[str] | None = None) -> dict[str, dict[str, Any]]:
         "samples": args.mppi_samples,
         "horizon": args.mppi_horizon,
         "iterations": args.mppi_iterations,
+        "proposal": args.mppi_proposal,
     }
     mppi = [f"algorithm.{key}={value}" for key, value in planner.items() if value is not None]
     for name in methods:
