@@ -218,8 +218,8 @@ def test_the_planner_takes_a_students_proposal(run_dir):
     args += ["--layouts", "1", "--no-progress", *MPPI_TINY]
     plain = main(args)["mppi"]["training_layout"]
     guided = main([*args, "--mppi-proposal", str(run_dir)])["mppi"]["training_layout"]
-    assert guided["time_avg_aoi"] != plain["time_avg_aoi"] or guided["energy_kj"] != plain[
-        "energy_kj"
-    ]
+    assert (
+        guided["time_avg_aoi"] != plain["time_avg_aoi"] or guided["energy_kj"] != plain["energy_kj"]
+    )
     with pytest.raises(FileNotFoundError, match="no_such_run does not exist"):
         main([*args, "--mppi-proposal", str(run_dir / "no_such_run")])

@@ -181,6 +181,33 @@ def test_a_tiny_row_end_to_end_and_after_a_sigkill(tmp_path):
     assert again.returncode == 0 and "[run]" not in out and "[done] tiny_sac" in out
 
 
+def test_seeds_bring_only_those_seeds_to_done(tmp_path, capsys):
+    """``--seeds 1`` trains and commits seed 1 of a two-seed row, leaves seed 0 missing, and
+    skips a row with neither; a seed list that is not integers is refused."""
+    two = {
+        "name": "tiny_two",
+        "label": "tiny SAC, two seeds",
+        "kind": "comparison",
+        "overrides": [*TINY, "trainer.total_frames=400"],
+        "seeds": [0, 1],
+        "sweep": "tiny",
+        "subdir": "two_seed{seed}",
+        "paper": "",
+    }
+    records = _tiny_records(tmp_path / "records.yaml", two)
+    results, runs = tmp_path / "results", tmp_path / "runs"
+    args = ["--records", str(records), "--results", str(results), "--runs", str(runs)]
+    args.append("--no-figures")
+    assert main(["tiny_two", "tiny_sac", "--seeds", "1", *args]) == 1  # tiny_sac: skipped
+    out = capsys.readouterr().out
+    assert "[run] tiny_two: training seeds [1]" in out and "[done] tiny_two" in out
+    assert "[skip] tiny_sac: none of its seeds [0] is in --seeds" in out
+    states = row_state(load_records(records)[1], results, runs).seeds
+    assert [s.state for s in states] == ["missing", "done"]
+    assert main(["tiny_two", "--seeds", "one", *args]) == 2
+    assert "--seeds integers" in capsys.readouterr().err
+
+
 def test_the_docs_tables_are_the_leaderboard():
     """Every marked table of README.md and docs/*.md is rendered from leaderboard.csv as
     committed (README's top rows, docs/results.md's whole table, the pages' own rows)."""

@@ -13,7 +13,6 @@ each seed a process of its own, ``jobs`` side by side; the committed chain folde
 
 from __future__ import annotations
 
-import os
 import subprocess
 import sys
 import time
@@ -114,14 +113,3 @@ def train_chain_row(
                 handle.close()
                 running.remove((process, handle))
     return status
-
-
-def copy_chain_record(running_dir: Path, dest: Path, relative: Callable[[str], str]) -> None:
-    """The chain's ``chain.json`` beside the committed stage, machine paths made relative."""
-    source = running_dir.parent / CHAIN_RECORD
-    if not source.exists():
-        return
-    target = dest.parent / CHAIN_RECORD
-    tmp = target.with_name(f".{target.name}.tmp")
-    tmp.write_text(relative(source.read_text()))
-    os.replace(tmp, target)

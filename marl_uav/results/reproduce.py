@@ -25,10 +25,9 @@ from __future__ import annotations
 
 import argparse
 import csv
-import functools
+import dataclasses
 import math
 import os
-import shutil
 import subprocess
 import sys
 import time
@@ -47,13 +46,9 @@ from marl_uav.experiments.records import (
     run_commit,
     with_dependencies,
 )
-from marl_uav.results.chains import (
-    copy_chain_record,
-    stage_finished,
-    stage_problems,
-    train_chain_row,
-)
-from marl_uav.results.migrate_methods import migrate_folder
+from marl_uav.results.chains import stage_finished, stage_problems, train_chain_row
+from marl_uav.results.snapshots import relative_paths as _relative_paths
+from marl_uav.results.snapshots import snapshot
 
 REPO = Path(__file__).resolve().parents[2]
 DEFAULT_RESULTS = REPO / "docs" / "results"
@@ -70,9 +65,6 @@ IGNORED_KEYS = {
 }
 # Keys that hold a path: only the last part is compared (the folders move when committed).
 PATH_KEYS = {"algorithm.init_actor", "algorithm.proposal"}
-# What a committed run folder keeps (results as data; checkpoints, logs, labels, demos stay out).
-KEPT_FILES = ("config.yaml", "evaluation.json", "git.json", "metrics.csv", "run.json")
-KEPT_HYDRA = ("config.yaml", "hydra.yaml", "overrides.yaml")
 
 
 @dataclass
@@ -344,32 +336,6 @@ def train_row(
     return _run_logged(cmd, log, tree or REPO, _env(tree))
 
 
-def _relative_paths(text: str, runs: Path) -> str:
-    """Machine paths out of a committed file: the work trees, the runs root, the checkout."""
-    text = text.replace(str(runs / "trees"), "$WORKTREES").replace(str(runs), "$RUNS")
-    return text.replace(str(REPO) + "/", "").replace(str(REPO), ".")
-
-
-def snapshot(run_dir: Path, dest: Path, runs: Path) -> None:
-    """Results as data: ``KEPT_FILES`` and Hydra's records, machine paths made relative,
-    with ``run.json`` written (``migrate_methods``) where the run's code did not write it."""
-    tmp = dest.with_name(dest.name + ".tmp")
-    shutil.rmtree(tmp, ignore_errors=True)
-    (tmp / ".hydra").mkdir(parents=True)
-    for name in KEPT_FILES:
-        if (run_dir / name).exists():
-            text = (run_dir / name).read_text()
-            (tmp / name).write_text(_relative_paths(text, runs))
-    for name in KEPT_HYDRA:
-        if (run_dir / ".hydra" / name).exists():
-            text = (run_dir / ".hydra" / name).read_text()
-            (tmp / ".hydra" / name).write_text(_relative_paths(text, runs))
-    # A row pinned to an old commit trains code that records no method: the name it had.
-    migrate_folder(tmp)
-    shutil.rmtree(dest, ignore_errors=True)
-    tmp.rename(dest)
-
-
 def score(record: Record, seed: int, results: Path, runs: Path, log: Path) -> int:
     """Run the evaluations that score ``seed`` and are missing; 0 when all are there."""
     run_dir = record.running(runs, seed)
@@ -452,17 +418,26 @@ def reproduce(
     launcher: Sequence[str] = (),
     figures: bool = True,
     jobs: int = 1,
+    seeds: Sequence[int] | None = None,
 ) -> list[Outcome]:
-    """Bring ``names`` (and what they depend on) to done; one progress line per row."""
+    """Bring ``names`` (and what they depend on) to done, or their ``seeds`` only; one
+    progress line per row."""
     table = records_by_name(records)
     order = with_dependencies(names, table)
     outcomes: dict[str, Outcome] = {}
-    for record in order:
-        failed = [d for d in record.depends if outcomes[d].status != "done"]
+    for full in order:
+        failed = [d for d in full.depends if outcomes[d].status != "done"]
         if failed:
-            outcomes[record.name] = Outcome(record, "blocked", f"by {', '.join(failed)}")
-            print(f"[blocked] {record.name}: its dependency {', '.join(failed)} did not finish")
+            outcomes[full.name] = Outcome(full, "blocked", f"by {', '.join(failed)}")
+            print(f"[blocked] {full.name}: its dependency {', '.join(failed)} did not finish")
             continue
+        chosen = tuple(s for s in full.seeds if seeds is None or s in seeds)
+        if not chosen:
+            done = row_state(full, results, runs).done
+            outcomes[full.name] = Outcome(full, "done" if done else "skipped", "no seed asked")
+            print(f"[skip] {full.name}: none of its seeds {list(full.seeds)} is in --seeds")
+            continue
+        record = dataclasses.replace(full, seeds=chosen)  # the row, at the asked seeds
         state = row_state(record, results, runs)
         log = runs / "logs" / f"{record.name}.log"
         start = time.monotonic()
@@ -491,10 +466,7 @@ def reproduce(
             if seed_state(record, seed, results, runs).state == "finished" or (
                 seed in to_train and _finished(record, running)
             ):
-                snapshot(running, record.committed(results, seed), runs)
-                if record.chain:
-                    relative = functools.partial(_relative_paths, runs=runs)
-                    copy_chain_record(running, record.committed(results, seed), relative)
+                snapshot(running, record.committed(results, seed), runs, bool(record.chain))
             if (record.committed(results, seed) / "evaluation.json").exists():
                 status |= score(record, seed, results, runs, log)
             if _finished(record, running):
@@ -502,10 +474,10 @@ def reproduce(
         final = row_state(record, results, runs)
         minutes = (time.monotonic() - start) / 60
         if final.done and status == 0:
-            outcomes[record.name] = Outcome(record, "done")
+            outcomes[record.name] = Outcome(full, "done")
             print(f"[done] {record.name} ({minutes:.1f} min)", flush=True)
         else:
-            outcomes[record.name] = Outcome(record, "failed", f"see {log}")
+            outcomes[record.name] = Outcome(full, "failed", f"see {log}")
             print(f"[failed] {record.name} ({minutes:.1f} min): {final.line()}; log {log}")
     if any(o.status == "done" for o in outcomes.values()):
         from marl_uav.results.leaderboard import write_leaderboard
@@ -537,6 +509,9 @@ def _parse(argv: Sequence[str]) -> tuple[argparse.Namespace, list[str]]:
     parser.add_argument("--no-figures", action="store_true", help="skip redrawing the figures")
     parser.add_argument(
         "--jobs", type=int, default=1, help="chain rows: seeds run side by side (default 1)"
+    )
+    parser.add_argument(
+        "--seeds", default=None, help="comma-separated: only these seeds of each row (0,1)"
     )
     args, rest = parser.parse_known_args(list(argv))
     # Hydra's key=value arguments land among the rows (a positional list): take them back.
@@ -574,12 +549,16 @@ def main(argv: Sequence[str] | None = None) -> int:
             f"~{left / 3600:.1f} h of compute left{more}"
         )
         return 0
-    if args.jobs < 1:
-        message = f"--jobs must be >= 1, got {args.jobs}"
-        print(f"marl_uav.results.reproduce: error: {message}", file=sys.stderr)
+    try:
+        seeds = None if args.seeds is None else [int(s) for s in args.seeds.split(",")]
+    except ValueError:
+        seeds = []
+    if args.jobs < 1 or seeds == []:
+        message = f"--jobs must be >= 1 (got {args.jobs}) and --seeds integers like 0,1"
+        print(f"marl_uav.results.reproduce: error: {message}, got {args.seeds!r}", file=sys.stderr)
         return 2
     outcomes = reproduce(
-        names, records, results, runs, launcher, figures=not args.no_figures, jobs=args.jobs
+        names, records, results, runs, launcher, not args.no_figures, args.jobs, seeds
     )
     bad = [o for o in outcomes if o.status != "done"]
     print(f"{len(outcomes) - len(bad)} of {len(outcomes)} rows done")
