@@ -37,7 +37,7 @@ def _settings(record: Record):
     # A fine-tune's student run is not needed to time its network (fresh weights cost the same).
     overrides = [
         o
-        for o in record.train_overrides(Path("runs"), record.seeds[0])
+        for o in record.stage_overrides(Path("runs"), record.seeds[0])
         if not o.startswith("algorithm.init_actor=")
     ]
     return validate_config(compose_config([*overrides, "device=cpu"]))

@@ -14,6 +14,7 @@ from matplotlib.figure import Figure
 from matplotlib.ticker import FuncFormatter
 
 from marl_uav.results.agent_views import plot_trajectory_panels
+from marl_uav.results.chain_plot import plot_chain
 from marl_uav.results.curves import (
     _new_axes,
     _save,
@@ -165,6 +166,12 @@ def make_result_figures(results_dir: str | Path, dpi: int = 120) -> dict[str, Pa
         files["dagger/bc_dip"] = plot_bc_dip(
             dagger / "bc_dip" / "runs", dagger / "runs", dagger / "bc_dip.png", dpi
         )
+
+    chain_runs = dagger / "chain" / "runs"
+    if chain_runs.is_dir():
+        made = plot_chain(chain_runs, dagger / "chain" / "curves.png", root / "leaderboard.csv")
+        if made is not None:
+            files["dagger/chain/curves"] = made
 
     bench = root / "generalisation"
     layouts = [

@@ -26,8 +26,8 @@ defaults (256 samples, horizon 30) about 85 s per 8 paper episodes on the loaded
 development machine, so 17 layouts take some 25 minutes; ``--mppi-samples 64
 --mppi-horizon 15`` took 17 s per layout of 8 paper episodes there. Lower those or leave
 ``mppi`` out of ``--methods``. ``--mppi-proposal`` gives it a student as its proposal (a run
-folder or a policy export, as ``algorithm.proposal``). Without ``--checkpoint`` only the heuristics and MPPI are
-scored, on the ``--scenario`` preset.
+folder or a policy export, as ``algorithm.proposal``). Without ``--checkpoint`` only the
+heuristics and MPPI are scored, on the ``--scenario`` preset.
 """
 
 from __future__ import annotations

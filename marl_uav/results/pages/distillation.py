@@ -1,8 +1,9 @@
 """Tables and derived figures of docs/distillation.md, written from docs/results.
 
-The table writers (``labeller``, ``proposal``, ``teacher_labels``, ``loss``) fill the page's
-table blocks; :func:`derived` computes the differences, ratios and ranges its prose quotes,
-quoted as ``marl_uav.results.pages.distillation:derived#KEY`` (computed at each refresh).
+The table writers (``labeller``, ``proposal``, ``teacher_labels``, ``loss``, ``chain``) fill
+the page's table blocks; :func:`derived` computes the differences, ratios and ranges its
+prose quotes, quoted as ``marl_uav.results.pages.distillation:derived#KEY`` (computed at
+each refresh).
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ SHORT_RUN = "dagger/short_run.json"
 WALL = "dagger/planner_standard_wall_minutes.json"
 SET_STEP = "dagger/finetune_set_step.json"
 RUNS = "dagger/runs"
+CHAIN_RUNS = "dagger/chain/runs"
 # How the page names the labeller bench's settings and the teacher-label bench's teachers.
 SETTING_NAMES = {"256x30x3": "256x30x3 (defaults)"}
 TEACHER_NAMES = {
@@ -141,6 +143,48 @@ def loss(results: Path, file: str = LOSS) -> str:
                 ]
             )
         )
+    return "\n".join(lines)
+
+
+# The chain table's score columns (leaderboard_seeds.csv) and their decimals.
+CHAIN_SCORES = {
+    "paper_aoi": 2,
+    "paper_energy_kj": 1,
+    "paper_return": 1,
+    "unseen_aoi": 2,
+    "unseen_energy_kj": 1,
+}
+
+
+def _stopped(why: str) -> str:
+    """chain.json's reason, in a word: the stopping rule (flat) or the stage's budget."""
+    return "flat" if why.startswith("flat") else "budget"
+
+
+def chain(results: Path, runs: str = CHAIN_RUNS) -> str:
+    """Issue 37's chain, a row per finished stage of each seed: its labels or frames, its
+    wall time, what stopped it, and its scores on the paper layout's 64 held-out episodes
+    and the unseen layouts (``leaderboard_seeds.csv``); each seed's chain wall time after."""
+    scores = pd.read_csv(results / "leaderboard_seeds.csv").set_index(["name", "seed"])
+    lines = [
+        "| seed | stage | labels / frames | wall h | stopped by | AoI | energy kJ | return "
+        "| unseen AoI | unseen energy kJ |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for record in sorted((results / runs).glob("set_seed*/chain.json")):
+        seed = int(record.parent.name.removeprefix("set_seed"))
+        stages = json.loads(record.read_text())
+        for stage, done in stages.items():
+            key = (f"chain_{stage}", seed)
+            row = scores.loc[key] if key in scores.index else pd.Series(dtype=float)
+            cells = [str(seed), stage, f"{done['frames']:,.0f}"]
+            cells += [f"{done['wall_seconds'] / 3600:.2f}", _stopped(done["stopped_by"])]
+            for column, digits in CHAIN_SCORES.items():
+                value = row.get(column, float("nan"))
+                cells.append("" if pd.isna(value) else f"{value:.{digits}f}")
+            lines.append(_row(cells))
+        hours = sum(done["wall_seconds"] for done in stages.values()) / 3600
+        lines.append(_row([str(seed), "whole chain so far", "", f"{hours:.2f}"]))
     return "\n".join(lines)
 
 
