@@ -12,7 +12,8 @@ def _num(row: dict[str, Any], key: str) -> float:
     return float(row[key])
 
 
-def _zero_shot(row: dict[str, Any]) -> bool:
+def zero_shot(row: dict[str, Any]) -> bool:
+    """A sizing row of a size the student never trained on (its CSV writes the flag as text)."""
     return str(row["zero_shot"]).lower() == "true"
 
 
@@ -69,7 +70,7 @@ def plot_sizes(rows: Sequence[dict[str, Any]]):
                         label=label if first and row_i == 0 else None,
                     )
                     for xi, yi, r in zip(x, y, mine, strict=True):
-                        hollow = _zero_shot(r)
+                        hollow = zero_shot(r)
                         ax.plot(
                             xi,
                             yi,

@@ -15,7 +15,7 @@ from typing import Any
 
 import pandas as pd
 
-from marl_uav.experiments.research.size_figures import _zero_shot
+from marl_uav.experiments.research.size_figures import zero_shot
 
 CSV = "sizes/sizes.csv"
 # The methods of the study before the size-trained student: the Answers section's.
@@ -31,7 +31,7 @@ ABOVE_PLANNER_TARGET_PCT = 15
 def read(results: Path) -> pd.DataFrame:
     """The sizing study's rows, ``zero_shot`` as a bool."""
     frame = pd.read_csv(results / CSV)
-    frame["zero_shot"] = [_zero_shot(r) for r in frame.to_dict("records")]
+    frame["zero_shot"] = [zero_shot(r) for r in frame.to_dict("records")]
     return frame
 
 

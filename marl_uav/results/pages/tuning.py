@@ -251,13 +251,11 @@ def ppo_stage(results: Path, stage: str) -> str:
     return "\n".join(lines)
 
 
-def summaries(results: Path) -> dict[str, dict[str, Any]]:
-    """The derived figures docs/tuning.md quotes, ``{"check": ..., "ppo": ...}``: each
-    seed's AoI against greedy (with the unpaired standard error the runs' files allow),
-    the spread over seeds, the plain-Q-head runs' greedy standard error, the separate
-    encoders' update cost, and each PPO tuning run's score."""
-    heuristics = _heuristics(results)
-    greedy = heuristics["greedy"]
+def check_figures(results: Path) -> dict[str, Any]:
+    """The learning check's derived figures docs/tuning.md quotes: each seed's AoI against
+    greedy (with the unpaired standard error the runs' files allow), the spread over seeds,
+    the plain-Q-head runs' greedy standard error and the separate encoders' update cost."""
+    greedy = _heuristics(results)["greedy"]
     runs = {s: _check(results, f"{CHECK}/{s}")["sac_tla"] for s in SEEDS}
     seeds = {}
     for name, r in runs.items():
@@ -273,7 +271,8 @@ def summaries(results: Path) -> dict[str, dict[str, Any]]:
     plain = _check(results, f"{CHECK}/plain_q_heads/seed0")["greedy"]
     history = json.loads((results / CHECK / "history.json").read_text())
     cost = history["encoder_update_ms"]
-    check = {
+    below = [s["energy_below_greedy_kj"] for s in seeds.values()]
+    return {
         "written_by": "python -m marl_uav.results.pages.tuning (learning_check/seed*, "
         "plain_q_heads/seed0 and history.json)",
         "seeds": seeds,
@@ -282,35 +281,25 @@ def summaries(results: Path) -> dict[str, dict[str, Any]]:
         "aoi_spread_over_seeds": float(frame[METRIC].std(ddof=1)),
         "aoi_std_min": float(frame[f"{METRIC}_std"].min()),
         "aoi_std_max": float(frame[f"{METRIC}_std"].max()),
-        "energy_below_greedy_min_kj": min(s["energy_below_greedy_kj"] for s in seeds.values()),
-        "energy_below_greedy_max_kj": max(s["energy_below_greedy_kj"] for s in seeds.values()),
-        "energy_below_greedy_min_pct": 100
-        * min(s["energy_below_greedy_kj"] for s in seeds.values())
-        / greedy["energy_kj"],
-        "energy_below_greedy_max_pct": 100
-        * max(s["energy_below_greedy_kj"] for s in seeds.values())
-        / greedy["energy_kj"],
+        "energy_below_greedy_min_kj": min(below),
+        "energy_below_greedy_max_kj": max(below),
+        "energy_below_greedy_min_pct": 100 * min(below) / greedy["energy_kj"],
+        "energy_below_greedy_max_pct": 100 * max(below) / greedy["energy_kj"],
         "plain_q_heads_greedy_se": plain[f"{METRIC}_std"] / math.sqrt(plain["episodes"]),
         "separate_encoder_cost_ratio": cost["separate"] / cost["shared"],
     }
+
+
+def ppo_figures(results: Path) -> dict[str, Any]:
+    """The PPO tuning runs' scores (the mean of each run's last periodic evaluations) and
+    the kept setting's seed gap."""
     ppo = {
         r["folder"].replace(".", "_"): r["score"] for r in _ppo_runs(results) if not r["stopped"]
     }
     kept = "g0_95_lr0_0003_rs0_1_ep20_mb400_ent0_01_seed"
-    tuned = {
+    return {
         "written_by": "python -m marl_uav.results.pages.tuning (ppo_tuning/stage*: the mean "
         f"of each run's last {LAST} periodic evaluations)",
         "score": ppo,  # by run folder, "." written "_"
         "kept_seed_gap": abs(ppo[f"{kept}1"] - ppo[f"{kept}0"]),
     }
-    return {"check": check, "ppo": tuned}
-
-
-def check_figures(results: Path) -> dict[str, Any]:
-    """The learning check's derived figures (:func:`summaries`)."""
-    return summaries(results)["check"]
-
-
-def ppo_figures(results: Path) -> dict[str, Any]:
-    """The PPO tuning runs' scores and their seed gap (:func:`summaries`)."""
-    return summaries(results)["ppo"]
