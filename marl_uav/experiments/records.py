@@ -413,6 +413,28 @@ RECORDS: tuple[Record, ...] = (
     _chain_stage("dagger", "Expert iteration 1: DAgger until flat (set)"),
     _chain_stage("finetune", "Expert iteration 2: SAC + critic LN fine-tune (set)", "chain_dagger"),
     _chain_stage("dagger2", "Expert iteration 3: second DAgger round (set)", "chain_finetune"),
+    # The chain's fine-tune without its fading behaviour-cloning term (issue 37's "with the
+    # coefficient and without it"), over the 60,000 frames the term fades in.
+    Record(
+        "chain_finetune_nobc",
+        "SAC + critic LN fine-tune (set) from the chain's DAgger student, no BC, 60k",
+        "distillation",
+        (
+            "scenario=paper_resample",
+            "model.obs_encoder=set",
+            "trainer.num_threads=1",
+            "algorithm=sac_critic_ln_finetune",
+            "budget=standard",
+            "trainer.total_frames=60000",
+            "algorithm.teacher_proposal=true",
+            "algorithm.init_actor={runs}/chain/set_seed{seed}/dagger",
+        ),
+        (0,),
+        "dagger",
+        "chain_finetune_nobc_seed{seed}",
+        paper="dagger/paper_layout/chain_finetune_nobc_seed{seed}.json",
+        depends=("chain_dagger",),
+    ),
     _planner_chain("256x30x3"),
     _planner_chain("64x30x3"),
     # Policies for any field (docs/generalisation.md): SAC-TLA across layouts.

@@ -326,7 +326,8 @@ def train_row(
         "-m",
         "marl_uav.train",
         "-m",
-        *record.train_overrides(runs),
+        # a path with {seed} (a fine-tune's student) follows each job's seed
+        *(o.replace("{seed}", "${seed}") for o in record.train_overrides(runs)),
         f"seed={','.join(map(str, seeds))}",
         f"hydra.sweep.dir={runs / record.sweep}",
         "hydra.sweep.subdir=" + record.subdir.replace("{seed}", "${seed}"),
