@@ -89,7 +89,10 @@ def test_a_learner_is_scored_with_its_training_module_on_its_training_env():
     )
     algo = build_algorithm(settings)
     policy = evaluation_policy(algo, settings.scenario)
-    assert policy.module is algo.policy  # no second implementation of its inputs
+    # no second implementation of its inputs: the training module's own steps (the window
+    # encoder the same object, every parameter shared), its actor acting by its mode
+    assert policy.module.module[0] is algo.policy.module[0]
+    assert {id(p) for p in policy.module.parameters()} == {id(p) for p in algo.policy.parameters()}
     train_env = make_train_env(settings, num_envs=2)
     eval_env = make_evaluation_env(policy, settings.scenario, 2, seed=0)
     assert set(train_env.observation_spec.keys(True)) == set(eval_env.observation_spec.keys(True))

@@ -205,7 +205,12 @@ def test_quickstart_scores_the_leaderboards_best_export_on_its_layout() -> None:
     board = pd.read_csv(Path("docs/results") / LEADERBOARD)
     name, row = best_export()
     # the highest row of the leaderboard that has an export
-    ranks = [board.index[board["name"] == rec][0] for rec, _ in EXPORTS.values()]
+    shipped = [
+        rec
+        for name, (rec, _) in EXPORTS.items()
+        if (Path("docs/results/policies") / f"{name}.pt").exists()
+    ]  # an export whose run has not finished yet (the chain's) is not there
+    ranks = [board.index[board["name"] == rec][0] for rec in shipped]
     assert row["rank"] == min(ranks) + 1 and EXPORTS[name][0] == row["name"]
     assert name == "dagger_set_layouts"  # trained across layouts: scored on the paper one
     assert _layout(name, "paper") == ["scenario.resample_sns=false"]
@@ -256,3 +261,27 @@ def test_quickstart_budget_divides_evenly(frames: int, num_envs: int) -> None:
         ).shutdown()
     said = [str(w.message) for w in caught]
     assert not [m for m in said if "divisible" in m or "multiple" in m], said
+
+
+@pytest.mark.parametrize(
+    "overrides",
+    [["algorithm=sac"], ["algorithm=sac_tla"], ["algorithm=mappo", "model.obs_encoder=set"]],
+)
+def test_the_deterministic_actor_acts_as_the_probabilistic_one(overrides):
+    """Evaluation acts through ``ModeActor`` (the distribution's deterministic sample, no
+    log-probability): the same actions, so the same episodes, as the full actor."""
+    import dataclasses
+
+    from marl_uav.algorithms.policy_callable import ModeActor
+    from marl_uav.training.config import validate_config
+    from marl_uav.training.episodes import evaluation_policy
+    from marl_uav.training.trainer import build_algorithm, make_train_env
+
+    settings = validate_config(compose_config(["scenario=small", "device=cpu", *overrides]))
+    algo = build_algorithm(settings, make_train_env(settings, num_envs=2))
+    fast = evaluation_policy(algo, settings.scenario)
+    assert any(isinstance(m, ModeActor) for m in fast.module.modules())
+    full = dataclasses.replace(fast, module=algo.evaluation_policy(deterministic=True).policy)
+    one = evaluate(fast, settings.scenario, episodes=3, seed=7)
+    other = evaluate(full, settings.scenario, episodes=3, seed=7)
+    assert {k: one[k] for k in METRICS} == {k: other[k] for k in METRICS}

@@ -9,13 +9,46 @@ so evaluation sees exactly the inputs the policy was trained on. Deterministic b
 from __future__ import annotations
 
 import torch
-from tensordict import TensorDict
-from tensordict.nn import TensorDictModule
+from tensordict import TensorDict, TensorDictBase
+from tensordict.nn import TensorDictModule, TensorDictModuleBase, TensorDictSequential
 from torch import Tensor
 from torchrl.envs.utils import ExplorationType, set_exploration_type
+from torchrl.modules import ProbabilisticActor
 
 from marl_uav.envs.keys import ACTION, OBSERVATION, STEP_COUNT, WINDOW, WINDOW_MASK
 from marl_uav.envs.window import flatten_window, push_frame, window_mask
+
+
+class ModeActor(TensorDictModuleBase):
+    """A probabilistic actor's deterministic action, without the log-probability it also
+    computes: its network, then its distribution's ``deterministic_sample``, the action the
+    actor writes under ``ExplorationType.DETERMINISTIC`` bit for bit. The ``log_prob`` it skips
+    is about a fifth of a small network's decision (docs/benchmarks.md)."""
+
+    def __init__(self, actor: ProbabilisticActor) -> None:
+        super().__init__()
+        self.net, self.dist = actor.module[0], actor.module[-1]
+        self.action_key = self.dist.out_keys[0]
+        self.in_keys = list(self.net.in_keys)
+        self.out_keys = [*self.net.out_keys, self.action_key]
+
+    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
+        tensordict = self.net(tensordict)
+        return tensordict.set(self.action_key, self.dist.get_dist(tensordict).deterministic_sample)
+
+
+def acting_module(policy: TensorDictModuleBase, deterministic: bool) -> TensorDictModuleBase:
+    """The module that acts: deterministic, each network-then-distribution actor in it (the
+    policy itself or a step of a sequence) as a ``ModeActor``; else ``policy`` itself."""
+    if not deterministic:
+        return policy
+    if isinstance(policy, ProbabilisticActor):
+        return ModeActor(policy) if len(policy.module) == 2 else policy
+    if isinstance(policy, TensorDictSequential):
+        steps = [acting_module(step, True) for step in policy.module]
+        if any(new is not old for new, old in zip(steps, policy.module, strict=True)):
+            return TensorDictSequential(*steps)
+    return policy
 
 
 class LearnedPolicy:
@@ -29,6 +62,8 @@ class LearnedPolicy:
 
     def __init__(self, policy: TensorDictModule, window: int, deterministic: bool = True) -> None:
         self.policy = policy
+        # what acts: the same actions, the deterministic ones without their log-probability
+        self.module = acting_module(policy, deterministic)
         self.window = window
         self.exploration = (
             ExplorationType.DETERMINISTIC if deterministic else ExplorationType.RANDOM
@@ -65,6 +100,6 @@ class LearnedPolicy:
             batch_size=[b],
         )
         with set_exploration_type(self.exploration):
-            action = self.policy(td).get(ACTION)
+            action = self.module(td).get(ACTION)
         self._steps = self._steps + 1
         return action

@@ -34,11 +34,13 @@ DEFAULT_JSON = Path("docs/results/bench/decision_cost.json")
 def _settings(record: Record):
     from marl_uav.training.config import compose_config, validate_config
 
-    # A fine-tune's student run is not needed to time its network (fresh weights cost the same).
+    # A fine-tune's student run is not needed to time its network (fresh weights cost the
+    # same), nor the student as its demonstrations' proposal (training only).
+    skipped = ("algorithm.init_actor=", "algorithm.teacher_proposal=")
     overrides = [
         o
         for o in record.stage_overrides(Path("runs"), record.seeds[0])
-        if not o.startswith("algorithm.init_actor=")
+        if not o.startswith(skipped)
     ]
     return validate_config(compose_config([*overrides, "device=cpu"]))
 
@@ -98,7 +100,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     costs = out.get("ms_per_slot", {})
     for record in rows:
         slots = args.planner_slots if record.kind == "planner" else args.slots
-        costs[record.name] = round(decision_ms(record, slots, args.repeats), 3)
+        try:
+            costs[record.name] = round(decision_ms(record, slots, args.repeats), 3)
+        except FileNotFoundError as missing:  # a planner's proposal not exported yet
+            print(f"{record.name:<28} skipped: {missing}", flush=True)
+            continue
         print(f"{record.name:<28} {costs[record.name]:>10.3f} ms/slot", flush=True)
     out = {
         "command": " ".join(["python -m marl_uav.experiments.decision_cost", *(argv or [])]),

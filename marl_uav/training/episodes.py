@@ -76,10 +76,10 @@ def evaluation_policy(policy: Any, scenario: ScenarioConfig, seed: int = 0) -> E
     if callable(getattr(policy, "evaluation_policy", None)):
         inner = policy.evaluation_policy(deterministic=True)
         if isinstance(inner, LearnedPolicy):  # the module and window the algorithm trained
-            return EvaluationPolicy(inner.policy, model_window(policy.model), inner.exploration)
+            return EvaluationPolicy(inner.module, model_window(policy.model), inner.exploration)
         return evaluation_policy(inner, scenario, seed)
     if isinstance(policy, LearnedPolicy):
-        return EvaluationPolicy(policy.policy, policy.window, policy.exploration)
+        return EvaluationPolicy(policy.module, policy.window, policy.exploration)
     if isinstance(policy, TensorDictModuleBase):
         return EvaluationPolicy(policy)
     if not callable(policy):
