@@ -23,11 +23,14 @@ POLICIES = {
     "mppi_64x30x1/mppi_16x30x1": "MPPI 64x30x1 / 16x30x1",
     "dagger_set": "DAgger set student (across layouts)",
     "dagger": "DAgger flat student",
+    "chain_dagger/chain_finetune/chain_dagger2": "expert iteration's stages (set, issue 37)",
     "sac_tla": "SAC-TLA",
     "mappo": "MAPPO",
     "greedy": "greedy",
 }
 ONPOLICY = ("ppo", "mappo", "ippo", "mappo_set")
+# issue 37's chain stages: one architecture, so their spread is the measurement's
+CHAIN_ROWS = ("chain_dagger", "chain_finetune", "chain_dagger2")
 
 
 def _read(results: Path, file: str) -> Any:
@@ -279,6 +282,9 @@ def derived(results: Path) -> dict[str, Any]:
     out["decision_cost"] = {
         "planner_x_set_student": slot["mppi"] / slot["dagger_set"],
         "planner_student_x_set_student": slot["mppi_student"] / slot["dagger_set"],
+        "planner_x_chain_students_low": slot["mppi"] / max(slot[c] for c in CHAIN_ROWS),
+        "planner_x_chain_students_high": slot["mppi"] / min(slot[c] for c in CHAIN_ROWS),
+        "static_pct_of_set_student": 100 * slot["static"] / slot["dagger_set"],
     }
     cpu = _read(results, "bench/onpolicy_cpu.json")["rows"]
     pol = _read(results, "bench/onpolicy.json")
