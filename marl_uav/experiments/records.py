@@ -66,7 +66,7 @@ STUDENT_EXPORT = "docs/results/policies/dagger_paper.pt"
 # Issue 37's chain (docs/distillation.md) and the export of its final student.
 CHAIN = "conf/experiment/chain/set_expert_iteration.yaml"
 CHAIN_EXPORT = "docs/results/policies/dagger_set_chain.pt"
-CHAIN_FINAL = "chain_dagger2"  # the row whose seed 0 CHAIN_EXPORT is
+CHAIN_FINAL = "chain_dagger2"  # the chain's last stage: the planner rows wait for it
 
 
 @dataclass(frozen=True)
@@ -283,6 +283,31 @@ def _chain_stage(stage: str, label: str, *after: str) -> Record:
     )
 
 
+def _chain_finetune(variant: str, label: str, *overrides: str) -> Record:
+    """A fine-tune of the chain's DAgger student beside the chain's own (its stage's settings
+    but for ``overrides``), seed 0, scored on the paper layout."""
+    return Record(
+        f"chain_finetune_{variant}",
+        f"SAC + critic LN fine-tune (set) from the chain's DAgger student, {label}",
+        "distillation",
+        (
+            "scenario=paper_resample",
+            "model.obs_encoder=set",
+            "trainer.num_threads=1",
+            "algorithm=sac_critic_ln_finetune",
+            "budget=standard",
+            "algorithm.teacher_proposal=true",
+            "algorithm.init_actor={runs}/chain/set_seed{seed}/dagger",
+            *overrides,
+        ),
+        (0,),
+        "dagger",
+        f"chain_finetune_{variant}_seed{{seed}}",
+        paper=f"dagger/paper_layout/chain_finetune_{variant}_seed{{seed}}.json",
+        depends=("chain_dagger",),
+    )
+
+
 def _planner_chain(budget: str) -> Record:
     """The planner with the chain's exported student (``CHAIN_EXPORT``) as its proposal, on
     the paper layout and the unseen layouts."""
@@ -413,27 +438,17 @@ RECORDS: tuple[Record, ...] = (
     _chain_stage("dagger", "Expert iteration 1: DAgger until flat (set)"),
     _chain_stage("finetune", "Expert iteration 2: SAC + critic LN fine-tune (set)", "chain_dagger"),
     _chain_stage("dagger2", "Expert iteration 3: second DAgger round (set)", "chain_finetune"),
-    # The chain's fine-tune without its fading behaviour-cloning term (issue 37's "with the
-    # coefficient and without it"), over the 60,000 frames the term fades in.
-    Record(
-        "chain_finetune_nobc",
-        "SAC + critic LN fine-tune (set) from the chain's DAgger student, no BC, 60k",
-        "distillation",
-        (
-            "scenario=paper_resample",
-            "model.obs_encoder=set",
-            "trainer.num_threads=1",
-            "algorithm=sac_critic_ln_finetune",
-            "budget=standard",
-            "trainer.total_frames=60000",
-            "algorithm.teacher_proposal=true",
-            "algorithm.init_actor={runs}/chain/set_seed{seed}/dagger",
-        ),
-        (0,),
-        "dagger",
-        "chain_finetune_nobc_seed{seed}",
-        paper="dagger/paper_layout/chain_finetune_nobc_seed{seed}.json",
-        depends=("chain_dagger",),
+    # The chain's fine-tune from its DAgger student without the behaviour-cloning term (issue
+    # 37's "with the coefficient and without it", over the 60,000 frames it fades in), and
+    # with the term kept on (the chain's fades to 0 at 60,000 frames, and its policy falls
+    # once it has: docs/distillation.md).
+    _chain_finetune("nobc", "no BC, 60k", "trainer.total_frames=60000"),
+    _chain_finetune(
+        "bc_constant",
+        "BC 1 kept on, 100k",
+        "trainer.total_frames=100000",
+        "algorithm.bc_coef=1.0",
+        "algorithm.bc_schedule=constant",
     ),
     _planner_chain("256x30x3"),
     _planner_chain("64x30x3"),
@@ -459,8 +474,8 @@ EXPORTS: dict[str, tuple[str, int]] = {
     "dagger_set_sizes_seed1": ("dagger_set_sizes", 1),
     "dagger_set_sizes_seed2": ("dagger_set_sizes", 2),
     "sac_tla_set_layouts": ("sac_tla_set_layouts", 0),
-    # issue 37: the chain's final student, the planner rows' proposal (CHAIN_EXPORT)
-    Path(CHAIN_EXPORT).stem: (CHAIN_FINAL, 0),
+    # issue 37's CHAIN_EXPORT (the planner rows' proposal) joins once the chain's three seeds
+    # say which stage's student is best: Path(CHAIN_EXPORT).stem: (that row, its best seed)
 }
 
 
