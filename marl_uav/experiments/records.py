@@ -315,7 +315,7 @@ def _planner_chain(budget: str) -> Record:
     planner = ("--mppi-samples", samples, "--mppi-iterations", iterations)
     return Record(
         f"mppi{'' if budget == '256x30x3' else '_' + budget}_chain_student",
-        f"MPPI {budget} + expert-iteration student proposal",
+        f"MPPI {budget} + chain student proposal",
         "planner",
         (
             "algorithm=mppi",
@@ -435,9 +435,9 @@ RECORDS: tuple[Record, ...] = (
     _planner("16x30x1", student=True),
     # Issue 37: expert iteration with the set student across layouts, a row per stage, and
     # the planner with its final student as the proposal at its default and a quarter budget.
-    _chain_stage("dagger", "Expert iteration 1: DAgger until flat (set)"),
-    _chain_stage("finetune", "Expert iteration 2: SAC + critic LN fine-tune (set)", "chain_dagger"),
-    _chain_stage("dagger2", "Expert iteration 3: second DAgger round (set)", "chain_finetune"),
+    _chain_stage("dagger", "Chain 1: DAgger until flat (set)"),
+    _chain_stage("finetune", "Chain 2: SAC + critic LN fine-tune (set)", "chain_dagger"),
+    _chain_stage("dagger2", "Chain 3: DAgger round 2 (set)", "chain_finetune"),
     # The chain's fine-tune from its DAgger student without the behaviour-cloning term (issue
     # 37's "with the coefficient and without it", over the 60,000 frames it fades in), and
     # with the term kept on (the chain's fades to 0 at 60,000 frames, and its policy falls
