@@ -83,6 +83,12 @@ def plot_chain(chain_runs: str | Path, out: str | Path, leaderboard: str | Path)
         ax.set_xlabel("chain wall time (h), stages one after another")
         ax.set_ylabel(axis_label(metric))
         ax.grid(alpha=0.3)
+    # log AoI: a fallen fine-tune's spike would flatten the range the stages compete in
+    axes[0].set_yscale("log")
+    low, high = axes[0].get_ylim()
+    ticks = [t for t in (2, 3, 4, 5, 6, 8, 10, 15, 20, 30) if low <= t <= high]
+    axes[0].set_yticks(ticks, [str(t) for t in ticks])
+    axes[0].minorticks_off()
     axes[0].set_title(f"AoI of the periodic evaluation ({len(curves)} seeds)")
     axes[1].set_title("return of the periodic evaluation (the reward's objective)")
     axes[1].legend(fontsize="small", loc="upper left", bbox_to_anchor=(1.01, 1.0))
