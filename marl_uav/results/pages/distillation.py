@@ -313,8 +313,25 @@ def _standard_figures(results: Path) -> dict[str, dict]:
     return out
 
 
+def _chain_figures(results: Path) -> dict[str, dict]:
+    """Issue 37's chain: the wall hours of each seed's whole chain (those with every stage)
+    and the planner's lead in return over its DAgger stages' students."""
+    records = [
+        json.loads(p.read_text()) for p in sorted((results / CHAIN_RUNS).glob("*/chain.json"))
+    ]
+    hours = [sum(s["wall_seconds"] for s in r.values()) / 3600 for r in records if len(r) == 3]
+    board = pd.read_csv(results / "leaderboard.csv").set_index("name")
+    seeds = pd.read_csv(results / "leaderboard_seeds.csv")
+    students = seeds[seeds["name"].isin(["chain_dagger", "chain_dagger2"])]["paper_return"]
+    gaps = [float(board.loc["mppi", "paper_return"] - r) for r in students]
+    chain = {"hours_low": min(hours), "hours_high": max(hours)} if hours else {}
+    if gaps:
+        chain |= {"return_gap_low": min(gaps), "return_gap_high": max(gaps)}
+    return {"chain": chain}
+
+
 def derived(results: Path) -> dict[str, object]:
     """The page's derived figures (differences, ratios, ranges) from the committed data."""
-    figures = {**_bench_figures(results), **_standard_figures(results)}
+    figures = {**_bench_figures(results), **_standard_figures(results), **_chain_figures(results)}
     note = "written by python -m marl_uav.results.pages.distillation; do not edit"
     return {"note": note, **_rounded(figures)}
