@@ -13,17 +13,16 @@ each seed a process of its own, ``jobs`` side by side; the committed chain folde
 
 from __future__ import annotations
 
-import subprocess
+import functools
+import operator
 import sys
-import time
 from collections.abc import Callable, Sequence
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
 
 from marl_uav.experiments.chain import CHAIN_RECORD
 from marl_uav.experiments.records import Record, read_json
-
-REPO = Path(__file__).resolve().parents[2]
 
 
 def stage_finished(record: Record, run_dir: Path) -> bool:
@@ -83,33 +82,19 @@ def train_chain_row(
     seeds: Sequence[int],
     runs: Path,
     log: Path,
-    env: dict[str, str],
-    cwd: Path,
+    run: Callable[[list[str], Path], int],
+    root: Path,
     jobs: int = 1,
 ) -> int:
-    """Run the chain up to the row's stage for each of ``seeds`` (resuming where each is),
-    ``jobs`` seeds side by side; each seed logs to ``<log stem>_seed<N>.log``. Returns 0 when
-    every seed's chain exited 0."""
-    chain = cwd / record.chain
-    pending, running, status = list(seeds), [], 0
-    while pending or running:
-        while pending and len(running) < jobs:
-            seed = pending.pop(0)
-            out = record.running(runs, seed).parent
-            cmd = [sys.executable, "-m", "marl_uav.experiments.chain", str(chain)]
-            cmd += ["--out", str(out), "--until", record.stage, f"seed={seed}"]
-            cmd += record.train_overrides(runs, seed)
-            seed_log = log.with_name(f"{log.stem}_seed{seed}.log")
-            seed_log.parent.mkdir(parents=True, exist_ok=True)
-            handle = seed_log.open("a")
-            handle.write(f"\n$ {' '.join(cmd)}\n")
-            handle.flush()
-            process = subprocess.Popen(cmd, cwd=cwd, env=env, stdout=handle, stderr=handle)
-            running.append((process, handle))
-        time.sleep(1.0)
-        for process, handle in list(running):
-            if process.poll() is not None:
-                status |= process.returncode
-                handle.close()
-                running.remove((process, handle))
-    return status
+    """Run the chain (``root / record.chain``) up to the row's stage for each of ``seeds``
+    (resuming where each is), ``jobs`` seeds side by side, each through ``run(cmd, log)``
+    into ``<log stem>_seed<N>.log``. Returns 0 when every seed's chain exited 0."""
+
+    def one(seed: int) -> int:
+        cmd = [sys.executable, "-m", "marl_uav.experiments.chain", str(root / record.chain)]
+        cmd += ["--out", str(record.running(runs, seed).parent), "--until", record.stage]
+        cmd += [f"seed={seed}", *record.train_overrides(runs, seed)]
+        return run(cmd, log.with_name(f"{log.stem}_seed{seed}.log"))
+
+    with ThreadPoolExecutor(max_workers=jobs) as pool:  # each thread waits on its process
+        return functools.reduce(operator.or_, pool.map(one, seeds), 0)

@@ -26,6 +26,7 @@ from __future__ import annotations
 import argparse
 import csv
 import dataclasses
+import functools
 import math
 import os
 import subprocess
@@ -320,7 +321,9 @@ def train_row(
     chain up to its stage per seed, ``jobs`` seeds at a time (``results.chains``)."""
     tree = _worktree(record.commit, runs) if record.commit else None
     if record.chain:
-        return train_chain_row(record, seeds, runs, log, _env(tree), tree or REPO, jobs)
+        cwd = tree or REPO
+        run = functools.partial(_run_logged, cwd=cwd, env=_env(tree))
+        return train_chain_row(record, seeds, runs, log, run, cwd, jobs)
     cmd = [
         sys.executable,
         "-m",
