@@ -242,26 +242,40 @@ def _layouts(variant: str, label: str) -> Record:
     )
 
 
-def _planner(budget: str, student: bool) -> Record:
-    samples, horizon, iterations = budget.split("x")
+def _planner(budget: str, proposal: str = "none") -> Record:
+    """The privileged planner at ``budget`` (samples x horizon x iterations) on the paper
+    layout, with no proposal, the flat student's export (``student``) or the chain's student
+    (``chain_student``, scored on the unseen layouts too, once the chain's last stage is in)."""
+    samples, _, iterations = budget.split("x")
     default = budget == "256x30x3"
-    name = "mppi" + ("" if default else f"_{budget}") + ("_student" if student else "")
+    chain = proposal == "chain_student"
+    source = {"none": "null", "student": STUDENT_EXPORT, "chain_student": CHAIN_EXPORT}[proposal]
+    unseen = "generalisation/heuristics_paper.json#mppi" if default and proposal == "none" else ""
+    if chain:
+        unseen = f"generalisation/mppi_{budget}_chain_student.json#mppi"
     return Record(
-        name,
-        f"MPPI {budget}" + (" + student proposal" if student else ""),
+        "mppi" + ("" if default else f"_{budget}") + ("" if proposal == "none" else f"_{proposal}"),
+        f"MPPI {budget}"
+        + ("" if proposal == "none" else f" + {proposal.replace('_', ' ')} proposal"),
         "planner",
         (
             "algorithm=mppi",
             f"algorithm.samples={samples}",
             f"algorithm.iterations={iterations}",
-            f"algorithm.proposal={STUDENT_EXPORT if student else 'null'}",
+            f"algorithm.proposal={source}",
             "scenario=paper",
             "budget=standard",
         ),
         (0,),
         "dagger",
-        f"mppi_{budget}_{'student' if student else 'none'}_seed{{seed}}",
-        unseen="generalisation/heuristics_paper.json#mppi" if default and not student else "",
+        f"mppi_{budget}_{proposal}_seed{{seed}}",
+        unseen=unseen,
+        unseen_args=(
+            ("--mppi-samples", samples, "--mppi-iterations", iterations, "--mppi-proposal", source)
+            if chain
+            else ()
+        ),
+        depends=(CHAIN_FINAL,) if chain else (),
     )
 
 
@@ -305,32 +319,6 @@ def _chain_finetune(variant: str, label: str, *overrides: str) -> Record:
         f"chain_finetune_{variant}_seed{{seed}}",
         paper=f"dagger/paper_layout/chain_finetune_{variant}_seed{{seed}}.json",
         depends=("chain_dagger",),
-    )
-
-
-def _planner_chain(budget: str) -> Record:
-    """The planner with the chain's exported student (``CHAIN_EXPORT``) as its proposal, on
-    the paper layout and the unseen layouts."""
-    samples, _, iterations = budget.split("x")
-    planner = ("--mppi-samples", samples, "--mppi-iterations", iterations)
-    return Record(
-        f"mppi{'' if budget == '256x30x3' else '_' + budget}_chain_student",
-        f"MPPI {budget} + chain student proposal",
-        "planner",
-        (
-            "algorithm=mppi",
-            f"algorithm.samples={samples}",
-            f"algorithm.iterations={iterations}",
-            f"algorithm.proposal={CHAIN_EXPORT}",
-            "scenario=paper",
-            "budget=standard",
-        ),
-        (0,),
-        "dagger",
-        f"mppi_{budget}_chain_student_seed{{seed}}",
-        unseen=f"generalisation/mppi_{budget}_chain_student.json#mppi",
-        unseen_args=(*planner, "--mppi-proposal", CHAIN_EXPORT),
-        depends=(CHAIN_FINAL,),
     )
 
 
@@ -427,12 +415,12 @@ RECORDS: tuple[Record, ...] = (
         for bc in (False, True)
     ),
     # The privileged planner, with and without the flat student's export as its proposal.
-    _planner("256x30x3", student=False),
-    _planner("256x30x3", student=True),
-    _planner("64x30x1", student=False),
-    _planner("64x30x1", student=True),
-    _planner("16x30x1", student=False),
-    _planner("16x30x1", student=True),
+    _planner("256x30x3"),
+    _planner("256x30x3", "student"),
+    _planner("64x30x1"),
+    _planner("64x30x1", "student"),
+    _planner("16x30x1"),
+    _planner("16x30x1", "student"),
     # Issue 37: expert iteration with the set student across layouts, a row per stage, and
     # the planner with its final student as the proposal at its default and a quarter budget.
     _chain_stage("dagger", "Chain 1: DAgger until flat (set)"),
@@ -450,8 +438,8 @@ RECORDS: tuple[Record, ...] = (
         "algorithm.bc_coef=1.0",
         "algorithm.bc_schedule=constant",
     ),
-    _planner_chain("256x30x3"),
-    _planner_chain("64x30x3"),
+    _planner("256x30x3", "chain_student"),
+    _planner("64x30x3", "chain_student"),
     # Policies for any field (docs/generalisation.md): SAC-TLA across layouts.
     _layouts("flat", "SAC-TLA (flat, across layouts)"),
     _layouts("set", "SAC-TLA (set, across layouts)"),
