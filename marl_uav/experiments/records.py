@@ -66,7 +66,7 @@ STUDENT_EXPORT = "docs/results/policies/dagger_paper.pt"
 # Issue 37's chain (docs/distillation.md) and the export of its final student.
 CHAIN = "conf/experiment/chain/set_expert_iteration.yaml"
 CHAIN_EXPORT = "docs/results/policies/dagger_set_chain.pt"
-CHAIN_FINAL = "chain_dagger2"  # the chain's last stage: the planner rows wait for it
+CHAIN_BEST = "chain_dagger"  # the chain's best stage: its student is the planner rows' proposal
 
 
 @dataclass(frozen=True)
@@ -245,7 +245,7 @@ def _layouts(variant: str, label: str) -> Record:
 def _planner(budget: str, proposal: str = "none") -> Record:
     """The privileged planner at ``budget`` (samples x horizon x iterations) on the paper
     layout, with no proposal, the flat student's export (``student``) or the chain's student
-    (``chain_student``, scored on the unseen layouts too, once the chain's last stage is in)."""
+    (``chain_student``: the export of the chain's best stage, scored on the unseen layouts too)."""
     samples, _, iterations = budget.split("x")
     default = budget == "256x30x3"
     chain = proposal == "chain_student"
@@ -275,7 +275,7 @@ def _planner(budget: str, proposal: str = "none") -> Record:
             if chain
             else ()
         ),
-        depends=(CHAIN_FINAL,) if chain else (),
+        depends=(CHAIN_BEST,) if chain else (),
     )
 
 
@@ -462,8 +462,9 @@ EXPORTS: dict[str, tuple[str, int]] = {
     "dagger_set_sizes_seed1": ("dagger_set_sizes", 1),
     "dagger_set_sizes_seed2": ("dagger_set_sizes", 2),
     "sac_tla_set_layouts": ("sac_tla_set_layouts", 0),
-    # issue 37's CHAIN_EXPORT (the planner rows' proposal) joins once the chain's three seeds
-    # say which stage's student is best: Path(CHAIN_EXPORT).stem: (that row, its best seed)
+    # issue 37's CHAIN_EXPORT, the planner rows' proposal: the chain's best stage (its first
+    # DAgger round on every seed, docs/distillation.md) from its best seed by return
+    "dagger_set_chain": (CHAIN_BEST, 0),
 }
 
 
