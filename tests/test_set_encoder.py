@@ -18,6 +18,7 @@ from marl_uav.models.set_encoder import (
     ElementMLP,
     SetEncoder,
     SetTLAEncoder,
+    frozen_weights,
     normalised_comm_radius,
     sn_features,
     uav_features,
@@ -199,6 +200,45 @@ def test_attention_pool_is_multihead_attention_with_one_query():
     torch.testing.assert_close(
         pool(query, keys, values), expected.reshape(5, 3, embed_dim), rtol=1e-4, atol=1e-4
     )
+
+
+def test_frozen_weights_fold_once_give_the_same_output_and_let_go_on_leaving(monkeypatch):
+    encoder = SetEncoder(4, 0.25)
+    obs = torch.rand(3, 4, ObservationLayout(4, 60).obs_dim)
+    with torch.no_grad():
+        expected = encoder(obs)
+    folds = []
+    original = AttentionPool.folded_query
+    monkeypatch.setattr(
+        AttentionPool, "folded_query", lambda pool: folds.append(pool) or original(pool)
+    )
+    with torch.no_grad(), frozen_weights(encoder):
+        outputs = [encoder(obs) for _ in range(3)]
+    for out in outputs:
+        assert torch.equal(out, expected)  # the same fold, the same bits
+    assert len(folds) == 2  # the UAV pool and the SN pool, once each for three calls
+    # A weight changed after leaving (as .data writes do, which no version counter sees).
+    encoder.sn_pool.q_proj.weight.data.add_(0.5)
+    with torch.no_grad():
+        assert not torch.equal(encoder(obs), expected)
+    # With gradients inside the context every call folds afresh and the weights get them.
+    with frozen_weights(encoder):
+        encoder(obs).sum().backward()
+        encoder(obs).sum().backward()
+    assert encoder.sn_pool.q_proj.weight.grad is not None
+    assert all(pool._folds is None for pool in (encoder.uav_pool, encoder.sn_pool))
+
+
+def test_frozen_weights_takes_anything_and_nests():
+    with frozen_weights(lambda td: td):  # a callable policy: nothing to freeze
+        pass
+    encoder = SetEncoder(4, 0.25)
+    obs = torch.rand(2, 4, ObservationLayout(4, 60).obs_dim)
+    with torch.no_grad(), frozen_weights(encoder):
+        with frozen_weights(encoder):
+            encoder(obs)
+        assert encoder.sn_pool._folds is not None  # the outer context still holds it
+    assert encoder.sn_pool._folds is None and not encoder.sn_pool._frozen
 
 
 def test_element_mlp_is_the_mlp_on_the_features_without_the_ones_column():

@@ -61,11 +61,13 @@ class Timed:
 def ms_per_slot(policy, scenario, slots: int) -> float:
     """Milliseconds per slot of ``policy``'s calls (an ``EvaluationPolicy``) on one env of
     ``scenario`` over ``slots`` slots (the env's own step not counted)."""
+    from marl_uav.models.set_encoder import frozen_weights
     from marl_uav.training.episodes import make_evaluation_env, run_episodes
 
     timed = Timed(policy.module)
     env = make_evaluation_env(policy, scenario, 1, seed=999, device="cpu")
-    run_episodes(dataclasses.replace(policy, module=timed), env, max_steps=slots)
+    with frozen_weights(policy.module):  # as a rollout of the module itself does
+        run_episodes(dataclasses.replace(policy, module=timed), env, max_steps=slots)
     return timed.seconds / slots * 1000
 
 

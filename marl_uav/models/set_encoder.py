@@ -26,7 +26,8 @@ sizes switches the size of the same modules between batches).
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 from typing import Any
 
 import torch
@@ -48,6 +49,7 @@ __all__ = [
     "ElementMLP",
     "SetEncoder",
     "SetTLAEncoder",
+    "frozen_weights",
     "normalised_comm_radius",
     "sn_features",
     "uav_features",
@@ -198,6 +200,9 @@ class AttentionPool(nn.Module):
         self.v_proj = nn.Linear(embed_dim, embed_dim)
         self.out_proj = nn.Linear(embed_dim, embed_dim)
         nn.init.xavier_uniform_(self.k_weight)
+        # Set by ``frozen_weights``: keep the folds of the first call without gradients.
+        self._frozen = False
+        self._folds: tuple[Tensor, Tensor, Tensor, Tensor] | None = None
 
     def forward(self, query: Tensor, keys: Tensor, values: Tensor) -> Tensor:
         """Pools a set into ``(..., embed_dim)``.
@@ -207,17 +212,27 @@ class AttentionPool(nn.Module):
             keys: ``(..., N, key_dim)``, ``N >= 1``.
             values: ``(..., N, embed_dim)``.
         """
-        h, d = self.num_heads, self.head_dim
-        query_weight, query_bias = self.folded_query()
-        query_keys = F.linear(query, query_weight, query_bias).unflatten(-1, (h, self.key_dim))
+        folds = self._folds
+        if folds is None:
+            folds = (*self.folded_query(), *self.folded_output())
+            if self._frozen and not torch.is_grad_enabled():
+                self._folds = folds
+        query_weight, query_bias, out_weight, out_bias = folds
+        query_keys = F.linear(query, query_weight, query_bias)
+        query_keys = query_keys.unflatten(-1, (self.num_heads, self.key_dim))
         scores = query_keys @ keys.transpose(-1, -2)  # (..., h, N)
         pooled = torch.softmax(scores, dim=-1) @ values  # (..., h, embed_dim)
-        # W_o (concat_h W_v^h pooled_h + b_v) + b_o as one matmul on the flattened heads.
+        return F.linear(pooled.flatten(-2), out_weight, out_bias)
+
+    def folded_output(self) -> tuple[Tensor, Tensor]:
+        """Weight ``(embed_dim, heads embed_dim)`` and bias of ``W_o (concat_h W_v^h pooled_h
+        + b_v) + b_o``: one matmul on the flattened heads."""
+        h, d = self.num_heads, self.head_dim
         v_weight = self.v_proj.weight.unflatten(0, (h, d))  # (h, d, embed_dim)
         o_weight = self.out_proj.weight.unflatten(1, (h, d))  # (embed_dim, h, d)
         out_weight = torch.einsum("ohd,hde->ohe", o_weight, v_weight).flatten(1)
         out_bias = torch.addmv(self.out_proj.bias, self.out_proj.weight, self.v_proj.bias)
-        return F.linear(pooled.flatten(-2), out_weight, out_bias)
+        return out_weight, out_bias
 
     def folded_query(self) -> tuple[Tensor, Tensor]:
         """Weight ``(heads key_dim, embed_dim)`` and bias mapping a query straight to each
@@ -232,6 +247,27 @@ class AttentionPool(nn.Module):
 
     def extra_repr(self) -> str:
         return f"embed_dim={self.embed_dim}, key_dim={self.key_dim}, num_heads={self.num_heads}"
+
+
+@contextmanager
+def frozen_weights(module: Any) -> Iterator[None]:
+    """Within it, every ``AttentionPool`` of ``module`` (an ``nn.Module``; anything else has
+    none) folds its weights on its first call without gradients and reuses the fold: for a
+    rollout, whose weights do not change. The folds are a third of a one-env decision of the
+    set student (docs/benchmarks.md). On leaving, the folds are dropped, so a weight changed
+    after it is seen; a call with gradients inside it folds afresh, as outside."""
+    modules = module.modules() if isinstance(module, nn.Module) else ()
+    pools = [m for m in modules if isinstance(m, AttentionPool)]
+    before = [pool._frozen for pool in pools]
+    for pool in pools:
+        pool._frozen = True
+    try:
+        yield
+    finally:
+        for pool, frozen in zip(pools, before, strict=True):
+            pool._frozen = frozen
+            if not frozen:
+                pool._folds = None
 
 
 class SetEncoder(nn.Module):

@@ -29,6 +29,7 @@ from marl_uav.console.progress import progress_bar
 from marl_uav.core.config import ScenarioConfig, make_scenario
 from marl_uav.core.simulator import Simulator
 from marl_uav.envs.keys import INFO, OBSERVATION, OBSERVATION_PARTS, REWARD, STATE, WINDOW
+from marl_uav.models.set_encoder import frozen_weights
 from marl_uav.policies.heuristics import make_heuristic
 from marl_uav.policies.modules import ObservationPolicy
 from marl_uav.training import metrics
@@ -214,7 +215,8 @@ def rollout(
         if callback is not None:
             callback(sim)
 
-    with set_exploration_type(policy.exploration):
+    # The weights do not change during a rollout: the set encoder folds its attention once.
+    with set_exploration_type(policy.exploration), frozen_weights(policy.module):
         # TorchRL calls the callback after every step but the last.
         out = env.rollout(
             steps,
