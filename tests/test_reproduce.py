@@ -251,6 +251,21 @@ def test_decision_cost_times_the_policy_not_the_env(tmp_path):
     assert row["ms_per_slot"] == costs["greedy"]
 
 
+def test_decision_cost_freeze_ab_times_both_and_puts_the_freeze_back(capsys):
+    """--freeze-ab: the set student with and without the rollout's folds, then the real
+    ``frozen_weights`` in both places the rollout and ms_per_slot take it from."""
+    from marl_uav.experiments import decision_cost
+    from marl_uav.models import set_encoder
+    from marl_uav.training import episodes
+
+    real = set_encoder.frozen_weights
+    argv = ["--freeze-ab", "chain_dagger", "--slots", "3", "--repeats", "1"]
+    assert decision_cost.main(argv) == 0
+    ab = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert ab["off"] > 0 and ab["on"] > 0 and ab["x"] == pytest.approx(ab["off"] / ab["on"], 0.01)
+    assert episodes.frozen_weights is real and set_encoder.frozen_weights is real
+
+
 def test_the_readmes_results_are_the_leaderboards():
     """Outside the leaderboard's block, the README's results section states no result."""
     readme = (REPO / "README.md").read_text()

@@ -2,6 +2,7 @@
 
     python -m marl_uav.experiments.decision_cost [ROW ...] [--slots 50] [--planner-slots 5]
         [--repeats 3] [--json docs/results/bench/decision_cost.json]
+    python -m marl_uav.experiments.decision_cost --freeze-ab chain_dagger --repeats 5
 
 Each row of the experiment records (``marl_uav.experiments.records``) is built from its
 overrides (the weights do not change the cost: a fresh network of the row's architecture),
@@ -83,6 +84,33 @@ def decision_ms(record: Record, slots: int, repeats: int) -> float:
     return statistics.median(ms_per_slot(policy, settings.scenario, slots) for _ in range(repeats))
 
 
+def freeze_ab(record: Record, slots: int, repeats: int) -> dict[str, float]:
+    """``record``'s ms per slot with the rollout's ``frozen_weights`` (``on``) and with it
+    replaced by a null context (``off``), alternating ``repeats`` times in this process."""
+    import contextlib
+
+    from marl_uav.models import set_encoder
+    from marl_uav.training import episodes
+    from marl_uav.training.trainer import build_algorithm, make_train_env
+
+    settings = _settings(record)
+    algo = build_algorithm(settings, make_train_env(settings, num_envs=1))
+    policy = episodes.evaluation_policy(algo, settings.scenario)
+    ms_per_slot(policy, settings.scenario, 2)
+    real, times = set_encoder.frozen_weights, {"off": [], "on": []}
+    try:
+        for _ in range(repeats):
+            for mode in times:
+                # both names: the rollout's, and the one ms_per_slot imports when called
+                fold = real if mode == "on" else (lambda _module: contextlib.nullcontext())
+                episodes.frozen_weights = set_encoder.frozen_weights = fold
+                times[mode].append(ms_per_slot(policy, settings.scenario, slots))
+    finally:
+        episodes.frozen_weights = set_encoder.frozen_weights = real
+    out = {mode: round(statistics.median(t), 3) for mode, t in times.items()}
+    return {**out, "x": round(out["off"] / out["on"], 2)}
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m marl_uav.experiments.decision_cost")
     parser.add_argument("rows", nargs="*", help="rows (default: every record)")
@@ -90,6 +118,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--planner-slots", type=int, default=5)
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--json", type=Path, default=DEFAULT_JSON)
+    parser.add_argument(
+        "--freeze-ab", metavar="ROW", help="only print ROW's ms with and without frozen_weights"
+    )
     argv = list(sys.argv[1:] if argv is None else argv)
     args = parser.parse_args(argv)
 
@@ -97,6 +128,10 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     torch.set_num_threads(1)
     table = records_by_name()
+    if args.freeze_ab:
+        ab = freeze_ab(table[args.freeze_ab], args.slots, args.repeats)
+        print(json.dumps({**ab, "load_average": [round(x, 2) for x in os.getloadavg()]}))
+        return 0
     rows = [table[name] for name in args.rows] if args.rows else list(RECORDS)
     out = json.loads(args.json.read_text()) if args.json.exists() else {}
     costs = out.get("ms_per_slot", {})
