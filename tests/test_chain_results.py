@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from marl_uav.results.chain_plot import chain_curves, plot_chain
+from marl_uav.results.chain_plot import _metrics, chain_curves, plot_chain, plot_finetunes
 from marl_uav.results.pages import distillation
 
 STAGES = {"dagger": (2, 3600.0, "flat: ..."), "finetune": (3, 1800.0, "its trainer.total_frames")}
@@ -61,3 +61,18 @@ def test_the_figure_and_the_table_come_from_the_chain_folders(tmp_path: Path) ->
     assert table[5] == "| 1 | dagger | 100 | 1.00 | flat | 1.23 |  | -50.5 |  |  |"
     assert table[6].startswith("| 1 | finetune | 200 | 0.50 | budget |")
     assert table[7] == "| 1 | whole chain so far |  | 1.50 |"
+
+
+def test_the_finetunes_figure_reads_each_runs_curve_and_coefficient(tmp_path: Path) -> None:
+    run = tmp_path / "fading"
+    run.mkdir()
+    with open(run / "metrics.csv", "w", newline="") as f:
+        writer = csv.writer(f)
+        writer.writerow(["frames", "time_avg_aoi", "return_mean", "bc_coef"])
+        writer.writerows([[0, 2.5, -58, ""], [100, 2.4, -57, 0.5], [200, 9.0, -120, 0.0]])
+    rows = _metrics(run)
+    # the frame-0 score has no coefficient yet (no actor step), not a coefficient of 0
+    assert [r["bc_coef"] for r in rows][1:] == [0.5, 0.0] and rows[0]["bc_coef"] != 0
+    out = plot_finetunes({"fading": run, "missing": tmp_path / "none"}, tmp_path / "f.png")
+    assert out is not None and out.stat().st_size > 10_000
+    assert plot_finetunes({"missing": tmp_path / "none"}, tmp_path / "g.png") is None

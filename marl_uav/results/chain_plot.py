@@ -7,6 +7,10 @@ stages one after another, each its own colour, one line per seed. The planner's 
 (the leaderboard's ``mppi`` row: the paper layout, and the mean of the unseen layouts, the
 periodic evaluation of a run across layouts being drawn from random layouts too) are the
 dotted lines a learned policy has to pass.
+
+``plot_finetunes(runs, out)`` draws the fine-tunes from one chain's DAgger student side by
+side (the chain's own, behaviour cloning fading 1 -> 0; without the term; with it kept at
+1): periodic AoI and return against online frames, each run's coefficient dotted.
 """
 
 from __future__ import annotations
@@ -92,6 +96,58 @@ def plot_chain(chain_runs: str | Path, out: str | Path, leaderboard: str | Path)
     axes[0].set_title(f"AoI of the periodic evaluation ({len(curves)} seeds)")
     axes[1].set_title("return of the periodic evaluation (the reward's objective)")
     axes[1].legend(fontsize="small", loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=110)
+    return out
+
+
+def _metrics(run_dir: Path) -> list[dict[str, float]]:
+    with open(run_dir / "metrics.csv", newline="") as f:
+        rows = [r for r in csv.DictReader(f) if r.get("time_avg_aoi")]
+    # bc_coef is empty where the actor took no step yet (the frame-0 score of the student)
+    return [
+        {"bc_coef": float(r["bc_coef"]) if r.get("bc_coef") else math.nan}
+        | {k: float(r[k]) for k in ("frames", *METRICS)}
+        for r in rows
+    ]
+
+
+def plot_finetunes(runs: dict[str, Path], out: str | Path) -> Path | None:
+    """``runs``: a label -> run folder of each fine-tune (those without ``metrics.csv`` are
+    left out); ``None`` when none has one."""
+    curves = {k: _metrics(v) for k, v in runs.items() if (v / "metrics.csv").exists()}
+    if not curves:
+        return None
+    fig = Figure(figsize=(11.5, 4.0), layout="constrained")
+    axes = fig.subplots(1, 2)
+    for ax, metric in zip(axes, METRICS, strict=True):
+        coef = ax.twinx()
+        for i, (label, rows) in enumerate(curves.items()):
+            x = [r["frames"] for r in rows]
+            ax.plot(
+                x,
+                [r[metric] for r in rows],
+                color=COLOURS[i % len(COLOURS)],
+                marker=".",
+                label=label,
+            )
+            points = [(r["frames"], r["bc_coef"]) for r in rows if math.isfinite(r["bc_coef"])]
+            if any(c > 0 for _, c in points):
+                coef.plot(*zip(*points, strict=True), color=COLOURS[i % len(COLOURS)], ls=":")
+        coef.set_ylim(0, 1.05)
+        coef.set_ylabel("BC coefficient (dotted)")
+        ax.set_xlabel("online frames")
+        ax.set_ylabel(axis_label(metric))
+        ax.grid(alpha=0.3)
+    axes[0].set_yscale("log")
+    low, high = axes[0].get_ylim()
+    ticks = [t for t in (2, 3, 4, 5, 6, 8, 10, 15, 20, 30) if low <= t <= high]
+    axes[0].set_yticks(ticks, [str(t) for t in ticks])
+    axes[0].minorticks_off()
+    axes[0].set_title("AoI of the periodic evaluation (8 random layouts)")
+    axes[1].set_title("return of the periodic evaluation")
+    axes[0].legend(fontsize="small", loc="upper left")
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out, dpi=110)

@@ -14,7 +14,7 @@ from matplotlib.figure import Figure
 from matplotlib.ticker import FuncFormatter
 
 from marl_uav.results.agent_views import plot_trajectory_panels
-from marl_uav.results.chain_plot import plot_chain
+from marl_uav.results.chain_plot import plot_chain, plot_finetunes
 from marl_uav.results.curves import (
     _new_axes,
     _save,
@@ -172,6 +172,17 @@ def make_result_figures(results_dir: str | Path, dpi: int = 120) -> dict[str, Pa
         made = plot_chain(chain_runs, dagger / "chain" / "curves.png", root / "leaderboard.csv")
         if made is not None:
             files["dagger/chain/curves"] = made
+        # the fine-tunes from seed 0's DAgger student: the chain's own and the two beside it
+        made = plot_finetunes(
+            {
+                "BC 1 -> 0 over 60k frames (the chain's)": chain_runs / "set_seed0" / "finetune",
+                "no BC": dagger / "runs" / "chain_finetune_nobc_seed0",
+                "BC kept at 1": dagger / "runs" / "chain_finetune_bc_constant_seed0",
+            },
+            dagger / "chain" / "finetunes.png",
+        )
+        if made is not None:
+            files["dagger/chain/finetunes"] = made
 
     bench = root / "generalisation"
     layouts = [
