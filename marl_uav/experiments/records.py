@@ -464,7 +464,7 @@ EXPORTS: dict[str, tuple[str, int]] = {
     "sac_tla_set_layouts": ("sac_tla_set_layouts", 0),
     # issue 37's CHAIN_EXPORT, the planner rows' proposal: the chain's best stage (its first
     # DAgger round on every seed, docs/distillation.md) from its best seed by return
-    "dagger_set_chain": (CHAIN_BEST, 0),
+    "dagger_set_chain": (CHAIN_BEST, 2),
 }
 
 
