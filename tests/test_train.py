@@ -570,6 +570,17 @@ def test_a_resumed_off_policy_run_refills_its_buffer_before_updating(tmp_path, m
     assert torch.load(tmp_path / "checkpoints" / "last.pt", weights_only=True)["frames"] == 800
 
 
+def test_a_resumed_run_ends_where_a_fresh_one_does_when_the_refill_is_a_part_batch(tmp_path):
+    # batches of 160 frames, a refill of 200 (the warm-up): 1.25 batches; 1,000 frames are
+    # 6.25 batches, so a fresh run ends at 7 batches, and so must one resumed at 480.
+    tiny = [*TINY, "trainer.frames_per_batch=160", "trainer.checkpoint_every_frames=160"]
+    train(compose_config([*tiny, "trainer.total_frames=480"]), tmp_path)
+    assert torch.load(tmp_path / "checkpoints" / "last.pt", weights_only=True)["frames"] == 480
+    again = [*tiny, "resume=true", "trainer.total_frames=1000"]
+    train(compose_config(again), tmp_path, overrides=again[len(TINY) :])
+    assert int(float(read_rows(tmp_path / "metrics.csv")[-1]["frames"])) == 7 * 160
+
+
 def test_resume_in_a_sweep_starts_a_job_that_never_ran(tmp_path):
     result = train(compose_config([*TINY, "resume=true"]), tmp_path, start_if_missing=True)
     assert math.isfinite(result["time_avg_aoi"])

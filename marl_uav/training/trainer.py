@@ -197,6 +197,9 @@ def _train(
     # A resumed off-policy run starts with an empty replay buffer: refill it with the
     # current policy before any update (these frames are not counted in the budget).
     refill = algo.refill_frames(trainer_cfg.init_random_frames) if checkpoint is not None else 0
+    # In whole batches, as the loop stores them: a part batch would take one batch from the
+    # budget (a run resumed at 20,800 of 100,000 frames stopped at 99,200, a fresh one 100,800).
+    refill = -(-refill // trainer_cfg.frames_per_batch) * trainer_cfg.frames_per_batch
 
     # Collector, logger, progress bar.
     collector = _make_collector(env, algo, settings, run.frames, refill)
