@@ -16,7 +16,13 @@ import pandas as pd
 import pytest
 import yaml
 
-from marl_uav.experiments.records import RECORDS, SWEEP_DEST, load_records, records_by_name
+from marl_uav.experiments.records import (
+    EXPORTS,
+    RECORDS,
+    SWEEP_DEST,
+    load_records,
+    records_by_name,
+)
 from marl_uav.results import leaderboard as lb
 from marl_uav.results import quotes
 from marl_uav.results.reproduce import REPO, main, reproduce, row_state, seed_state
@@ -304,7 +310,8 @@ def test_a_chain_row_is_its_stage_of_the_chain_and_checked_against_it(tmp_path):
     assert "seed=1" in plan and "algorithm=sac_critic_ln_finetune" in plan
     assert "model.obs_encoder=set" in plan and "scenario=paper_resample" in plan
     assert f"algorithm.init_actor={runs / 'chain' / 'set_seed1' / 'dagger'}" in plan
-    assert records["mppi_chain_student"].depends == ("chain_dagger2",)
+    # the planner's proposal is the export of the chain's best stage, from the row it names
+    assert records["mppi_chain_student"].depends == (EXPORTS["dagger_set_chain"][0],)
 
     folder = _chain_stage_folder(finetune, runs, 1, ["dagger"])
     assert seed_state(finetune, 1, tmp_path / "results", runs).state != "finished"

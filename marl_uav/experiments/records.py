@@ -302,7 +302,7 @@ def _chain_finetune(variant: str, label: str, *overrides: str) -> Record:
     but for ``overrides``), seed 0, scored on the paper layout."""
     return Record(
         f"chain_finetune_{variant}",
-        f"SAC + critic LN fine-tune (set) from the chain's DAgger student, {label}",
+        f"Chain 2 (set), {label}",
         "distillation",
         (
             "scenario=paper_resample",
@@ -433,7 +433,7 @@ RECORDS: tuple[Record, ...] = (
     _chain_finetune("nobc", "no BC, 60k", "trainer.total_frames=60000"),
     _chain_finetune(
         "bc_constant",
-        "BC 1 kept on, 100k",
+        "BC kept at 1, 100k",
         "trainer.total_frames=100000",
         "algorithm.bc_coef=1.0",
         "algorithm.bc_schedule=constant",
