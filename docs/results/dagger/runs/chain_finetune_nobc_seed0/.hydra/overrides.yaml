@@ -1,0 +1,10 @@
+- scenario=paper_resample
+- model.obs_encoder=set
+- trainer.num_threads=1
+- algorithm=sac_critic_ln_finetune
+- budget=standard
+- algorithm.teacher_proposal=True
+- algorithm.init_actor=$RUNS/chain/set_seed$\{seed\}/dagger
+- trainer.total_frames=60000
+- seed=0
+- resume=True
