@@ -212,8 +212,10 @@ def test_quickstart_scores_the_leaderboards_best_export_on_its_layout() -> None:
     ]  # an export whose run has not finished yet (the chain's) is not there
     ranks = [board.index[board["name"] == rec][0] for rec in shipped]
     assert row["rank"] == min(ranks) + 1 and EXPORTS[name][0] == row["name"]
-    assert name == "dagger_set_layouts"  # trained across layouts: scored on the paper one
+    # today the chain's student (issue 37), trained across layouts: scored on the paper one
+    assert name == "dagger_set_chain"
     assert _layout(name, "paper") == ["scenario.resample_sns=false"]
+    assert _layout("dagger_set_layouts", "paper") == ["scenario.resample_sns=false"]
     assert _layout(name, "small") is None and _layout("sac_tla_paper", "paper") == []
 
 
