@@ -1,0 +1,8 @@
+- algorithm=mppi
+- algorithm.samples=256
+- algorithm.iterations=3
+- algorithm.proposal=docs/results/policies/dagger_set_chain.pt
+- scenario=paper
+- budget=standard
+- seed=0
+- resume=True
