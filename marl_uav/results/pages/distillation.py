@@ -327,6 +327,10 @@ def _chain_figures(results: Path) -> dict[str, dict]:
     chain = {"hours_low": min(hours), "hours_high": max(hours)} if hours else {}
     if gaps:
         chain |= {"return_gap_low": min(gaps), "return_gap_high": max(gaps)}
+    if "mppi_64x30x3_chain_student" in board.index and "mppi_student" in board.index:
+        # the quarter planner's return short of the full planner with the flat student's
+        quarter = board.loc["mppi_64x30x3_chain_student", "paper_return"]
+        chain["quarter_planner_gap"] = float(board.loc["mppi_student", "paper_return"] - quarter)
     return {"chain": chain}
 
 
