@@ -49,6 +49,23 @@ def chain_curves(chain_dir: Path) -> dict[str, list[dict[str, float]]]:
     return out
 
 
+def _log_aoi(ax) -> None:
+    """A log AoI axis with plain ticks: a fallen fine-tune's spike would flatten the range
+    the stages compete in."""
+    ax.set_yscale("log")
+    low, high = ax.get_ylim()
+    ticks = [t for t in (2, 3, 4, 5, 6, 8, 10, 15, 20, 30) if low <= t <= high]
+    ax.set_yticks(ticks, [str(t) for t in ticks])
+    ax.minorticks_off()
+
+
+def _save(fig: Figure, out: str | Path) -> Path:
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=110)
+    return out
+
+
 def _planner(leaderboard: Path) -> dict[str, float]:
     if not leaderboard.exists():
         return {}
@@ -87,19 +104,11 @@ def plot_chain(chain_runs: str | Path, out: str | Path, leaderboard: str | Path)
         ax.set_xlabel("chain wall time (h), stages one after another")
         ax.set_ylabel(axis_label(metric))
         ax.grid(alpha=0.3)
-    # log AoI: a fallen fine-tune's spike would flatten the range the stages compete in
-    axes[0].set_yscale("log")
-    low, high = axes[0].get_ylim()
-    ticks = [t for t in (2, 3, 4, 5, 6, 8, 10, 15, 20, 30) if low <= t <= high]
-    axes[0].set_yticks(ticks, [str(t) for t in ticks])
-    axes[0].minorticks_off()
+    _log_aoi(axes[0])
     axes[0].set_title(f"AoI of the periodic evaluation ({len(curves)} seeds)")
     axes[1].set_title("return of the periodic evaluation (the reward's objective)")
     axes[1].legend(fontsize="small", loc="upper left", bbox_to_anchor=(1.01, 1.0))
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=110)
-    return out
+    return _save(fig, out)
 
 
 def _metrics(run_dir: Path) -> list[dict[str, float]]:
@@ -140,15 +149,8 @@ def plot_finetunes(runs: dict[str, Path], out: str | Path) -> Path | None:
         ax.set_xlabel("online frames")
         ax.set_ylabel(axis_label(metric))
         ax.grid(alpha=0.3)
-    axes[0].set_yscale("log")
-    low, high = axes[0].get_ylim()
-    ticks = [t for t in (2, 3, 4, 5, 6, 8, 10, 15, 20, 30) if low <= t <= high]
-    axes[0].set_yticks(ticks, [str(t) for t in ticks])
-    axes[0].minorticks_off()
+    _log_aoi(axes[0])
     axes[0].set_title("AoI of the periodic evaluation (8 random layouts)")
     axes[1].set_title("return of the periodic evaluation")
     axes[0].legend(fontsize="small", loc="upper left")
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=110)
-    return out
+    return _save(fig, out)
