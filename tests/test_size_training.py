@@ -149,6 +149,10 @@ def test_the_draws_are_the_seeds_and_batches():
     assert draws == [size_index(7, i, 4) for i in range(40)]
     assert set(draws) == {0, 1, 2, 3}
     assert draws != [size_index(8, i, 4) for i in range(40)]
+    # Balanced: each block of 4 batches has every size once (independent draws left some out).
+    for start in range(0, 40, 4):
+        assert sorted(draws[start : start + 4]) == [0, 1, 2, 3]
+    assert [size_index(3, i, 12) for i in range(12)] != list(range(12))  # shuffled, not cycled
 
 
 # ----------------------------------------------------------------- runs

@@ -184,12 +184,16 @@ def _ablation(variant: str, label: str) -> Record:
     )
 
 
+def _keys(overrides: tuple[str, ...]) -> set[str]:
+    return {o.partition("=")[0] for o in overrides}
+
+
 def _dagger(name: str, label: str, folder: str, *extra: str, paper: str | None = None) -> Record:
     return Record(
         name,
         label,
         "distillation",
-        (*DAGGER, *extra),
+        (*(o for o in DAGGER if o.partition("=")[0] not in _keys(extra)), *extra),
         (0, 1, 2),
         "dagger",
         f"{folder}_seed{{seed}}",
@@ -344,6 +348,20 @@ _SIZES = _dagger(
     "scenario.n_sn_choices=[30,60,100]",
     paper="dagger/paper_layout/sizes_set_seed{seed}.json",
 )
+# The same with 3 rounds a size (36 rounds, 144,000 labels) and the balanced size draw
+# (training.sizes.size_index): the 48,000-label runs drew each size once on average and left
+# some of the 12 out; their curves still fell.
+_SIZES_144K = _dagger(
+    "dagger_set_sizes_144k",
+    "DAgger (set, across sizes, 144k)",
+    "sizes_set_144k",
+    "scenario=paper_resample",
+    "model.obs_encoder=set",
+    "scenario.n_uav_choices=[2,3,4,6]",
+    "scenario.n_sn_choices=[30,60,100]",
+    "trainer.total_frames=144000",
+    paper="dagger/paper_layout/sizes_set_144k_seed{seed}.json",
+)
 
 RECORDS: tuple[Record, ...] = (
     # The paper's comparison (docs/results.md): 200,000 frames, the standard sweep's commit.
@@ -390,6 +408,7 @@ RECORDS: tuple[Record, ...] = (
     _TLA,
     _SET,
     _SIZES,
+    _SIZES_144K,
     _finetune("sac_tla_finetune", "SAC-TLA from the tla student", _TLA),
     _finetune("sac_critic_ln_finetune", "SAC + critic LN from the flat student", _FLAT),
     # Issue 37's fading behaviour-cloning term, against none: 40,000 frames from the flat

@@ -2,9 +2,9 @@
 
 With ``scenario.n_uav_choices`` / ``scenario.n_sn_choices`` (``ScenarioConfig.size_choices``)
 the trainer collects through a ``SizeDrawnCollector`` instead of one TorchRL ``Collector``.
-Before each batch it draws one ``(n_uav, n_sn)``, switches the algorithm to it
-(``Algorithm.set_scenario``: the same weights, its set modules read that size) and collects
-the batch with that size's own ``Collector`` on that size's env
+Before each batch it draws one ``(n_uav, n_sn)`` (balanced: ``size_index``), switches the
+algorithm to it (``Algorithm.set_scenario``: the same weights, its set modules read that
+size) and collects the batch with that size's own ``Collector`` on that size's env
 (``ScenarioConfig.at_size``: the field by ``scenario.area_rule``, a new SN layout every
 reset), built at the size's first draw; when the size comes again its environments go on
 with their episodes. A batch holds one size, so nothing is padded.
@@ -35,8 +35,16 @@ _SIZE_SEED_STRIDE = 1_000_003
 
 
 def size_index(seed: int, batch: int, sizes: int) -> int:
-    """Which of ``sizes`` sizes batch number ``batch`` of a run seeded ``seed`` has."""
-    return int(np.random.default_rng([_SIZE_STREAM, seed, batch]).integers(sizes))
+    """Which of ``sizes`` sizes batch number ``batch`` of a run seeded ``seed`` has.
+
+    Balanced: every block of ``sizes`` consecutive batches is a permutation of the sizes
+    (drawn from the seed and the block), so each size gets the same share of the batches and
+    none is left out once a run has ``sizes`` batches. Independent draws left 4 of 12 sizes
+    without a single batch in a 12-batch DAgger run.
+    """
+    block, position = divmod(batch, sizes)
+    order = np.random.default_rng([_SIZE_STREAM, seed, block]).permutation(sizes)
+    return int(order[position])
 
 
 class SizeDrawnCollector:
