@@ -24,7 +24,9 @@ from marl_uav.checks import ConfigError
 from marl_uav.core import make_scenario
 from marl_uav.envs.keys import OBSERVATION, STATE
 from marl_uav.policies.labeller import load_labels
+from marl_uav.training.checkpoint import load_policy_export, load_source, policy_sizes
 from marl_uav.training.config import compose_config, validate_config
+from marl_uav.training.export import export_policy
 from marl_uav.training.factory import build_algorithm, make_train_env
 from marl_uav.training.sizes import size_index
 from marl_uav.training.trainer import train
@@ -203,7 +205,18 @@ def test_a_resumed_dagger_run_draws_the_same_sizes(tmp_path):
     train(compose_config(DAGGER), whole)
     train(compose_config([*DAGGER, "trainer.total_frames=80"]), cut)
     assert len(_round_sizes(cut)) == 2
+    # 2 batches of 4 sizes: the checkpoint claims the 2 sizes it drew, not every choice.
+    assert _trained_sizes(cut) == sorted(map(list, set(_round_sizes(cut))))
     resumed = compose_config([*DAGGER, "resume=true"])
     train(resumed, cut, overrides=["trainer.total_frames=160"])
     assert _round_sizes(cut) == _round_sizes(whole)
     assert [float(r["frames"]) for r in _rows(cut)] == [40.0, 80.0, 120.0, 160.0]
+    assert _trained_sizes(cut) == _trained_sizes(whole) == [[2, 10], [2, 20], [3, 10], [3, 20]]
+    # An export keeps them (evaluate and the sizing study mark the rest zero-shot).
+    export_policy(cut, tmp_path / "cut.pt", check_episodes=1)
+    sizes = load_policy_export(tmp_path / "cut.pt")["sizes"]
+    assert sizes["trained_sizes"] == _trained_sizes(cut) and sizes["size_free"] is True
+
+
+def _trained_sizes(run_dir: Path) -> list[list[int]]:
+    return policy_sizes(load_source(run_dir)[0])["trained_sizes"]

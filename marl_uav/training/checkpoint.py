@@ -466,10 +466,13 @@ def policy_sizes(state: dict[str, Any]) -> dict[str, Any]:
 
     export = is_policy_export(state)
     scenario = state["config"]["scenario"]
-    # Trained across sizes (scenario.n_uav_choices / n_sn_choices): every pair it drew from.
+    # Trained across sizes (scenario.n_uav_choices / n_sn_choices): the sizes its batches
+    # had, recorded since the checkpoint keeps them; an older one claims every pair it drew from.
     uavs = scenario.get("n_uav_choices") or [scenario["n_uav"]]
     sns = scenario.get("n_sn_choices") or [scenario["n_sn"]]
-    trained = [[int(u), int(n)] for u in uavs for n in sns]
+    drawn = state.get("trained_sizes")
+    trained = [[int(u), int(n)] for u, n in drawn] if drawn else [[u, n] for u in uavs for n in sns]
+    trained = [[int(u), int(n)] for u, n in trained]
     if export and "sizes" in state:
         return {"trained_sizes": trained, **state["sizes"]}
     known = {f.name for f in dataclasses.fields(ModelConfig)}

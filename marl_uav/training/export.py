@@ -78,7 +78,7 @@ def export_policy(
         "source": {"run": str(run or source), "commit": None},
     }
     # The sizes it trained on (one per run, also across layouts) and whether it takes others.
-    export["sizes"] = policy_sizes(export)
+    export["sizes"] = policy_sizes({**export, "trained_sizes": state.get("trained_sizes")})
     if (run_dir / EVALUATION).exists():
         export["evaluation"] = json.loads((run_dir / EVALUATION).read_text())
     if (run_dir / GIT).exists():

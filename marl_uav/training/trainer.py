@@ -256,7 +256,8 @@ def _train(
                 aoi, ret = run.last_eval["time_avg_aoi"], run.last_eval["return_mean"]
                 progress.set_postfix(aoi=f"{aoi:.2f}", ret=f"{ret:.1f}")
         if run.checkpointing.due(run.frames, last):
-            _save_checkpoint(run, algo, cfg, run_dir, wall_seconds=clock.total())
+            sizes = collector.trained_sizes() if isinstance(collector, SizeDrawnCollector) else None
+            _save_checkpoint(run, algo, cfg, run_dir, clock.total(), sizes)
             notice.checkpoint_frames = run.frames
         if progress is not None:
             if not run.last_eval:  # until the first evaluation's AoI replaces it
@@ -350,10 +351,17 @@ def _start_from_trained(
 
 
 def _save_checkpoint(
-    run: RunState, algo: Algorithm, cfg: DictConfig, run_dir: Path, wall_seconds: float
+    run: RunState,
+    algo: Algorithm,
+    cfg: DictConfig,
+    run_dir: Path,
+    wall_seconds: float,
+    trained_sizes: list[list[int]] | None = None,
 ) -> None:
     atomic_torch_save(
         {
+            # across sizes: the sizes drawn so far (checkpoint.policy_sizes), else absent
+            **({"trained_sizes": trained_sizes} if trained_sizes is not None else {}),
             "algorithm": algo.state_dict(),
             "frames": run.frames,
             "next_eval": run.evaluation.next_at,
