@@ -19,7 +19,13 @@ from marl_uav.core import make_scenario
 from marl_uav.core.simulator import Simulator
 from marl_uav.envs.keys import OBSERVATION
 from marl_uav.policies.heuristics import GreedyPolicy
-from marl_uav.policies.labeller import LABEL_ACTION, load_labels, shard_paths
+from marl_uav.policies.labeller import (
+    LABEL_ACTION,
+    LABEL_VALUE,
+    PROPOSAL_VALUE,
+    load_labels,
+    shard_paths,
+)
 from marl_uav.policies.mppi import MPPIPlanner
 from marl_uav.training.checkpoint import load_checkpoint
 from marl_uav.training.config import compose_config, validate_config
@@ -267,3 +273,58 @@ def test_a_second_round_starts_from_a_trained_actor(tmp_path: Path) -> None:
             compose_config([*TINY, f"algorithm.init_actor={first}", "model.obs_encoder=set"]),
             tmp_path / "bad",
         )
+
+
+# ----------------------------------------------------------------- regret weighting
+REGRET = ["algorithm.student_proposal=true", "algorithm.regret_weight=0.5"]
+
+
+def test_regret_weighted_rounds_keep_the_students_regret(tmp_path: Path) -> None:
+    """Each label keeps the proposal's predicted return beside the plan's (never above it:
+    the proposal is a candidate), and each round logs the mean gain."""
+    train(compose_config([*TINY, *REGRET]), tmp_path)
+    for rdir in sorted((tmp_path / "labels").glob("round_*")):
+        labels = load_labels(rdir / "labels")
+        if labels.shape[0]:
+            gain = labels[LABEL_VALUE] - labels[PROPOSAL_VALUE]
+            assert (gain >= -1e-4).all() and gain.max() > 0
+    with open(tmp_path / "metrics.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert all(float(r["label_regret"]) >= 0 for r in rows if r["label_regret"])
+    assert math.isfinite(float(rows[-1]["loss_bc"]))
+
+
+def test_the_regret_weights_the_labels_loss() -> None:
+    """With regret_weight=1, a label with no gain counts for nothing: the loss is the NLL of
+    the labels that have one; with 0.5 it is halfway to the plain mean."""
+    torch.manual_seed(0)
+    data = _greedy_dataset(32)
+    gain = torch.cat([torch.zeros(16), torch.ones(16)])
+    data.set(LABEL_VALUE, gain)
+    data.set(PROPOSAL_VALUE, torch.zeros(32))
+    full = _algorithm("algorithm.student_proposal=true", "algorithm.regret_weight=1.0")
+    plain = _algorithm()
+    plain.actor.load_state_dict(full.actor.state_dict())
+    weighted, _ = full.losses(data, True)
+    gaining, _ = plain.losses(data[16:], True)
+    everyone, _ = plain.losses(data, True)
+    assert torch.allclose(weighted["loss_bc"], gaining["loss_bc"], atol=1e-5)
+    half = _algorithm("algorithm.student_proposal=true", "algorithm.regret_weight=0.5")
+    half.actor.load_state_dict(full.actor.state_dict())
+    between = 0.5 * (weighted["loss_bc"] + everyone["loss_bc"])
+    assert torch.allclose(half.losses(data, True)[0]["loss_bc"], between, atol=1e-5)
+
+
+@pytest.mark.parametrize(
+    ("overrides", "match"),
+    [
+        (["algorithm.student_proposal=true", "algorithm.regret_weight=-0.1"], "regret_weight"),
+        (["algorithm.student_proposal=true", "algorithm.regret_weight=1.5"], "regret_weight"),
+        (["algorithm.student_proposal=true", "algorithm.regret_weight=nan"], "regret_weight"),
+        (["algorithm.regret_weight=0.5"], "student_proposal"),
+        ([*REGRET, "algorithm.samples=2", "algorithm.elites=2"], "at least 3 planner samples"),
+    ],
+)
+def test_a_bad_regret_weight_is_refused(overrides: list[str], match: str) -> None:
+    with pytest.raises(ConfigError, match=match):
+        validate_config(compose_config([*TINY, *overrides]))

@@ -155,5 +155,7 @@ def test_a_proposal_is_a_candidate_beside_greedy() -> None:
     plan = planner.plan(state)
     assert value > plan.greedy_value  # this state: the proposal beats greedy
     assert torch.allclose(plan.value, value)
+    assert torch.allclose(plan.proposal_value, value)  # the proposal's own return, kept
     without = MPPIPlanner(sim.config, samples=2, horizon=4, iterations=1, elites=2).plan(state)
     assert torch.equal(without.value, without.greedy_value)  # K=2 without it: greedy twice
+    assert without.proposal_value is None

@@ -67,3 +67,7 @@ teacher_rounds: []
 teacher_samples: []
 # teacher budget by round: iterations of each stage
 teacher_iterations: []
+# regret weighting in [0, 1] (needs student_proposal=true): a label's loss weighted by the
+# planner's predicted gain of its plan over the student's own closed loop, (1 - w) + w
+# gain / mean gain (AggreVaTe-style); 0: plain DAgger
+regret_weight: 0.0

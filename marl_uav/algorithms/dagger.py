@@ -24,6 +24,14 @@ Loss (``algorithm.loss``): ``nll``, the negative log-likelihood of the planner's
 under the student's tanh-Gaussian, or ``mse``, the squared error of its deterministic action
 (the tanh of the mean) minus ``entropy_coef`` times the Gaussian's entropy.
 
+Regret weighting (``algorithm.regret_weight`` = ``lambda``, with ``student_proposal``): each
+label keeps the planner's predicted gain of its plan over the student's own closed loop from
+that state (``LABEL_VALUE - PROPOSAL_VALUE``, both candidates of the same rollout), and a
+label's loss is weighted ``(1 - lambda) + lambda gain / mean(gain)`` over the minibatch: the
+states where following the student costs the most return count most (AggreVaTe's
+cost-sensitive imitation, Ross & Bagnell 2014, with the student's proposal as the
+baseline). 0 (the default) is plain DAgger.
+
 Across sizes (``scenario.n_uav_choices`` / ``n_sn_choices``, ``Capabilities.any_size``): a
 round is labelled at its batch's size (its ``size.json``), the labels go into that size's
 own storage (``<label_dir>/dataset_<U>uav_<N>sn``) and each minibatch comes from one size's
@@ -56,6 +64,7 @@ from torchrl.data.replay_buffers import RandomSampler
 
 from marl_uav.algorithms.actor_critic import (
     ACTION_DIM,
+    ACTION_EPS,
     make_encoder,
     tanh_normal_actor,
     tanh_normal_nll,
@@ -74,6 +83,7 @@ from marl_uav.policies.labeller import (
     GREEDY_VALUE,
     LABEL_ACTION,
     LABEL_VALUE,
+    PROPOSAL_VALUE,
     Labeller,
     PlannerSettings,
     label_states,
@@ -125,10 +135,13 @@ class DAggerConfig(PlannerConfig):
     teacher_rounds: list[int] = field(default_factory=list)
     teacher_samples: list[int] = field(default_factory=list)
     teacher_iterations: list[int] = field(default_factory=list)
+    # Weight of the regret weighting in [0, 1] (the module docstring); 0: plain DAgger.
+    regret_weight: float = 0.0
 
     def __post_init__(self) -> None:
         super().__post_init__()
         self._check_teacher_schedule()
+        self._check_regret_weight()
         check_choice("algorithm", "loss", self.loss, LOSSES)
         for key in ("batch_size", "updates_per_round", "dataset_size", "chunk"):
             check_positive("algorithm", key, getattr(self, key))
@@ -161,6 +174,31 @@ class DAggerConfig(PlannerConfig):
             except ValueError as error:
                 raise ConfigError(f"algorithm.teacher_* stage {i}: {error}") from None
 
+    def _check_regret_weight(self) -> None:
+        weight = self.regret_weight
+        if not (isinstance(weight, int | float) and math.isfinite(weight) and 0 <= weight <= 1):
+            raise ConfigError(f"algorithm.regret_weight must be in [0, 1], got {weight!r}")
+        if weight == 0:
+            return
+        if not self.student_proposal:
+            raise ConfigError(
+                "algorithm.regret_weight > 0 needs algorithm.student_proposal=true (the regret "
+                "is the planner's gain over the student's proposal)"
+            )
+        least = min([self.samples, *map(int, self.teacher_samples)])
+        if least < 3:
+            raise ConfigError(
+                f"algorithm.regret_weight > 0 needs at least 3 planner samples in every round "
+                f"(the proposal is the third fixed candidate), got {least} (algorithm.samples "
+                "or algorithm.teacher_samples)"
+            )
+
+    @property
+    def value_keys(self) -> tuple[str, ...]:
+        """The predicted returns a label keeps (``PROPOSAL_VALUE`` for the regret)."""
+        extra = (PROPOSAL_VALUE,) if self.regret_weight > 0 else ()
+        return (LABEL_VALUE, GREEDY_VALUE, *extra)
+
     def teacher_at(self, round_index: int) -> PlannerSettings:
         """The planner's settings in round ``round_index`` (the schedule's stage, or the
         fixed ``samples`` / ``iterations``)."""
@@ -191,21 +229,15 @@ class PlannerMixture(TensorDictModuleBase):
         super().__init__()
         self.owner = owner
         self.in_keys = [OBSERVATION, STEP_COUNT, ACTION]
-        self.out_keys = [ACTION, LABEL_ACTION, LABEL_VALUE, GREEDY_VALUE, LABELLED]
+        self.out_keys = [ACTION, LABEL_ACTION, *owner.cfg.value_keys, LABELLED]
 
     def forward(self, td: TensorDictBase) -> TensorDictBase:
         owner = self.owner
         obs, action = td.get(OBSERVATION), td.get(ACTION)
         n = obs.shape[0]
         use = torch.rand(n, generator=owner.mixture_generator) < owner.beta
-        labels = TensorDict(
-            {
-                LABEL_ACTION: torch.zeros_like(action),
-                LABEL_VALUE: torch.zeros(n, device=obs.device),
-                GREEDY_VALUE: torch.zeros(n, device=obs.device),
-            },
-            batch_size=[n],
-        )
+        values = {key: torch.zeros(n, device=obs.device) for key in owner.cfg.value_keys}
+        labels = TensorDict({LABEL_ACTION: torch.zeros_like(action), **values}, batch_size=[n])
         if use.any():
             t = td.get(STEP_COUNT).reshape(n)[use]
             rows = snapshot_rows(state_from_observations(obs[use], owner.scenario, t))
@@ -294,6 +326,7 @@ class DAgger(StartsFromTrained, Algorithm):
                 seed=c.seed,
                 num_threads=c.num_threads,
                 proposal=proposal,
+                keep_proposal_value=c.regret_weight > 0,
             )
             self._labellers[size] = labeller
         return labeller
@@ -361,6 +394,10 @@ class DAgger(StartsFromTrained, Algorithm):
             "label_seconds": seconds,
             "labels_per_second": labelled / seconds if seconds > 0 else math.nan,
         }
+        if self.cfg.regret_weight > 0:  # how far the student is behind its teacher
+            parts = [p for p in (online, labels) if p.shape[0]]
+            gains = [p.get(LABEL_VALUE) - p.get(PROPOSAL_VALUE) for p in parts]
+            self._round_metrics["label_regret"] = float(torch.cat(gains).mean())
         if self.cfg.teacher_rounds:  # which stage of the schedule labelled this round
             teacher = self.labeller.settings
             self._round_metrics["teacher_samples"] = float(teacher.samples)
@@ -394,18 +431,30 @@ class DAgger(StartsFromTrained, Algorithm):
         mean = dist.deterministic_sample
         error = (mean - target).square().sum(-1).mean()
         entropy = torch.log(sample.get(SCALE)).sum(-1).mean()  # Gaussian's, up to a constant
-        if self.cfg.loss == "nll":
+        extras = {"action_error": error.detach(), "log_scale": entropy.detach()}
+        if self.cfg.regret_weight > 0:
+            lam = self.cfg.regret_weight
+            gain = (sample.get(LABEL_VALUE) - sample.get(PROPOSAL_VALUE)).clamp(min=0.0)
+            weight = (1 - lam) + lam * gain / gain.mean().clamp(min=1e-8)  # mean 1
+            per_label = -dist.log_prob(target.clamp(-1.0 + ACTION_EPS, 1.0 - ACTION_EPS))
+            if self.cfg.loss == "mse":
+                per_label = (mean - target).square().sum(-1) - self.cfg.entropy_coef * entropy
+            # a label is a state: its UAVs' terms share its weight
+            losses = {"loss_bc": (weight.unsqueeze(-1) * per_label).mean()}
+            extras["regret"] = gain.mean().detach()
+        elif self.cfg.loss == "nll":
             losses = {"loss_bc": tanh_normal_nll(dist, target)}
         else:
             losses = {"loss_bc": error - self.cfg.entropy_coef * entropy}
-        return losses, {"action_error": error.detach(), "log_scale": entropy.detach()}
+        return losses, extras
 
     def parameter_groups(self) -> list[dict[str, Any]]:
         return [{"params": list(self.actor.parameters())}]
 
     # ----------------------------------------------------------------- rounds
     def _training_rows(self, rows: TensorDictBase) -> TensorDict:
-        return rows.select(*self.input_keys, LABEL_ACTION).to_tensordict().to("cpu")
+        keys = (LABEL_VALUE, PROPOSAL_VALUE) if self.cfg.regret_weight > 0 else ()
+        return rows.select(*self.input_keys, LABEL_ACTION, *keys).to_tensordict().to("cpu")
 
     def _dataset(self) -> dict[Size, TensorDictReplayBuffer]:
         """Every label of the rounds done so far, one storage per ``(n_uav, n_sn)`` (rebuilt
@@ -469,9 +518,7 @@ class DAgger(StartsFromTrained, Algorithm):
             size = dict(zip(("n_uav", "n_sn"), size_of(self.scenario), strict=True))
             rdir.mkdir(parents=True, exist_ok=True)
             (rdir / ROUND_SIZE).write_text(json.dumps(size))
-            save_states(
-                rows[~done].exclude(LABEL_ACTION, LABEL_VALUE, GREEDY_VALUE), rdir / "states"
-            )
+            save_states(rows[~done].exclude(LABEL_ACTION, *self.cfg.value_keys), rdir / "states")
         # Each round's shards draw their own planner noise (seeds apart from other rounds').
         self.labeller.seed = self.cfg.seed + _ROUND_SEED_STRIDE * self.rounds
         labels = label_states(load_states(rdir / "states"), rdir / "labels", self.labeller)
@@ -495,7 +542,7 @@ class DAgger(StartsFromTrained, Algorithm):
         n = flat.shape[0]
         t = flat.get(STEP_COUNT).reshape(n)
         state = state_from_observations(flat.get(OBSERVATION), self.scenario, t)
-        rows = flat.select(*self.input_keys, LABEL_ACTION, LABEL_VALUE, GREEDY_VALUE, LABELLED)
+        rows = flat.select(*self.input_keys, LABEL_ACTION, *self.cfg.value_keys, LABELLED)
         rows = rows.to_tensordict().to("cpu")
         rows.update(snapshot_rows(state).to("cpu"))
         return rows

@@ -336,6 +336,17 @@ _SET = _dagger(
     "model.obs_encoder=set",
     paper="dagger/paper_layout/resample_set_seed{seed}.json",
 )
+# Issue 37's regret weighting (docs/distillation.md "Regret weighting"): dagger_set with each
+# label's loss weighted half by the planner's predicted gain over the student's proposal.
+_REGRET = _dagger(
+    "dagger_set_regret",
+    "DAgger (set, regret-weighted)",
+    "regret_set",
+    "scenario=paper_resample",
+    "model.obs_encoder=set",
+    "algorithm.regret_weight=0.5",
+    paper="dagger/paper_layout/regret_set_seed{seed}.json",
+)
 # Issue 38: the set student trained across fleet and field sizes (one size per batch of
 # labels, the field by scenario.area_rule=density), scored at the paper's size as the others.
 _SIZES = _dagger(
@@ -407,6 +418,7 @@ RECORDS: tuple[Record, ...] = (
     _FLAT,
     _TLA,
     _SET,
+    _REGRET,
     _SIZES,
     _SIZES_144K,
     _finetune("sac_tla_finetune", "SAC-TLA from the tla student", _TLA),

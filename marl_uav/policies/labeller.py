@@ -44,6 +44,8 @@ SNAPSHOT_KEYS = ("uav_pos", "sn_pos", "aoi", "t")
 LABEL_ACTION = "label_action"  # (U, 2) the first action of the planner's best plan
 LABEL_VALUE = "label_value"  # () its predicted return (fleet reward over the horizon)
 GREEDY_VALUE = "greedy_value"  # () greedy's predicted return from the same state
+# () the proposal's (the student's closed loop) predicted return, if the labeller keeps it
+PROPOSAL_VALUE = "proposal_value"
 STATE_INDEX = "state_index"  # () the row's index in the labelled states
 JOB = "job.json"
 EMPTY = "empty"
@@ -102,9 +104,18 @@ class Labeller:
         seed: int = 0,
         num_threads: int | None = 1,
         proposal: Callable[[Tensor], Tensor] | None = None,
+        keep_proposal_value: bool = False,
     ) -> None:
         if chunk < 1:
             raise ValueError(f"chunk must be >= 1, got {chunk}")
+        if keep_proposal_value and (
+            proposal is None or (settings or PlannerSettings()).samples < 3
+        ):
+            raise ValueError(
+                "keep_proposal_value needs a proposal and samples >= 3 (the proposal is the "
+                "third fixed candidate)"
+            )
+        self.keep_proposal_value = keep_proposal_value
         self.scenario = scenario
         self.settings = settings or PlannerSettings()
         self.chunk = chunk
@@ -119,14 +130,19 @@ class Labeller:
 
     def plan_chunk(self, rows: TensorDictBase, index: int) -> TensorDict:
         """The labels of ``rows`` (at most ``chunk`` states; chunk ``index``) as a new
-        TensorDict: ``LABEL_ACTION``, ``LABEL_VALUE``, ``GREEDY_VALUE``."""
+        TensorDict: ``LABEL_ACTION``, ``LABEL_VALUE``, ``GREEDY_VALUE`` (and
+        ``PROPOSAL_VALUE`` with ``keep_proposal_value``)."""
         self.planner.reset()  # a label depends on its state and seed only, not on a past plan
         self.planner.generator.manual_seed(self.seed + index)
         plan = self.planner.plan(state_of_rows(rows))
-        return TensorDict(
-            {LABEL_ACTION: plan.action, LABEL_VALUE: plan.value, GREEDY_VALUE: plan.greedy_value},
-            batch_size=rows.batch_size,
-        )
+        labels = {
+            LABEL_ACTION: plan.action,
+            LABEL_VALUE: plan.value,
+            GREEDY_VALUE: plan.greedy_value,
+        }
+        if self.keep_proposal_value:
+            labels[PROPOSAL_VALUE] = plan.proposal_value
+        return TensorDict(labels, batch_size=rows.batch_size)
 
     def label(self, rows: TensorDictBase, index: int, start: int = 0) -> TensorDict:
         """``rows`` with their labels and ``STATE_INDEX`` (``start``, ``start + 1``, ...)."""
@@ -144,6 +160,8 @@ class Labeller:
             "settings": dataclasses.asdict(self.settings),
             "proposal": self.planner.proposal is not None,
             "scenario": self.scenario.name,
+            # only when kept: the jobs of labellers before it read the same
+            **({"proposal_value": True} if self.keep_proposal_value else {}),
         }
 
 

@@ -53,12 +53,15 @@ class Plan(NamedTuple):
         sequence: ``(B, H, N_UAV, 2)`` the chosen joint action sequence (``action`` first).
         value: ``(B,)`` its predicted return over the horizon (fleet reward, discounted).
         greedy_value: ``(B,)`` the predicted return of greedy's sequence from the same state.
+        proposal_value: ``(B,)`` that of the proposal's closed-loop sequence (a candidate of
+            the first round), or ``None`` without a proposal or with fewer than 3 samples.
     """
 
     action: Tensor
     sequence: Tensor
     value: Tensor
     greedy_value: Tensor
+    proposal_value: Tensor | None = None
 
 
 def check_planner_settings(
@@ -294,7 +297,7 @@ class MPPIPlanner:
         # The copies need no last result (the step does not read it).
         present = dataclasses.replace(state, last=None).branch(k)
 
-        best, best_value, greedy_value = greedy, None, None
+        best, best_value, greedy_value, proposal_value = greedy, None, None, None
         centre, scale = warm, torch.full_like(warm, self.noise_std)
         for i in range(self.iterations):
             # Kept unperturbed: greedy (the floor), the best so far and the refitted centre.
@@ -313,6 +316,8 @@ class MPPIPlanner:
             returns = self._returns(present, candidates, weights)
             if greedy_value is None:
                 greedy_value = returns[:, 0]
+                if proposed is not None and k >= 3:  # the third fixed candidate
+                    proposal_value = returns[:, 2]
             top_value, top = returns.max(1)
             top_seq = candidates[torch.arange(b, device=device), top]
             if best_value is None:
@@ -325,7 +330,7 @@ class MPPIPlanner:
 
         self._previous = best
         self._has_previous = torch.ones(b, dtype=torch.bool, device=device)
-        return Plan(best[:, 0], best, best_value, greedy_value)
+        return Plan(best[:, 0], best, best_value, greedy_value, proposal_value)
 
     def _refit(self, candidates: Tensor, returns: Tensor, scale: Tensor) -> tuple[Tensor, Tensor]:
         """The next round's centre ``(B, H, U, 2)`` and noise scale."""
