@@ -492,6 +492,10 @@ EXPORTS: dict[str, tuple[str, int]] = {
     # every seed of the size-trained student, for the sizing study's rows (docs/sizing.md)
     "dagger_set_sizes_seed1": ("dagger_set_sizes", 1),
     "dagger_set_sizes_seed2": ("dagger_set_sizes", 2),
+    # the size-trained students with 3 rounds a size and the balanced draw
+    "dagger_set_sizes_144k": ("dagger_set_sizes_144k", 0),
+    "dagger_set_sizes_144k_seed1": ("dagger_set_sizes_144k", 1),
+    "dagger_set_sizes_144k_seed2": ("dagger_set_sizes_144k", 2),
     "sac_tla_set_layouts": ("sac_tla_set_layouts", 0),
     # issue 37's CHAIN_EXPORT, the planner rows' proposal: the chain's best stage (its first
     # DAgger round on every seed, docs/distillation.md) from its best seed by return
