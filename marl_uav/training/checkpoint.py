@@ -470,9 +470,8 @@ def policy_sizes(state: dict[str, Any]) -> dict[str, Any]:
     # had, recorded since the checkpoint keeps them; an older one claims every pair it drew from.
     uavs = scenario.get("n_uav_choices") or [scenario["n_uav"]]
     sns = scenario.get("n_sn_choices") or [scenario["n_sn"]]
-    drawn = state.get("trained_sizes")
-    trained = [[int(u), int(n)] for u, n in drawn] if drawn else [[u, n] for u in uavs for n in sns]
-    trained = [[int(u), int(n)] for u, n in trained]
+    pairs = state.get("trained_sizes") or [(u, n) for u in uavs for n in sns]
+    trained = [[int(u), int(n)] for u, n in pairs]
     if export and "sizes" in state:
         return {"trained_sizes": trained, **state["sizes"]}
     known = {f.name for f in dataclasses.fields(ModelConfig)}
