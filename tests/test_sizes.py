@@ -98,3 +98,24 @@ def test_bad_input_is_refused_naming_the_option(argv, option, capsys, tmp_path):
     assert exit_info.value.code == 2
     assert option in capsys.readouterr().err
     assert not (tmp_path / "sizes.csv").exists()
+
+
+def test_a_records_seeds_share_one_legend_entry():
+    from marl_uav.experiments.research.size_figures import plot_sizes, seed_of
+
+    assert seed_of("dagger_set_sizes_144k_seed2") == ("dagger_set_sizes_144k", 2)
+    assert seed_of("greedy") == ("greedy", 0) and seed_of("x_seedling") == ("x_seedling", 0)
+    cell = {"n_sn": 30, "area_size": 283.0, "beamforming": "coherent", "zero_shot": "False"}
+    metrics = {"time_avg_aoi": 1.0, "time_avg_aoi_ci95": 0.1, "energy_kj": 30.0}
+    rows = [
+        {**cell, **metrics, "energy_kj_ci95": 0.1, "method": m, "n_uav": u}
+        for m in ("a", "a_seed1", "b")
+        for u in (2, 3)
+    ]
+    fig = plot_sizes(rows)
+    labels = [t.get_text() for t in fig.legends[0].get_texts()]
+    assert labels == ["a", "b"]
+    lines = fig.axes[0].get_lines()
+    colours = {line.get_color() for line in lines if line.get_alpha() in (None, 1.0)}
+    faint = {line.get_color() for line in lines if line.get_alpha() == 0.45}
+    assert faint and faint <= colours  # a_seed1 in a's colour

@@ -17,10 +17,18 @@ def zero_shot(row: dict[str, Any]) -> bool:
     return str(row["zero_shot"]).lower() == "true"
 
 
+def seed_of(method: str) -> tuple[str, int]:
+    """``("dagger_set_sizes", 1)`` for ``dagger_set_sizes_seed1``; ``(method, 0)`` else (the
+    exports of a record's other seeds are named ``<name>_seed<k>``)."""
+    base, sep, seed = method.rpartition("_seed")
+    return (base, int(seed)) if sep and seed.isdigit() else (method, 0)
+
+
 def plot_sizes(rows: Sequence[dict[str, Any]]):
     """Time-averaged AoI (top) and energy (bottom) against ``n_uav``: one column per field
     size, one line per method (its 95 % interval as error bars); a zero-shot point is drawn
-    hollow. Rows of ``beamforming=single`` are dashed, beside the coherent ones."""
+    hollow. Rows of ``beamforming=single`` are dashed, beside the coherent ones. A record's
+    other seeds (``<method>_seed<k>``) share its colour, fainter and out of the legend."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -28,6 +36,7 @@ def plot_sizes(rows: Sequence[dict[str, Any]]):
 
     fields = sorted({int(r["n_sn"]) for r in rows})
     methods = list(dict.fromkeys(str(r["method"]) for r in rows))
+    bases = list(dict.fromkeys(seed_of(m)[0] for m in methods))
     modes = sorted({str(r["beamforming"]) for r in rows})
     colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     labelled: set[str] = set()
@@ -35,7 +44,7 @@ def plot_sizes(rows: Sequence[dict[str, Any]]):
         2, len(fields), figsize=(3.6 * len(fields), 6.2), squeeze=False, sharex=True
     )
     for col, n_sn in enumerate(fields):
-        for i, method in enumerate(methods):
+        for method in methods:
             for j, mode in enumerate(modes):
                 mine = sorted(
                     (
@@ -49,16 +58,19 @@ def plot_sizes(rows: Sequence[dict[str, Any]]):
                 )
                 if not mine:
                     continue
-                label = method if mode == "coherent" else f"{method} ({mode})"
-                first = label not in labelled
-                labelled.add(label)
+                base, seed = seed_of(method)
+                label = base if mode == "coherent" else f"{base} ({mode})"
+                first = label not in labelled and seed == 0
+                if seed == 0:
+                    labelled.add(label)
+                alpha = 1.0 if seed == 0 else 0.45
                 for row_i, metric in enumerate(("time_avg_aoi", "energy_kj")):
                     ax = axes[row_i][col]
                     x = [int(r["n_uav"]) for r in mine]
                     y = [_num(r, metric) for r in mine]
                     err = [_num(r, f"{metric}_ci95") for r in mine]
                     err = [0.0 if e != e else e for e in err]  # NaN: one episode
-                    colour = colours[i % len(colours)]
+                    colour = colours[bases.index(base) % len(colours)]
                     ax.errorbar(
                         x,
                         y,
@@ -66,7 +78,8 @@ def plot_sizes(rows: Sequence[dict[str, Any]]):
                         color=colour,
                         capsize=2,
                         linestyle=LINESTYLES[j % len(LINESTYLES)],
-                        linewidth=1.2,
+                        linewidth=1.2 if seed == 0 else 0.8,
+                        alpha=alpha,
                         label=label if first and row_i == 0 else None,
                     )
                     for xi, yi, r in zip(x, y, mine, strict=True):
@@ -76,7 +89,8 @@ def plot_sizes(rows: Sequence[dict[str, Any]]):
                             yi,
                             "o",
                             color=colour,
-                            markersize=5,
+                            markersize=5 if seed == 0 else 3.5,
+                            alpha=alpha,
                             markerfacecolor="white" if hollow else colour,
                         )
         area = next(float(r["area_size"]) for r in rows if int(r["n_sn"]) == n_sn)
@@ -86,7 +100,7 @@ def plot_sizes(rows: Sequence[dict[str, Any]]):
     axes[1][0].set_ylabel("energy per episode (kJ)")
     fig.legend(
         loc="lower center",
-        ncol=min(len(methods) * len(modes), 5),
+        ncol=min(len(bases) * len(modes), 5),
         frameon=False,
         bbox_to_anchor=(0.5, -0.06),
     )
