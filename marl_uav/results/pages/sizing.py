@@ -20,10 +20,17 @@ from marl_uav.experiments.research.size_figures import zero_shot
 CSV = "sizes/sizes.csv"
 # The methods of the study before the size-trained student: the Answers section's.
 STUDY = ("greedy", "static", "mppi_16x30x1", "dagger_set_layouts")
-# The size-trained student's seeds: each seed's method in sizes.csv and row name in
-# leaderboard_seeds.csv; the seeds the CSV does not hold yet are left out.
-SIZE_STUDENTS = {0: "dagger_set_sizes", 1: "dagger_set_sizes_seed1", 2: "dagger_set_sizes_seed2"}
+# The size-trained students (leaderboard rows): each seed's method in sizes.csv is the
+# row's name, then <name>_seed<k>; the seeds the CSV does not hold yet are left out.
 SIZE_STUDENT, FIXED_STUDENT = "dagger_set_sizes", "dagger_set"
+SIZE_STUDENT_144K = "dagger_set_sizes_144k"  # 3 rounds a size, the balanced draw
+
+
+def size_students(row: str) -> dict[int, str]:
+    return {seed: row if seed == 0 else f"{row}_seed{seed}" for seed in (0, 1, 2)}
+
+
+SIZE_STUDENTS = size_students(SIZE_STUDENT)
 # Issue 38's target (set beforehand): AoI at most this many percent above the planner's.
 ABOVE_PLANNER_TARGET_PCT = 15
 
@@ -194,10 +201,25 @@ def derived(results: Path) -> dict[str, Any]:
         "zero_shot": {"near_zero_max": float(near[["greedy", "dagger_set_layouts"]].max().max())},
         "sizes_student": _size_student(frame, aoi, energy, SIZE_STUDENT, near)
         | _above_fixed(board, board.loc[SIZE_STUDENT]),
-        "sizes_student_seeds": {
-            f"seed{seed}": _size_student(frame, aoi, energy, method, near)
-            | _above_fixed(board, seeds.loc[(SIZE_STUDENT, seed)])
-            for seed, method in SIZE_STUDENTS.items()
-            if method in aoi.columns and (SIZE_STUDENT, seed) in seeds.index
-        },
+        "sizes_student_seeds": _seeds(frame, aoi, energy, near, board, seeds, SIZE_STUDENT),
+        "sizes_144k_seeds": _seeds(frame, aoi, energy, near, board, seeds, SIZE_STUDENT_144K),
+    }
+
+
+def _seeds(
+    frame: pd.DataFrame,
+    aoi: pd.DataFrame,
+    energy: pd.DataFrame,
+    near: pd.DataFrame,
+    board: pd.DataFrame,
+    seeds: pd.DataFrame,
+    row: str,
+) -> dict[str, dict[str, Any]]:
+    """:func:`_size_student` and :func:`_above_fixed` of each seed of leaderboard row ``row``
+    that both the study and the leaderboard hold."""
+    return {
+        f"seed{seed}": _size_student(frame, aoi, energy, method, near)
+        | _above_fixed(board, seeds.loc[(row, seed)])
+        for seed, method in size_students(row).items()
+        if method in aoi.columns and (row, seed) in seeds.index
     }
