@@ -160,11 +160,16 @@ def tanh_normal_actor(module: TensorDictModule, action_spec: object) -> Probabil
     )
 
 
+def tanh_normal_log_prob(dist: TanhNormal, action: torch.Tensor) -> torch.Tensor:
+    """The log-likelihood of each target ``action`` (a teacher's, clamped inside the tanh's
+    interval) under a ``TanhNormal`` policy's ``dist``."""
+    return dist.log_prob(action.clamp(-1.0 + ACTION_EPS, 1.0 - ACTION_EPS))
+
+
 def tanh_normal_nll(dist: TanhNormal, action: torch.Tensor) -> torch.Tensor:
     """The mean negative log-likelihood of target ``action`` s (a teacher's) under a
     ``TanhNormal`` policy's ``dist``: DAgger's loss and the fine-tunes' behaviour cloning."""
-    inside = action.clamp(-1.0 + ACTION_EPS, 1.0 - ACTION_EPS)
-    return -dist.log_prob(inside).mean()
+    return -tanh_normal_log_prob(dist, action).mean()
 
 
 def build_networks(

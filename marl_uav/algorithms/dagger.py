@@ -64,10 +64,9 @@ from torchrl.data.replay_buffers import RandomSampler
 
 from marl_uav.algorithms.actor_critic import (
     ACTION_DIM,
-    ACTION_EPS,
     make_encoder,
     tanh_normal_actor,
-    tanh_normal_nll,
+    tanh_normal_log_prob,
 )
 from marl_uav.algorithms.base import Algorithm, Losses
 from marl_uav.algorithms.capabilities import BuildContext, Capabilities
@@ -432,21 +431,18 @@ class DAgger(StartsFromTrained, Algorithm):
         error = (mean - target).square().sum(-1).mean()
         entropy = torch.log(sample.get(SCALE)).sum(-1).mean()  # Gaussian's, up to a constant
         extras = {"action_error": error.detach(), "log_scale": entropy.detach()}
+        if self.cfg.loss == "nll":
+            per_label, bonus = -tanh_normal_log_prob(dist, target), 0.0
+        else:
+            per_label, bonus = (mean - target).square().sum(-1), self.cfg.entropy_coef * entropy
         if self.cfg.regret_weight > 0:
             lam = self.cfg.regret_weight
             gain = (sample.get(LABEL_VALUE) - sample.get(PROPOSAL_VALUE)).clamp(min=0.0)
             weight = (1 - lam) + lam * gain / gain.mean().clamp(min=1e-8)  # mean 1
-            per_label = -dist.log_prob(target.clamp(-1.0 + ACTION_EPS, 1.0 - ACTION_EPS))
-            if self.cfg.loss == "mse":
-                per_label = (mean - target).square().sum(-1) - self.cfg.entropy_coef * entropy
             # a label is a state: its UAVs' terms share its weight
-            losses = {"loss_bc": (weight.unsqueeze(-1) * per_label).mean()}
+            per_label = weight.unsqueeze(-1) * per_label
             extras["regret"] = gain.mean().detach()
-        elif self.cfg.loss == "nll":
-            losses = {"loss_bc": tanh_normal_nll(dist, target)}
-        else:
-            losses = {"loss_bc": error - self.cfg.entropy_coef * entropy}
-        return losses, extras
+        return {"loss_bc": per_label.mean() - bonus}, extras
 
     def parameter_groups(self) -> list[dict[str, Any]]:
         return [{"params": list(self.actor.parameters())}]

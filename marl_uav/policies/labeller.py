@@ -108,16 +108,14 @@ class Labeller:
     ) -> None:
         if chunk < 1:
             raise ValueError(f"chunk must be >= 1, got {chunk}")
-        if keep_proposal_value and (
-            proposal is None or (settings or PlannerSettings()).samples < 3
-        ):
+        self.settings = settings or PlannerSettings()
+        if keep_proposal_value and (proposal is None or self.settings.samples < 3):
             raise ValueError(
                 "keep_proposal_value needs a proposal and samples >= 3 (the proposal is the "
                 "third fixed candidate)"
             )
         self.keep_proposal_value = keep_proposal_value
         self.scenario = scenario
-        self.settings = settings or PlannerSettings()
         self.chunk = chunk
         self.seed = seed
         self.planner = MPPIPlanner(

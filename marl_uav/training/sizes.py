@@ -82,11 +82,6 @@ class SizeDrawnCollector:
         self.collectors: dict[int, Collector] = {}
         self.iterators: dict[int, Iterator[TensorDictBase]] = {}
         self.last: tuple[int, int] | None = None
-        # The sizes drawn so far, a resumed run's earlier batches too (the draw is the seed's).
-        self.drawn = {
-            self.sizes[size_index(settings.seed, i, len(self.sizes))]
-            for i in range(frames // self.batch_frames)
-        }
 
     def __iter__(self) -> Iterator[TensorDictBase]:
         """Batches until the budget, each at a drawn size; the algorithm is left at it."""
@@ -102,7 +97,6 @@ class SizeDrawnCollector:
             batch = next(self.iterators[k])
             self.frames += batch.numel()
             self.last = self.sizes[k]
-            self.drawn.add(self.last)
             yield batch
 
     def batch_metrics(self) -> dict[str, float]:
@@ -112,9 +106,12 @@ class SizeDrawnCollector:
         return {"train_n_uav": float(self.last[0]), "train_n_sn": float(self.last[1])}
 
     def trained_sizes(self) -> list[list[int]]:
-        """``[[n_uav, n_sn], ...]``: the sizes its batches had, for the checkpoint (a size
-        among the choices that no batch drew is not one the policy trained at)."""
-        return [list(size) for size in sorted(self.drawn)]
+        """``[[n_uav, n_sn], ...]``: the sizes its batches had, a resumed run's earlier ones
+        too (the draws are the seed's), for the checkpoint: a size among the choices that no
+        batch drew is not one the policy trained at."""
+        batches = range(self.frames // self.batch_frames)
+        drawn = {self.sizes[size_index(self.settings.seed, i, len(self.sizes))] for i in batches}
+        return [list(size) for size in sorted(drawn)]
 
     def shutdown(self) -> None:
         for collector in self.collectors.values():
