@@ -347,6 +347,22 @@ _REGRET = _dagger(
     "algorithm.regret_weight=0.5",
     paper="dagger/paper_layout/regret_set_seed{seed}.json",
 )
+# The same weighting where the teacher has more to teach: the chain's DAgger schedule (12 rounds
+# with the cheap 64x30x1 teacher, then the planner's default 256x30x3) for a fixed 64,000
+# labels, the most the chain's stage 1 takes.
+_REGRET_STRONG = _dagger(
+    "dagger_set_regret_strong",
+    "DAgger (set, regret-weighted, default teacher from round 12)",
+    "regret_strong_set",
+    "scenario=paper_resample",
+    "model.obs_encoder=set",
+    "trainer.total_frames=64000",
+    "algorithm.teacher_rounds=[0,12]",
+    "algorithm.teacher_samples=[64,256]",
+    "algorithm.teacher_iterations=[1,3]",
+    "algorithm.regret_weight=0.5",
+    paper="dagger/paper_layout/regret_strong_set_seed{seed}.json",
+)
 # Issue 38: the set student trained across fleet and field sizes (one size per batch of
 # labels, the field by scenario.area_rule=density), scored at the paper's size as the others.
 _SIZES = _dagger(
@@ -419,6 +435,7 @@ RECORDS: tuple[Record, ...] = (
     _TLA,
     _SET,
     _REGRET,
+    _REGRET_STRONG,
     _SIZES,
     _SIZES_144K,
     _finetune("sac_tla_finetune", "SAC-TLA from the tla student", _TLA),
