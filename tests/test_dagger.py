@@ -328,3 +328,34 @@ def test_the_regret_weights_the_labels_loss() -> None:
 def test_a_bad_regret_weight_is_refused(overrides: list[str], match: str) -> None:
     with pytest.raises(ConfigError, match=match):
         validate_config(compose_config([*TINY, *overrides]))
+
+
+def test_polishing_a_finished_student_trains_it_and_leaves_the_run_alone(
+    tmp_path: Path,
+) -> None:
+    from marl_uav.experiments.research import dagger_polish
+
+    run = tmp_path / "run"
+    train(compose_config(TINY), run)
+    before = {p: p.stat().st_mtime_ns for p in run.rglob("*") if p.is_file()}
+    out = tmp_path / "polish.json"
+    result = dagger_polish.main(
+        [str(run), "--updates", "30", "--episodes", "2", "--json", str(out)]
+    )
+    row = json.loads(out.read_text())["runs"]["run"]
+    assert row == result["runs"]["run"]
+    assert row["labels"] == 160  # every round's labels: 4 rounds of 40
+    assert math.isfinite(row["loss_first"]) and math.isfinite(row["loss_last"])
+    assert row["before"] != row["after"]  # 30 updates moved the student
+    # The run is only read: no file of it is new or rewritten (no label storage rebuilt).
+    assert {p: p.stat().st_mtime_ns for p in run.rglob("*") if p.is_file()} == before
+    assert (
+        dagger_polish.cosine_lr(1e-3, 0, 10) == 1e-3 and dagger_polish.cosine_lr(1e-3, 10, 10) == 0
+    )
+
+
+def test_polishing_refuses_a_budget_of_no_updates(tmp_path: Path) -> None:
+    from marl_uav.experiments.research import dagger_polish
+
+    with pytest.raises(SystemExit):
+        dagger_polish.main([str(tmp_path), "--updates", "0"])
