@@ -488,6 +488,8 @@ RECORDS: tuple[Record, ...] = (
     ),
     _planner("256x30x3", "chain_student"),
     _planner("64x30x3", "chain_student"),
+    # The same quarter of the rollouts spent wide instead of deep: one iteration of 192.
+    _planner("192x30x1", "chain_student"),
     # Policies for any field (docs/generalisation.md): SAC-TLA across layouts.
     _layouts("flat", "SAC-TLA (flat, across layouts)"),
     _layouts("set", "SAC-TLA (set, across layouts)"),
