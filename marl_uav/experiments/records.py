@@ -389,6 +389,20 @@ _SIZES_144K = _dagger(
     "trainer.total_frames=144000",
     paper="dagger/paper_layout/sizes_set_144k_seed{seed}.json",
 )
+# The same with twice the element embedding (model.set_embed_dim 32 -> 64): the lever for the
+# fit one network makes of twelve sizes (docs/sizing.md).
+_SIZES_144K_WIDE = _dagger(
+    "dagger_set_sizes_144k_wide",
+    "DAgger (set, across sizes, 144k, embedding 64)",
+    "sizes_set_144k_wide",
+    "scenario=paper_resample",
+    "model.obs_encoder=set",
+    "model.set_embed_dim=64",
+    "scenario.n_uav_choices=[2,3,4,6]",
+    "scenario.n_sn_choices=[30,60,100]",
+    "trainer.total_frames=144000",
+    paper="dagger/paper_layout/sizes_set_144k_wide_seed{seed}.json",
+)
 
 RECORDS: tuple[Record, ...] = (
     # The paper's comparison (docs/results.md): 200,000 frames, the standard sweep's commit.
@@ -438,6 +452,7 @@ RECORDS: tuple[Record, ...] = (
     _REGRET_STRONG,
     _SIZES,
     _SIZES_144K,
+    _SIZES_144K_WIDE,
     _finetune("sac_tla_finetune", "SAC-TLA from the tla student", _TLA),
     _finetune("sac_critic_ln_finetune", "SAC + critic LN from the flat student", _FLAT),
     # Issue 37's fading behaviour-cloning term, against none: 40,000 frames from the flat
@@ -515,6 +530,7 @@ EXPORTS: dict[str, tuple[str, int]] = {
     "dagger_set_sizes_144k": ("dagger_set_sizes_144k", 0),
     "dagger_set_sizes_144k_seed1": ("dagger_set_sizes_144k", 1),
     "dagger_set_sizes_144k_seed2": ("dagger_set_sizes_144k", 2),
+    "dagger_set_sizes_144k_wide": ("dagger_set_sizes_144k_wide", 0),
     "sac_tla_set_layouts": ("sac_tla_set_layouts", 0),
     # issue 37's CHAIN_EXPORT, the planner rows' proposal: the chain's best stage (its first
     # DAgger round on every seed, docs/distillation.md) from its best seed by return
