@@ -57,3 +57,23 @@ def test_flop_count_records_the_matmuls_with_their_layouts_for_the_replay():
     func, args, _ = counter.calls[1]
     assert [spec.size for spec in args if hasattr(spec, "size")][-1] == (32, 16)
     assert replay_seconds(counter.calls, seconds=0.05) > 0
+
+
+def test_repeats_give_each_ratio_from_the_same_turn_and_the_median_row(tmp_path):
+    out = tmp_path / "bench.json"
+    args = ["--scenario", "small", "--batch-size", "16", "--num-envs", "4", "--seconds", "0.2"]
+    main([*args, "--threads", "1", "--algorithms", "sac_tla,sac_tla_set", "--modes", "eager",
+          "--repeats", "3", "--json", str(out)])  # fmt: skip
+    result = json.loads(out.read_text())
+    times = result["repeats"]["eager"]["update_ms"]
+    assert len(times["sac_tla"]) == len(times["sac_tla_set"]) == 3
+    ratios = result["repeats"]["eager"]["x_sac_tla"]["sac_tla_set"]
+    pairs = zip(times["sac_tla_set"], times["sac_tla"], strict=True)
+    assert ratios == pytest.approx([s / f for s, f in pairs])
+    for name in ("sac_tla", "sac_tla_set"):  # the row is the median repeat
+        assert result["eager"][name]["update_ms"] == sorted(times[name])[1]
+
+
+def test_no_repeats_is_refused():
+    with pytest.raises(SystemExit):
+        main(["--repeats", "0"])

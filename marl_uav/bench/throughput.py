@@ -13,7 +13,11 @@ their own shapes, the ceiling of this model at this batch (small matmuls run bel
 1024 x 1024 rate). Then the replay buffer's bytes per agent-transition. ``--json`` writes
 ``{"sac_tla": {"update_ms", "gflops", "peak_fraction", "gemm_ms", "gemm_peak_fraction",
 ...}, "sac": ..., "tqc": ..., "td3": ..., "eager": {the same}, "matmul_gflops": ...}`` (the
-top level: compiled, as the standard budget trains).
+top level: compiled, as the standard budget trains). ``--repeats N`` measures the algorithms
+N times in turn and adds ``"repeats": {mode: {"update_ms": {name: [...]}, "x_FIRST": {name:
+[each repeat's ratio to the first algorithm's update]}}}``; each row is its median repeat
+(``--algorithms sac_tla,sac_tla_set --modes eager --repeats 3``: the set encoder's cost
+against the flat one, side by side in one run).
 """
 
 from __future__ import annotations
@@ -198,8 +202,17 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     parser.add_argument("--algorithms", default=",".join(ALGORITHMS))
     parser.add_argument("--modes", default="eager,compiled", help="eager, compiled or both")
     parser.add_argument("--device", default="cpu")
+    parser.add_argument(
+        "--repeats",
+        type=int,
+        default=1,
+        help="measure the algorithms this many times, in turn (a ratio between two of them "
+        "from one run: a neighbour's load falls on both); each row is its median repeat",
+    )
     parser.add_argument("--json", type=Path, default=None)
     args = parser.parse_args(argv)
+    if args.repeats < 1:
+        parser.error(f"--repeats must be >= 1, got {args.repeats}")
     warnings.filterwarnings("ignore")
     torch.set_num_threads(args.threads)
     common = [
@@ -224,12 +237,31 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     print("|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|")
     results: dict[str, Any] = {"eager": {}}
     rows = []
+    names = args.algorithms.split(",")
     for mode in args.modes.split(","):
         out = results["eager"] if mode == "eager" else results
-        for name in args.algorithms.split(","):
-            compiled = f"algorithm.compile={mode == 'compiled'}"
-            chosen = VARIANTS.get(name, [f"algorithm={name}"])
-            r = out[name] = measure([*chosen, compiled, *common], args.seconds)
+        compiled = f"algorithm.compile={mode == 'compiled'}"
+        runs: dict[str, list[dict[str, Any]]] = {name: [] for name in names}
+        for _ in range(args.repeats):  # in turn, so that slow spells fall on every row
+            for name in names:
+                chosen = VARIANTS.get(name, [f"algorithm={name}"])
+                runs[name].append(measure([*chosen, compiled, *common], args.seconds))
+        if args.repeats > 1:
+            first = names[0]
+            results.setdefault("repeats", {})[mode] = {
+                "update_ms": {name: [r["update_ms"] for r in runs[name]] for name in names},
+                # each repeat's ratio to the first algorithm's update in the same repeat
+                f"x_{first}": {
+                    name: [
+                        r["update_ms"] / f["update_ms"]
+                        for r, f in zip(runs[name], runs[first], strict=True)
+                    ]
+                    for name in names[1:]
+                },
+            }
+        for name in names:
+            ordered = sorted(runs[name], key=lambda r: r["update_ms"])
+            r = out[name] = ordered[(len(ordered) - 1) // 2]  # the median repeat (lower)
             r["peak_fraction"] = r["achieved_gflops_per_s"] / peak
             r["gemm_peak_fraction"] = r["gemm_gflops_per_s"] / peak
             rows.append(r)
@@ -241,6 +273,11 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
                 f"{r['warmup_s']:.0f} | {r['train_fps']:,.0f} |",
                 flush=True,
             )
+        for name, ratios in (
+            results.get("repeats", {}).get(mode, {}).get(f"x_{names[0]}", {}).items()
+        ):
+            shown = ", ".join(f"{x:.2f}" for x in ratios)
+            print(f"{mode}: {name} / {names[0]} update, repeat by repeat: {shown}")
     results.update(matmul_gflops=peak, threads=args.threads, batch=args.batch_size)
     per = rows[0]["bytes_per_agent_transition"]
     print(
