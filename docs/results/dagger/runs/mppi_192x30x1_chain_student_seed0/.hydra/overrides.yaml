@@ -1,0 +1,8 @@
+- algorithm=mppi
+- algorithm.samples=192
+- algorithm.iterations=1
+- algorithm.proposal=docs/results/policies/dagger_set_chain.pt
+- scenario=paper
+- budget=standard
+- seed=0
+- resume=True
