@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import math
+import statistics
 from pathlib import Path
 from typing import Any
 
@@ -252,6 +253,18 @@ def derived(results: Path) -> dict[str, Any]:
     out["set_encoder"] = {
         f"x_flat_{mode}": _ratio(_runs(enc, mode), "sac_tla_set", "sac_tla")
         for mode in ("eager", "compiled")
+    }
+    # The set encoder against the flat one, repeats in turn in one run (--repeats) and the
+    # two earlier single runs: the spread says how far one measurement is from the target.
+    rep = _read(results, "bench/set_encoder_repeats.json")
+    turns = rep["repeats"]["eager"]["x_sac_tla"]["sac_tla_set"]
+    every = [*turns, *(r["x_sac_tla"] for r in rep["earlier_runs"])]
+    out["set_encoder_repeats"] = {
+        "median": statistics.median(turns),
+        "low": min(every),
+        "high": max(every),
+        "at_most_2x": sum(x <= 2 for x in every),
+        "runs": len(every),
     }
     ev = _read(results, "bench/eval_path.json")
     ratios = [r["ratio"] for run in ("first", "second") for r in ev[run].values()]
