@@ -24,6 +24,7 @@ STUDY = ("greedy", "static", "mppi_16x30x1", "dagger_set_layouts")
 # row's name, then <name>_seed<k>; the seeds the CSV does not hold yet are left out.
 SIZE_STUDENT, FIXED_STUDENT = "dagger_set_sizes", "dagger_set"
 SIZE_STUDENT_144K = "dagger_set_sizes_144k"  # 3 rounds a size, the balanced draw
+SIZE_STUDENT_WIDE = "dagger_set_sizes_144k_wide"  # the same, twice the element embedding
 
 
 def size_students(row: str) -> dict[int, str]:
@@ -203,6 +204,7 @@ def derived(results: Path) -> dict[str, Any]:
         | _above_fixed(board, board.loc[SIZE_STUDENT]),
         "sizes_student_seeds": _seeds(frame, aoi, energy, near, board, seeds, SIZE_STUDENT),
         "sizes_144k_seeds": _seeds(frame, aoi, energy, near, board, seeds, SIZE_STUDENT_144K),
+        "sizes_144k_wide_seeds": _seeds(frame, aoi, energy, near, board, seeds, SIZE_STUDENT_WIDE),
     }
 
 
