@@ -62,8 +62,8 @@ def test_flop_count_records_the_matmuls_with_their_layouts_for_the_replay():
 def test_repeats_give_each_ratio_from_the_same_turn_and_the_median_row(tmp_path):
     out = tmp_path / "bench.json"
     args = ["--scenario", "small", "--batch-size", "16", "--num-envs", "4", "--seconds", "0.2"]
-    main([*args, "--threads", "1", "--algorithms", "sac_tla,sac_tla_set", "--modes", "eager",
-          "--repeats", "3", "--json", str(out)])  # fmt: skip
+    algorithms = ["--algorithms", "sac_tla,sac_tla_set", "--modes", "eager"]
+    main([*args, "--threads", "1", *algorithms, "--repeats", "3", "--json", str(out)])
     result = json.loads(out.read_text())
     times = result["repeats"]["eager"]["update_ms"]
     assert len(times["sac_tla"]) == len(times["sac_tla_set"]) == 3

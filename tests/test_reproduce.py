@@ -16,13 +16,8 @@ import pandas as pd
 import pytest
 import yaml
 
-from marl_uav.experiments.records import (
-    EXPORTS,
-    RECORDS,
-    SWEEP_DEST,
-    load_records,
-    records_by_name,
-)
+from marl_uav.experiments.record_sets import load_records, records_by_name
+from marl_uav.experiments.records import EXPORTS, RECORDS, SWEEP_DEST
 from marl_uav.results import leaderboard as lb
 from marl_uav.results import quotes
 from marl_uav.results.reproduce import REPO, main, reproduce, row_state, seed_state

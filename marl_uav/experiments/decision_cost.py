@@ -27,7 +27,8 @@ import time
 from collections.abc import Sequence
 from pathlib import Path
 
-from marl_uav.experiments.records import RECORDS, Record, records_by_name
+from marl_uav.experiments.record_sets import records_by_name
+from marl_uav.experiments.records import RECORDS, Record
 
 DEFAULT_JSON = Path("docs/results/bench/decision_cost.json")
 

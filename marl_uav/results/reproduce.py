@@ -37,16 +37,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from marl_uav.experiments.records import (
-    EXPORTS,
-    RECORDS,
-    Record,
-    load_records,
-    read_json,
-    records_by_name,
-    run_commit,
-    with_dependencies,
-)
+from marl_uav.experiments.record_sets import load_records, records_by_name, with_dependencies
+from marl_uav.experiments.records import EXPORTS, RECORDS, Record, read_json, run_commit
 from marl_uav.results.chains import stage_finished, stage_problems, train_chain_row
 from marl_uav.results.snapshots import relative_paths as _relative_paths
 from marl_uav.results.snapshots import snapshot
