@@ -246,18 +246,19 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
             for name in names:
                 chosen = VARIANTS.get(name, [f"algorithm={name}"])
                 runs[name].append(measure([*chosen, compiled, *common], args.seconds))
+        # each repeat's ratio to the first algorithm's update in the same repeat
+        first = names[0]
+        ratios = {
+            name: [
+                r["update_ms"] / f["update_ms"]
+                for r, f in zip(runs[name], runs[first], strict=True)
+            ]
+            for name in names[1:]
+        }
         if args.repeats > 1:
-            first = names[0]
             results.setdefault("repeats", {})[mode] = {
                 "update_ms": {name: [r["update_ms"] for r in runs[name]] for name in names},
-                # each repeat's ratio to the first algorithm's update in the same repeat
-                f"x_{first}": {
-                    name: [
-                        r["update_ms"] / f["update_ms"]
-                        for r, f in zip(runs[name], runs[first], strict=True)
-                    ]
-                    for name in names[1:]
-                },
+                f"x_{first}": ratios,
             }
         for name in names:
             ordered = sorted(runs[name], key=lambda r: r["update_ms"])
@@ -273,11 +274,9 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
                 f"{r['warmup_s']:.0f} | {r['train_fps']:,.0f} |",
                 flush=True,
             )
-        for name, ratios in (
-            results.get("repeats", {}).get(mode, {}).get(f"x_{names[0]}", {}).items()
-        ):
-            shown = ", ".join(f"{x:.2f}" for x in ratios)
-            print(f"{mode}: {name} / {names[0]} update, repeat by repeat: {shown}")
+        for name, turns in ratios.items() if args.repeats > 1 else ():
+            shown = ", ".join(f"{x:.2f}" for x in turns)
+            print(f"{mode}: {name} / {first} update, repeat by repeat: {shown}")
     results.update(matmul_gflops=peak, threads=args.threads, batch=args.batch_size)
     per = rows[0]["bytes_per_agent_transition"]
     print(

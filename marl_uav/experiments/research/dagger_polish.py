@@ -75,7 +75,7 @@ def polish(run_dir: Path, updates: int, episodes: int, seed: int) -> dict[str, A
         after = score()
     window = min(LOSS_WINDOW, updates)
     return {
-        "labels": sum(len(buffer) for buffer in algo._buffers.values()),
+        "labels": algo.label_count(),
         "lr": lr,
         "before": before,
         "after": after,
