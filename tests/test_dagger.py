@@ -359,3 +359,36 @@ def test_polishing_refuses_a_budget_of_no_updates(tmp_path: Path) -> None:
 
     with pytest.raises(SystemExit):
         dagger_polish.main([str(tmp_path), "--updates", "0"])
+
+
+def test_the_proposal_bench_scores_the_labels_teacher(tmp_path: Path) -> None:
+    """``research.proposal --fresh --student``: the planner with and without its last plan,
+    with and without the student, the fresh one with the student being DAgger's teacher."""
+    from marl_uav.experiments.research import proposal
+
+    run = tmp_path / "run"
+    train(compose_config(TINY), run)
+    out = tmp_path / "proposal.json"
+    argv = ["--scenario", "small", "--episodes", "1", "--settings", "16x3x1"]
+    proposal.main([*argv, "--student", str(run), "--fresh", "--json", str(out)])
+    rows = json.loads(out.read_text())["rows"]
+    assert list(rows) == [
+        "greedy",
+        "student",
+        "mppi_16x3x1",
+        "mppi_16x3x1_fresh",
+        "mppi_16x3x1_student",
+        "mppi_16x3x1_fresh_student",
+    ]
+    assert all(math.isfinite(row[key]) for row in rows.values() for key in proposal.KEYS)
+    # The fresh planner forgets its plan after each slot; the closed-loop one keeps it.
+    scenario = make_scenario("small")
+    sim = Simulator(scenario, 1, seed=0)
+    sim.reset()
+    obs = sim.observations()
+    closed = MPPIPlanner(scenario, samples=16, horizon=3, iterations=1)
+    fresh = proposal.FreshPlanner(MPPIPlanner(scenario, samples=16, horizon=3, iterations=1))
+    closed(obs), fresh(obs)
+    assert closed._previous is not None and fresh.planner._previous is None
+    with pytest.raises(SystemExit, match="KxHxI"):
+        proposal.main([*argv[:-1], "16x3"])

@@ -1,27 +1,36 @@
 """The planner's AoI and cost with and without the student as a proposal, on a few episodes.
 
     python -m marl_uav.experiments.research.proposal [--scenario paper] [--episodes 4] [--seed 999]
-        [--settings 256x30x3 64x30x1] [--student CHECKPOINT] [--fresh]
+        [--settings 256x30x3 64x30x1] [--student CHECKPOINT] [--fresh] [--json PATH]
 
 For each ``KxHxI`` setting: ``algorithm=mppi``'s planner (greedy proposal), and with
 ``--student`` (a DAgger checkpoint or run directory) the same planner with the student's
 closed-loop sequence as one more candidate (``MPPIPlanner(proposal=...)``), plus the
 student alone. ``--fresh`` also scores the planner that forgets its plan every slot, which is
-what a label sees (``Labeller`` plans each state from scratch). All episodes of a row run
-in one batch; ms/slot is wall time per slot of that batch divided by the episodes (one
-intra-op thread unless ``--threads``).
+what a label sees (``Labeller`` plans each state from scratch), with and without the student
+(with it: the teacher of DAgger with ``algorithm.student_proposal=true``). All episodes of
+a row run in one batch; ms/slot is wall time per slot of that batch divided by the episodes
+(one intra-op thread unless ``--threads``). ``--json PATH`` also writes the rows (keys as
+``mppi_256x30x3_fresh_student``), the command and the commit.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import sys
 import time
+from pathlib import Path
+from typing import Any
 
 import torch
 
 from marl_uav.core import make_scenario
 from marl_uav.policies.mppi import MPPIPlanner
 from marl_uav.training.episodes import evaluate
+from marl_uav.training.rundir import git_provenance
+
+KEYS = ("time_avg_aoi", "energy_kj", "return_mean", "coverage")
 
 
 class FreshPlanner:
@@ -40,14 +49,18 @@ class FreshPlanner:
         return action
 
 
-def _row(name: str, policy: object, scenario: str, episodes: int, seed: int) -> str:
+def _row(label: str, policy: object, scenario: str, episodes: int, seed: int) -> dict[str, Any]:
+    """One policy's scores on the episodes, printed as a table row."""
     start = time.perf_counter()
     result = evaluate(policy, scenario, episodes=episodes, seed=seed)
     ms = (time.perf_counter() - start) * 1000 / (episodes * make_scenario(scenario).episode_length)
-    return (
-        f"| {name} | {result['time_avg_aoi']:.2f} | {result['energy_kj']:.1f} | "
-        f"{result['return_mean']:.1f} | {ms:.2f} |"
+    row = {"label": label, **{k: float(result[k]) for k in KEYS}, "ms_per_slot_env": ms}
+    print(
+        f"| {label} | {row['time_avg_aoi']:.2f} | {row['energy_kj']:.1f} | "
+        f"{row['return_mean']:.1f} | {row['coverage']:.3f} | {ms:.2f} |",
+        flush=True,
     )
+    return row
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -59,9 +72,11 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--student", default=None, help="a DAgger checkpoint or run directory")
     parser.add_argument("--fresh", action="store_true")
     parser.add_argument("--threads", type=int, default=1)
+    parser.add_argument("--json", type=Path, default=None, help="also write the rows here")
     args = parser.parse_args(argv)
     torch.set_num_threads(args.threads)
     scenario = make_scenario(args.scenario)
+    budgets = [_budget(text) for text in args.settings]
 
     student = None
     if args.student is not None:
@@ -73,36 +88,60 @@ def main(argv: list[str] | None = None) -> None:
         f"# {args.scenario}, {args.episodes} episodes from seed {args.seed}, "
         f"{args.threads} thread(s)"
     )
-    print("| policy | time-avg AoI | energy kJ | return | ms/slot/env |")
-    print("|---|---|---|---|---|")
-    print(_row("greedy", "greedy", args.scenario, args.episodes, args.seed), flush=True)
+    print("| policy | time-avg AoI | energy kJ | return | coverage | ms/slot/env |")
+    print("|---|---|---|---|---|---|")
+    rows: dict[str, dict[str, Any]] = {}
+
+    def score(key: str, label: str, policy: object) -> None:
+        rows[key] = _row(label, policy, args.scenario, args.episodes, args.seed)
+
+    score("greedy", "greedy", "greedy")
     if student is not None:
-        print(_row("student alone", student, args.scenario, args.episodes, args.seed), flush=True)
-    for text in args.settings:
-        k, h, i = (int(v) for v in text.lower().split("x"))
+        score("student", "student alone", student)
+    for text, (k, h, i) in zip(args.settings, budgets, strict=True):
 
         def planner(proposal: object = None, k: int = k, h: int = h, i: int = i) -> MPPIPlanner:
             return MPPIPlanner(scenario, samples=k, horizon=h, iterations=i, proposal=proposal)
 
-        print(_row(f"mppi {text}", planner(), args.scenario, args.episodes, args.seed), flush=True)
+        key = f"mppi_{k}x{h}x{i}"
+        score(key, f"mppi {text}", planner())
         if args.fresh:
-            row = _row(
-                f"mppi {text}, fresh each slot",
-                FreshPlanner(planner()),
-                args.scenario,
-                args.episodes,
-                args.seed,
-            )
-            print(row, flush=True)
+            score(f"{key}_fresh", f"mppi {text}, fresh each slot", FreshPlanner(planner()))
         if student is not None:
-            row = _row(
-                f"mppi {text} + student proposal",
-                planner(student),
-                args.scenario,
-                args.episodes,
-                args.seed,
-            )
-            print(row, flush=True)
+            score(f"{key}_student", f"mppi {text} + student proposal", planner(student))
+            if args.fresh:
+                # The teacher of DAgger with algorithm.student_proposal=true.
+                label = f"mppi {text}, fresh each slot + student proposal"
+                score(f"{key}_fresh_student", label, FreshPlanner(planner(student)))
+    if args.json is not None:
+        _write(args, rows)
+
+
+def _budget(text: str) -> tuple[int, int, int]:
+    """``KxHxI`` as ``(samples, horizon, iterations)``, each an integer >= 1."""
+    try:
+        k, h, i = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise SystemExit(f"--settings: {text!r} is not KxHxI (e.g. 256x30x3)") from None
+    if min(k, h, i) < 1:
+        raise SystemExit(f"--settings: {text!r} needs K, H and I >= 1")
+    return k, h, i
+
+
+def _write(args: argparse.Namespace, rows: dict[str, dict[str, Any]]) -> None:
+    document = {
+        "source": {
+            "command": "python -m marl_uav.experiments.research.proposal " + " ".join(sys.argv[1:]),
+            **git_provenance(),
+            "episodes": f"{args.scenario}, {args.episodes} episodes from seed {args.seed}",
+            "threads": args.threads,
+            "student": args.student,
+        },
+        "rows": rows,
+    }
+    args.json.parent.mkdir(parents=True, exist_ok=True)
+    args.json.write_text(json.dumps(document, indent=2) + "\n")
+    print(f"[proposal] wrote {args.json}")
 
 
 if __name__ == "__main__":
