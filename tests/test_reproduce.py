@@ -318,3 +318,34 @@ def test_a_chain_row_is_its_stage_of_the_chain_and_checked_against_it(tmp_path):
     state = seed_state(finetune, 1, tmp_path / "results", runs)
     assert state.state == "mismatch"
     assert state.problems == ["model.obs_encoder: run 'flat', record 'set'"]
+
+
+def test_a_finishing_runner_tabulates_the_checkouts_records_one_at_a_time(tmp_path, monkeypatch):
+    """The checkout's own results with the built-in records are tabulated by a fresh
+    process (the records as committed now, not as the runner imported them hours ago),
+    under a lock; other results in this process; a failed fresh process names its command."""
+    import fcntl
+
+    lock = tmp_path / "runs" / ".tabulate.lock"
+    calls: list[tuple[list[str], bool]] = []
+
+    def fake_run(command, **kwargs):
+        with open(lock) as handle:  # held by the runner: a second taker would wait
+            try:
+                fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                held = False
+            except BlockingIOError:
+                held = True
+        calls.append((command, held))
+        return subprocess.CompletedProcess(command, len(calls) - 1)
+
+    monkeypatch.setattr(lb.subprocess, "run", fake_run)
+    lb.tabulate(RESULTS, RECORDS, REPO, lock)
+    assert calls == [([sys.executable, "-m", "marl_uav.results.leaderboard"], True)]
+    with pytest.raises(RuntimeError, match="run -m marl_uav.results.leaderboard"):
+        lb.tabulate(RESULTS, RECORDS, REPO, lock)  # the fake's second call exits 1
+
+    written: list[Path] = []
+    monkeypatch.setattr(lb, "write_leaderboard", lambda results, *a, **k: written.append(results))
+    lb.tabulate(tmp_path / "results", RECORDS, REPO, lock)
+    assert written == [tmp_path / "results"] and len(calls) == 2

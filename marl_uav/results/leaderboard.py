@@ -23,8 +23,11 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import fcntl
 import math
 import re
+import subprocess
+import sys
 import warnings
 from collections.abc import Iterator, Sequence
 from pathlib import Path
@@ -405,6 +408,33 @@ def write_leaderboard(
                 path.write_text(new)
         refresh_pages(docs_root, results)
     return table
+
+
+def tabulate(results: Path, records: Sequence[Record], repo: Path, lock: Path) -> None:
+    """``write_leaderboard`` as a finishing runner calls it, one runner at a time (``lock``,
+    a file outside the results). For the checkout's own results and its built-in records,
+    in a fresh ``python -m marl_uav.results.leaderboard``: a runner imported the records when
+    it started, hours ago, and a row committed since (and quoted in the docs) would be
+    dropped from the table, or fail the docs' quotes.
+
+    Raises:
+        RuntimeError: the fresh process failed (its command, to run again by hand).
+    """
+    lock.parent.mkdir(parents=True, exist_ok=True)
+    with open(lock, "w") as handle:
+        fcntl.flock(handle, fcntl.LOCK_EX)  # released when the file closes
+        if results == repo / "docs" / "results" and records is RECORDS:
+            command = [sys.executable, "-m", "marl_uav.results.leaderboard"]
+            done = subprocess.run(command, cwd=repo, stdout=subprocess.DEVNULL, check=False)
+            if done.returncode != 0:
+                raise RuntimeError(f"the leaderboard failed: run {' '.join(command[1:])} in {repo}")
+            return
+        board = records
+        if results == repo / "docs" / "results":  # the committed table keeps every built-in row
+            own = {r.name for r in records}
+            board = (*records, *(r for r in RECORDS if r.name not in own))
+        docs_root = repo if results == repo / "docs" / "results" else None
+        write_leaderboard(results, board, docs_root=docs_root)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

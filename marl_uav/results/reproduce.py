@@ -4,7 +4,8 @@ Every reported row (``marl_uav.experiments.records``) from one command: it train
 missing, resumes what is partial from its checkpoint, skips what is finished, runs a row's
 dependencies first, then turns each finished run into results as data (the run folder
 without checkpoints, logs or locks, machine paths made relative, under ``docs/results``),
-runs the evaluations that score it and writes the leaderboard again.
+runs the evaluations that score it and writes the leaderboard again (one runner at a time,
+in a fresh process: ``leaderboard.tabulate``).
 
 Training goes through Hydra's multirun, one sweep per row over its missing seeds with
 ``resume=true`` (a finished job is skipped, an interrupted one resumes), so the engine is
@@ -476,13 +477,9 @@ def reproduce(
             outcomes[record.name] = Outcome(full, "failed", f"see {log}")
             print(f"[failed] {record.name} ({minutes:.1f} min): {final.line()}; log {log}")
     if any(o.status == "done" for o in outcomes.values()):
-        from marl_uav.results.leaderboard import write_leaderboard
+        from marl_uav.results.leaderboard import tabulate
 
-        board = records
-        if results == DEFAULT_RESULTS:  # the committed table keeps every built-in row
-            own = {r.name for r in records}
-            board = (*records, *(r for r in RECORDS if r.name not in own))
-        write_leaderboard(results, board, docs_root=REPO if results == DEFAULT_RESULTS else None)
+        tabulate(results, records, REPO, runs / ".tabulate.lock")
         if figures and results == DEFAULT_RESULTS:
             subprocess.run(
                 [sys.executable, "-m", "marl_uav.results.plots", f"results={results}"],
