@@ -2,7 +2,7 @@
 learning rate decayed to zero (cosine), scored before and after.
 
     python -m marl_uav.experiments.research.dagger_polish RUN_DIR [RUN_DIR ...]
-        [--updates 6000] [--episodes 64] [--seed 999] [--json PATH]
+        [--updates 6000] [--episodes 64] [--seed 999] [--last-rounds N] [--json PATH]
 
 What it tells apart: a student whose minibatch loss sits on a plateau at DAgger's constant
 learning rate may be short of the fit its network can reach on the labels it has (then the
@@ -13,6 +13,11 @@ directory is only read (its rounds are linked into a scratch folder, where the l
 are rebuilt). Scores: ``--episodes`` deterministic episodes from ``--seed`` at the scenario's
 own size with ``resample_sns=false`` (the paper layout for a ``paper_resample`` run), as the
 runner's paper rows. One intra-op thread.
+
+``--last-rounds N`` trains on the labels of the run's last ``N`` rounds only. With the
+student as the teacher's proposal (``algorithm.student_proposal=true``) a round's teacher is
+the planner with that round's student: the early rounds' labels come from a weaker teacher
+than the last ones, and fitting every round fits a mixture of teachers.
 """
 
 from __future__ import annotations
@@ -39,8 +44,11 @@ def cosine_lr(lr: float, step: int, steps: int) -> float:
     return lr * 0.5 * (1.0 + math.cos(math.pi * step / steps))
 
 
-def polish(run_dir: Path, updates: int, episodes: int, seed: int) -> dict[str, Any]:
-    """Score ``run_dir``'s student, train it ``updates`` more steps, score it again."""
+def polish(
+    run_dir: Path, updates: int, episodes: int, seed: int, last_rounds: int | None = None
+) -> dict[str, Any]:
+    """Score ``run_dir``'s student, train it ``updates`` more steps (on the labels of its
+    ``last_rounds`` rounds, or all), score it again."""
     from marl_uav.algorithms.dagger import DAgger
     from marl_uav.training.checkpoint import load_source
     from marl_uav.training.factory import evaluate_policy, load_trained
@@ -49,7 +57,8 @@ def polish(run_dir: Path, updates: int, episodes: int, seed: int) -> dict[str, A
     if state["config"]["algorithm"].get("name") != "dagger":
         raise ValueError(f"{run_dir} is not a DAgger run (algorithm.name is not 'dagger')")
     with tempfile.TemporaryDirectory(prefix="dagger_polish_") as scratch:
-        for rdir in sorted((run_dir / "labels").glob("round_*")):
+        rounds = sorted((run_dir / "labels").glob("round_*"))
+        for rdir in rounds[-last_rounds:] if last_rounds else rounds:
             (Path(scratch) / rdir.name).symlink_to(rdir.resolve(), target_is_directory=True)
         config = {**state["config"]}
         config["algorithm"] = {**config["algorithm"], "label_dir": scratch}
@@ -76,6 +85,7 @@ def polish(run_dir: Path, updates: int, episodes: int, seed: int) -> dict[str, A
     window = min(LOSS_WINDOW, updates)
     return {
         "labels": algo.label_count(),
+        "rounds": min(last_rounds or len(rounds), len(rounds)),
         "lr": lr,
         "before": before,
         "after": after,
@@ -91,17 +101,21 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     parser.add_argument("--updates", type=int, default=6000)
     parser.add_argument("--episodes", type=int, default=64)
     parser.add_argument("--seed", type=int, default=999)
+    parser.add_argument("--last-rounds", type=int, default=None, help="only these last rounds")
     parser.add_argument("--json", type=Path, default=None)
     args = parser.parse_args(argv)
     if args.updates < 1 or args.episodes < 1:
         parser.error(
             f"--updates and --episodes must be >= 1, got {args.updates} and {args.episodes}"
         )
+    if args.last_rounds is not None and args.last_rounds < 1:
+        parser.error(f"--last-rounds must be >= 1, got {args.last_rounds}")
     torch.set_num_threads(1)
     out: dict[str, Any] = {
         "source": {
             "command": f"python -m marl_uav.experiments.research.dagger_polish RUN_DIR "
-            f"--updates {args.updates} --episodes {args.episodes} --seed {args.seed}",
+            f"--updates {args.updates} --episodes {args.episodes} --seed {args.seed}"
+            + (f" --last-rounds {args.last_rounds}" if args.last_rounds else ""),
             **git_provenance(),
             "schedule": "cosine from the run's algorithm.lr to 0; minibatches as its rounds",
         },
@@ -110,7 +124,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     print("| run | AoI before | after | return before | after | loss first | last | s |")
     print("|---|---:|---:|---:|---:|---:|---:|---:|")
     for run_dir in args.run_dirs:
-        row = polish(run_dir, args.updates, args.episodes, args.seed)
+        row = polish(run_dir, args.updates, args.episodes, args.seed, args.last_rounds)
         out["runs"][run_dir.name] = row
         b, a = row["before"], row["after"]
         print(
