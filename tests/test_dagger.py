@@ -352,6 +352,10 @@ def test_polishing_a_finished_student_trains_it_and_leaves_the_run_alone(
     assert (
         dagger_polish.cosine_lr(1e-3, 0, 10) == 1e-3 and dagger_polish.cosine_lr(1e-3, 10, 10) == 0
     )
+    # The last rounds only: their labels, and the run still untouched.
+    last = dagger_polish.main([str(run), "--updates", "5", "--episodes", "1", "--last-rounds", "2"])
+    assert last["runs"]["run"]["labels"] == 80 and last["runs"]["run"]["rounds"] == 2
+    assert {p: p.stat().st_mtime_ns for p in run.rglob("*") if p.is_file()} == before
 
 
 def test_polishing_refuses_a_budget_of_no_updates(tmp_path: Path) -> None:
@@ -359,6 +363,8 @@ def test_polishing_refuses_a_budget_of_no_updates(tmp_path: Path) -> None:
 
     with pytest.raises(SystemExit):
         dagger_polish.main([str(tmp_path), "--updates", "0"])
+    with pytest.raises(SystemExit):
+        dagger_polish.main([str(tmp_path), "--last-rounds", "0"])
 
 
 def test_the_proposal_bench_scores_the_labels_teacher(tmp_path: Path) -> None:

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import time
 from pathlib import Path
@@ -75,6 +76,7 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--json", type=Path, default=None, help="also write the rows here")
     args = parser.parse_args(argv)
     torch.set_num_threads(args.threads)
+    provenance = git_provenance()  # the code that runs, not the checkout at the end
     scenario = make_scenario(args.scenario)
     budgets = [_budget(text) for text in args.settings]
 
@@ -114,7 +116,7 @@ def main(argv: list[str] | None = None) -> None:
                 label = f"mppi {text}, fresh each slot + student proposal"
                 score(f"{key}_fresh_student", label, FreshPlanner(planner(student)))
     if args.json is not None:
-        _write(args, rows)
+        _write(args, rows, provenance)
 
 
 def _budget(text: str) -> tuple[int, int, int]:
@@ -128,13 +130,17 @@ def _budget(text: str) -> tuple[int, int, int]:
     return k, h, i
 
 
-def _write(args: argparse.Namespace, rows: dict[str, dict[str, Any]]) -> None:
+def _write(
+    args: argparse.Namespace, rows: dict[str, dict[str, Any]], provenance: dict[str, Any]
+) -> None:
     document = {
         "source": {
             "command": "python -m marl_uav.experiments.research.proposal " + " ".join(sys.argv[1:]),
-            **git_provenance(),
+            **provenance,
             "episodes": f"{args.scenario}, {args.episodes} episodes from seed {args.seed}",
             "threads": args.threads,
+            # ms/slot depends on what else runs: the machine's cores and load when written.
+            "machine": f"{os.cpu_count()} cores, load average {os.getloadavg()[0]:.2f}",
             "student": args.student,
         },
         "rows": rows,
