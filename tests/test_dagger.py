@@ -398,3 +398,37 @@ def test_the_proposal_bench_scores_the_labels_teacher(tmp_path: Path) -> None:
     assert closed._previous is not None and fresh.planner._previous is None
     with pytest.raises(SystemExit, match="KxHxI"):
         proposal.main([*argv[:-1], "16x3"])
+
+
+def test_the_teacher_draws_bench_drives_by_one_draw_or_their_mean(tmp_path: Path) -> None:
+    """``research.teacher_draws``: the first draw is the fresh teacher of noise seed 0 (the
+    same episodes as one such planner), the mean differs, and both keep the draws' spread."""
+    from marl_uav.experiments.research import teacher_draws
+    from marl_uav.experiments.research.proposal import FreshPlanner
+
+    run = tmp_path / "run"
+    train(compose_config(TINY), run)
+    out = tmp_path / "draws.json"
+    argv = ["--student", str(run), "--scenario", "small", "--settings", "16x3x1"]
+    result = teacher_draws.main([*argv, "--draws", "2", "--episodes", "1", "--json", str(out)])
+    rows = json.loads(out.read_text())["rows"]
+    assert rows == result["rows"] and list(rows) == ["one_draw", "mean_of_2"]
+    assert all(row["spread"] > 0 for row in rows.values())  # two noise seeds disagree
+    from marl_uav.training.factory import load_trained
+
+    student = load_trained(run)[0]
+    scenario = make_scenario("small")
+    fresh = FreshPlanner(
+        MPPIPlanner(
+            scenario,
+            samples=16,
+            horizon=3,
+            iterations=1,
+            proposal=student.evaluation_policy(deterministic=True),
+            seed=0,
+        )
+    )
+    alone = evaluate(fresh, "small", episodes=1, seed=999)
+    assert rows["one_draw"]["return_mean"] == pytest.approx(alone["return_mean"], rel=1e-5)
+    with pytest.raises(SystemExit):
+        teacher_draws.main([*argv, "--draws", "1"])

@@ -78,7 +78,7 @@ def main(argv: list[str] | None = None) -> None:
     torch.set_num_threads(args.threads)
     provenance = git_provenance()  # the code that runs, not the checkout at the end
     scenario = make_scenario(args.scenario)
-    budgets = [_budget(text) for text in args.settings]
+    budgets = [parse_budget(text) for text in args.settings]
 
     student = None
     if args.student is not None:
@@ -119,7 +119,7 @@ def main(argv: list[str] | None = None) -> None:
         _write(args, rows, provenance)
 
 
-def _budget(text: str) -> tuple[int, int, int]:
+def parse_budget(text: str) -> tuple[int, int, int]:
     """``KxHxI`` as ``(samples, horizon, iterations)``, each an integer >= 1."""
     try:
         k, h, i = (int(v) for v in text.lower().split("x"))
