@@ -412,8 +412,8 @@ def test_the_teacher_draws_bench_drives_by_one_draw_or_their_mean(tmp_path: Path
     argv = ["--student", str(run), "--scenario", "small", "--settings", "16x3x1"]
     result = teacher_draws.main([*argv, "--draws", "2", "--episodes", "1", "--json", str(out)])
     rows = json.loads(out.read_text())["rows"]
-    assert rows == result["rows"] and list(rows) == ["one_draw", "mean_of_2"]
-    assert all(row["spread"] > 0 for row in rows.values())  # two noise seeds disagree
+    assert rows == result["rows"] and list(rows) == ["student", "one_draw", "mean_of_2"]
+    assert rows["one_draw"]["spread"] > 0 and rows["mean_of_2"]["spread"] > 0  # seeds disagree
     from marl_uav.training.factory import load_trained
 
     student = load_trained(run)[0]

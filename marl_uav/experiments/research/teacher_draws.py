@@ -10,12 +10,12 @@ state afresh with the student's closed-loop sequence as a candidate (``research.
 planners of other noise seeds choose other actions. A student trained on its labels by
 regression learns (at best) the mean over draws, which need not be as good as one draw
 where the good actions are several. Here ``--draws`` teachers of noise seeds ``0..N-1`` plan
-every state of the same episodes; the rows are the episodes driven by the first draw (the
-teacher as labels see it) and by the mean of all draws, each with the draws' spread: the
-root mean square, over states and UAVs, of the distance of a draw's action to their mean
-(in action units, ``[-1, 1]^2``; comparable to ``metrics.csv``'s ``action_error``, the
-squared distance of the student's action to a label, summed over the two components).
-One intra-op thread unless ``--threads``.
+every state of the same episodes; the rows are the student alone, and the episodes driven
+by the first draw (the teacher as labels see it) and by the mean of all draws, each with
+the draws' spread: the root mean square, over states and UAVs, of the distance of a draw's
+action to their mean (in action units, ``[-1, 1]^2``; its square compares with
+``metrics.csv``'s ``action_error``, the squared distance of the student's action to a
+label). One intra-op thread unless ``--threads``.
 """
 
 from __future__ import annotations
@@ -75,6 +75,13 @@ class TeacherDraws:
         return (sum(self.squared) / len(self.squared)) ** 0.5
 
 
+def _cells(row: dict[str, float]) -> str:
+    return (
+        f"{row['time_avg_aoi']:.2f} | {row['energy_kj']:.1f} | {row['return_mean']:.1f} | "
+        f"{row['coverage']:.3f}"
+    )
+
+
 def main(argv: list[str] | None = None) -> dict[str, Any]:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--student", required=True, help="a DAgger checkpoint or run directory")
@@ -98,7 +105,9 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     print(f"# {args.scenario}, {args.episodes} episodes from seed {args.seed}, {args.draws} draws")
     print("| teacher | time-avg AoI | energy kJ | return | coverage | spread | s |")
     print("|---|---|---|---|---|---|---|")
-    rows: dict[str, dict[str, Any]] = {}
+    alone = evaluate(student, args.scenario, episodes=args.episodes, seed=args.seed)
+    rows: dict[str, dict[str, Any]] = {"student": {k: float(alone[k]) for k in KEYS}}
+    print(f"| student alone | {_cells(rows['student'])} | | |")
     for key, mean in (("one_draw", False), (f"mean_of_{args.draws}", True)):
         policy = TeacherDraws(scenario, budget, student, args.draws, mean)
         start = time.perf_counter()
@@ -106,12 +115,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         seconds = time.perf_counter() - start
         rows[key] = {**{k: float(result[k]) for k in KEYS}, "spread": policy.spread()}
         row = rows[key]
-        print(
-            f"| {key} | {row['time_avg_aoi']:.2f} | {row['energy_kj']:.1f} | "
-            f"{row['return_mean']:.1f} | {row['coverage']:.3f} | {row['spread']:.3f} | "
-            f"{seconds:.0f} |",
-            flush=True,
-        )
+        print(f"| {key} | {_cells(row)} | {row['spread']:.3f} | {seconds:.0f} |", flush=True)
     out = {
         "source": {
             "command": "python -m marl_uav.experiments.research.teacher_draws "
