@@ -116,7 +116,9 @@ def main(argv: list[str] | None = None) -> None:
                 label = f"mppi {text}, fresh each slot + student proposal"
                 score(f"{key}_fresh_student", label, FreshPlanner(planner(student)))
     if args.json is not None:
-        _write(args, rows, provenance)
+        given = " ".join(sys.argv[1:] if argv is None else argv)
+        command = f"python -m marl_uav.experiments.research.proposal {given}"
+        _write(args, rows, {"command": command, **provenance})
 
 
 def parse_budget(text: str) -> tuple[int, int, int]:
@@ -133,9 +135,10 @@ def parse_budget(text: str) -> tuple[int, int, int]:
 def _write(
     args: argparse.Namespace, rows: dict[str, dict[str, Any]], provenance: dict[str, Any]
 ) -> None:
+    """The rows as JSON, under ``source``: ``provenance`` (the command and the commit), the
+    episodes, the threads, the student and the machine."""
     document = {
         "source": {
-            "command": "python -m marl_uav.experiments.research.proposal " + " ".join(sys.argv[1:]),
             **provenance,
             "episodes": f"{args.scenario}, {args.episodes} episodes from seed {args.seed}",
             "threads": args.threads,
