@@ -361,6 +361,22 @@ _REGRET_STRONG = _dagger(
     "algorithm.regret_weight=0.5",
     paper="dagger/paper_layout/regret_strong_set_seed{seed}.json",
 )
+# Issue 37: more labels of the strong teacher. The chain's DAgger schedule, unweighted, for
+# 128,000 labels: 80,000 of them from the default teacher (the chain's stage 1 has at most
+# 16,000). Its student fits its labels, its closed loop stays below its teacher's
+# (docs/distillation.md, "The student against its own teacher"): does it generalise with more?
+_STRONG_128K = _dagger(
+    "dagger_set_strong_128k",
+    "DAgger (set, default teacher from round 12, 128k)",
+    "strong_128k_set",
+    "scenario=paper_resample",
+    "model.obs_encoder=set",
+    "trainer.total_frames=128000",
+    "algorithm.teacher_rounds=[0,12]",
+    "algorithm.teacher_samples=[64,256]",
+    "algorithm.teacher_iterations=[1,3]",
+    paper="dagger/paper_layout/strong_128k_set_seed{seed}.json",
+)
 # Issue 38: the set student trained across fleet and field sizes (one size per batch of
 # labels, the field by scenario.area_rule=density), scored at the paper's size as the others.
 _SIZES = _dagger(
@@ -448,6 +464,7 @@ RECORDS: tuple[Record, ...] = (
     _SET,
     _REGRET,
     _REGRET_STRONG,
+    _STRONG_128K,
     _SIZES,
     _SIZES_144K,
     _SIZES_144K_WIDE,
