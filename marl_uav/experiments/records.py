@@ -546,6 +546,8 @@ EXPORTS: dict[str, tuple[str, int]] = {
     "dagger_set_sizes_144k_seed1": ("dagger_set_sizes_144k", 1),
     "dagger_set_sizes_144k_seed2": ("dagger_set_sizes_144k", 2),
     "dagger_set_sizes_144k_wide": ("dagger_set_sizes_144k_wide", 0),
+    "dagger_set_sizes_144k_wide_seed1": ("dagger_set_sizes_144k_wide", 1),
+    "dagger_set_sizes_144k_wide_seed2": ("dagger_set_sizes_144k_wide", 2),
     "sac_tla_set_layouts": ("sac_tla_set_layouts", 0),
     # issue 37's CHAIN_EXPORT, the planner rows' proposal: the chain's best stage (its first
     # DAgger round on every seed, docs/distillation.md) from its best seed by return

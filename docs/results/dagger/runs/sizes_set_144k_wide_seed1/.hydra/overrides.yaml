@@ -1,0 +1,16 @@
+- algorithm=dagger
+- trainer.num_threads=1
+- trainer.frames_per_batch=4000
+- trainer.eval_every_frames=4000
+- trainer.checkpoint_every_frames=4000
+- algorithm.student_proposal=True
+- algorithm.bc_updates=3000
+- algorithm.updates_per_round=1500
+- scenario=paper_resample
+- model.obs_encoder=set
+- model.set_embed_dim=64
+- scenario.n_uav_choices=[2,3,4,6]
+- scenario.n_sn_choices=[30,60,100]
+- trainer.total_frames=144000
+- seed=1
+- resume=True
