@@ -367,7 +367,9 @@ def test_polishing_refuses_a_budget_of_no_updates(tmp_path: Path) -> None:
         dagger_polish.main([str(tmp_path), "--last-rounds", "0"])
 
 
-def test_the_proposal_bench_scores_the_labels_teacher(tmp_path: Path) -> None:
+def test_the_proposal_bench_scores_the_labels_teacher(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     """``research.proposal --fresh --student``: the planner with and without its last plan,
     with and without the student, the fresh one with the student being DAgger's teacher."""
     from marl_uav.experiments.research import proposal
@@ -396,8 +398,9 @@ def test_the_proposal_bench_scores_the_labels_teacher(tmp_path: Path) -> None:
     fresh = proposal.FreshPlanner(MPPIPlanner(scenario, samples=16, horizon=3, iterations=1))
     closed(obs), fresh(obs)
     assert closed._previous is not None and fresh.planner._previous is None
-    with pytest.raises(SystemExit, match="KxHxI"):
+    with pytest.raises(SystemExit):
         proposal.main([*argv[:-1], "16x3"])
+    assert "KxHxI" in capsys.readouterr().err
 
 
 def test_the_teacher_draws_bench_drives_by_one_draw_or_their_mean(tmp_path: Path) -> None:

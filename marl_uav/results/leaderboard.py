@@ -423,18 +423,18 @@ def tabulate(results: Path, records: Sequence[Record], repo: Path, lock: Path) -
     lock.parent.mkdir(parents=True, exist_ok=True)
     with open(lock, "w") as handle:
         fcntl.flock(handle, fcntl.LOCK_EX)  # released when the file closes
-        if results == repo / "docs" / "results" and records is RECORDS:
+        checkout = results == repo / "docs" / "results"
+        if checkout and records is RECORDS:
             command = [sys.executable, "-m", "marl_uav.results.leaderboard"]
             done = subprocess.run(command, cwd=repo, stdout=subprocess.DEVNULL, check=False)
             if done.returncode != 0:
                 raise RuntimeError(f"the leaderboard failed: run {' '.join(command[1:])} in {repo}")
             return
         board = records
-        if results == repo / "docs" / "results":  # the committed table keeps every built-in row
+        if checkout:  # the committed table keeps every built-in row
             own = {r.name for r in records}
             board = (*records, *(r for r in RECORDS if r.name not in own))
-        docs_root = repo if results == repo / "docs" / "results" else None
-        write_leaderboard(results, board, docs_root=docs_root)
+        write_leaderboard(results, board, docs_root=repo if checkout else None)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

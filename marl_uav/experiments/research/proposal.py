@@ -27,6 +27,7 @@ from typing import Any
 import torch
 
 from marl_uav.core import make_scenario
+from marl_uav.experiments.research.sizes import planner_budget, positive_int
 from marl_uav.policies.mppi import MPPIPlanner
 from marl_uav.training.episodes import evaluate
 from marl_uav.training.rundir import git_provenance
@@ -56,29 +57,34 @@ def _row(label: str, policy: object, scenario: str, episodes: int, seed: int) ->
     result = evaluate(policy, scenario, episodes=episodes, seed=seed)
     ms = (time.perf_counter() - start) * 1000 / (episodes * make_scenario(scenario).episode_length)
     row = {"label": label, **{k: float(result[k]) for k in KEYS}, "ms_per_slot_env": ms}
-    print(
-        f"| {label} | {row['time_avg_aoi']:.2f} | {row['energy_kj']:.1f} | "
-        f"{row['return_mean']:.1f} | {row['coverage']:.3f} | {ms:.2f} |",
-        flush=True,
-    )
+    print(f"| {label} | {cells(row)} | {ms:.2f} |", flush=True)
     return row
+
+
+def cells(row: dict[str, Any]) -> str:
+    """A row's ``KEYS`` as table cells."""
+    return (
+        f"{row['time_avg_aoi']:.2f} | {row['energy_kj']:.1f} | {row['return_mean']:.1f} | "
+        f"{row['coverage']:.3f}"
+    )
 
 
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scenario", default="paper")
-    parser.add_argument("--episodes", type=int, default=4)
+    parser.add_argument("--episodes", type=positive_int, default=4)
     parser.add_argument("--seed", type=int, default=999)
-    parser.add_argument("--settings", nargs="+", default=["256x30x3", "64x30x1"])
+    parser.add_argument(
+        "--settings", nargs="+", type=planner_budget, default=[(256, 30, 3), (64, 30, 1)]
+    )
     parser.add_argument("--student", default=None, help="a DAgger checkpoint or run directory")
     parser.add_argument("--fresh", action="store_true")
-    parser.add_argument("--threads", type=int, default=1)
+    parser.add_argument("--threads", type=positive_int, default=1)
     parser.add_argument("--json", type=Path, default=None, help="also write the rows here")
     args = parser.parse_args(argv)
     torch.set_num_threads(args.threads)
     provenance = git_provenance()  # the code that runs, not the checkout at the end
     scenario = make_scenario(args.scenario)
-    budgets = [parse_budget(text) for text in args.settings]
 
     student = None
     if args.student is not None:
@@ -100,12 +106,13 @@ def main(argv: list[str] | None = None) -> None:
     score("greedy", "greedy", "greedy")
     if student is not None:
         score("student", "student alone", student)
-    for text, (k, h, i) in zip(args.settings, budgets, strict=True):
+    for k, h, i in args.settings:
+        text = f"{k}x{h}x{i}"
 
         def planner(proposal: object = None, k: int = k, h: int = h, i: int = i) -> MPPIPlanner:
             return MPPIPlanner(scenario, samples=k, horizon=h, iterations=i, proposal=proposal)
 
-        key = f"mppi_{k}x{h}x{i}"
+        key = f"mppi_{text}"
         score(key, f"mppi {text}", planner())
         if args.fresh:
             score(f"{key}_fresh", f"mppi {text}, fresh each slot", FreshPlanner(planner()))
@@ -119,17 +126,6 @@ def main(argv: list[str] | None = None) -> None:
         given = " ".join(sys.argv[1:] if argv is None else argv)
         command = f"python -m marl_uav.experiments.research.proposal {given}"
         _write(args, rows, {"command": command, **provenance})
-
-
-def parse_budget(text: str) -> tuple[int, int, int]:
-    """``KxHxI`` as ``(samples, horizon, iterations)``, each an integer >= 1."""
-    try:
-        k, h, i = (int(v) for v in text.lower().split("x"))
-    except ValueError:
-        raise SystemExit(f"--settings: {text!r} is not KxHxI (e.g. 256x30x3)") from None
-    if min(k, h, i) < 1:
-        raise SystemExit(f"--settings: {text!r} needs K, H and I >= 1")
-    return k, h, i
 
 
 def _write(

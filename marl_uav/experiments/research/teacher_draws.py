@@ -32,7 +32,8 @@ import torch
 
 from marl_uav.core import make_scenario
 from marl_uav.core.config import ScenarioConfig
-from marl_uav.experiments.research.proposal import KEYS, FreshPlanner, parse_budget
+from marl_uav.experiments.research.proposal import KEYS, FreshPlanner, cells
+from marl_uav.experiments.research.sizes import planner_budget, positive_int
 from marl_uav.policies.mppi import MPPIPlanner
 from marl_uav.training.episodes import evaluate
 from marl_uav.training.rundir import git_provenance
@@ -75,27 +76,21 @@ class TeacherDraws:
         return (sum(self.squared) / len(self.squared)) ** 0.5
 
 
-def _cells(row: dict[str, float]) -> str:
-    return (
-        f"{row['time_avg_aoi']:.2f} | {row['energy_kj']:.1f} | {row['return_mean']:.1f} | "
-        f"{row['coverage']:.3f}"
-    )
-
-
 def main(argv: list[str] | None = None) -> dict[str, Any]:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--student", required=True, help="a DAgger checkpoint or run directory")
     parser.add_argument("--scenario", default="paper")
-    parser.add_argument("--settings", default="256x30x3", help="the teacher's KxHxI")
+    parser.add_argument(
+        "--settings", type=planner_budget, default=(256, 30, 3), help="the teacher's KxHxI"
+    )
     parser.add_argument("--draws", type=int, default=4)
-    parser.add_argument("--episodes", type=int, default=8)
+    parser.add_argument("--episodes", type=positive_int, default=8)
     parser.add_argument("--seed", type=int, default=999)
-    parser.add_argument("--threads", type=int, default=1)
+    parser.add_argument("--threads", type=positive_int, default=1)
     parser.add_argument("--json", type=Path, default=None)
     args = parser.parse_args(argv)
-    if args.draws < 2 or args.episodes < 1:
-        parser.error(f"--draws must be >= 2 and --episodes >= 1, got {args.draws}, {args.episodes}")
-    budget = parse_budget(args.settings)
+    if args.draws < 2:
+        parser.error(f"--draws must be >= 2, got {args.draws}")
     torch.set_num_threads(args.threads)
     provenance = git_provenance()  # the code that runs, not the checkout at the end
     from marl_uav.training.factory import load_trained
@@ -107,22 +102,22 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     print("|---|---|---|---|---|---|---|")
     alone = evaluate(student, args.scenario, episodes=args.episodes, seed=args.seed)
     rows: dict[str, dict[str, Any]] = {"student": {k: float(alone[k]) for k in KEYS}}
-    print(f"| student alone | {_cells(rows['student'])} | | |")
+    print(f"| student alone | {cells(rows['student'])} | | |")
     for key, mean in (("one_draw", False), (f"mean_of_{args.draws}", True)):
-        policy = TeacherDraws(scenario, budget, student, args.draws, mean)
+        policy = TeacherDraws(scenario, args.settings, student, args.draws, mean)
         start = time.perf_counter()
         result = evaluate(policy, args.scenario, episodes=args.episodes, seed=args.seed)
         seconds = time.perf_counter() - start
         rows[key] = {**{k: float(result[k]) for k in KEYS}, "spread": policy.spread()}
         row = rows[key]
-        print(f"| {key} | {_cells(row)} | {row['spread']:.3f} | {seconds:.0f} |", flush=True)
+        print(f"| {key} | {cells(row)} | {row['spread']:.3f} | {seconds:.0f} |", flush=True)
     out = {
         "source": {
             "command": "python -m marl_uav.experiments.research.teacher_draws "
             + " ".join(sys.argv[1:] if argv is None else argv),
             **provenance,
             "episodes": f"{args.scenario}, {args.episodes} episodes from seed {args.seed}",
-            "teacher": f"{args.settings}, fresh each slot, the student's proposal",
+            "teacher": "{}x{}x{}, fresh each slot, the student's proposal".format(*args.settings),
             "draws": args.draws,
             "student": args.student,
             "machine": f"{os.cpu_count()} cores, load average {os.getloadavg()[0]:.2f}",
