@@ -22,6 +22,9 @@ WALL = "dagger/planner_standard_wall_minutes.json"
 SET_STEP = "dagger/finetune_set_step.json"
 RUNS = "dagger/runs"
 CHAIN_RUNS = "dagger/chain/runs"
+LABEL_ERROR = "dagger/label_error_chain.json"
+DRAWS = "dagger/teacher_draws_chain_8ep.json"
+OWN_LABELS = "set_seed2_dagger"  # the export's own run (chain seed 2's DAgger stage)
 # How the page names the labeller bench's settings and the teacher-label bench's teachers.
 SETTING_NAMES = {"256x30x3": "256x30x3 (defaults)"}
 TEACHER_NAMES = {
@@ -334,8 +337,37 @@ def _chain_figures(results: Path) -> dict[str, dict]:
     return {"chain": chain}
 
 
+def _label_error_figures(results: Path) -> dict[str, dict]:
+    """The chain student's error on its own labels and on its sibling runs', against the
+    floor no student passes: one teacher draw's variance, ``spread^2 N / (N - 1)`` from the
+    draws' root mean square distance to their mean over ``N`` draws."""
+    if not (results / LABEL_ERROR).exists() or not (results / DRAWS).exists():
+        return {}
+    runs = _read(results, LABEL_ERROR)["runs"]
+    draws = _read(results, DRAWS)
+    n = int(draws["source"]["draws"])
+    floor = draws["rows"]["mean_of_4"]["spread"] ** 2 * n / (n - 1)
+    own = runs[OWN_LABELS]["action_error"]
+    others = [row["action_error"] for name, row in runs.items() if name != OWN_LABELS]
+    sibling = sum(others) / len(others)
+    return {
+        "label_error": {
+            "floor": floor,
+            "own_x_floor": own / floor,
+            "siblings_mean": sibling,
+            "siblings_x_floor": sibling / floor,
+            "siblings_x_own": sibling / own,
+        }
+    }
+
+
 def derived(results: Path) -> dict[str, object]:
     """The page's derived figures (differences, ratios, ranges) from the committed data."""
-    figures = {**_bench_figures(results), **_standard_figures(results), **_chain_figures(results)}
+    figures = {
+        **_bench_figures(results),
+        **_standard_figures(results),
+        **_chain_figures(results),
+        **_label_error_figures(results),
+    }
     note = "written by python -m marl_uav.results.pages.distillation; do not edit"
     return {"note": note, **_rounded(figures)}
