@@ -71,3 +71,6 @@ teacher_iterations: []
 # planner's predicted gain of its plan over the student's own closed loop, (1 - w) + w
 # gain / mean gain (AggreVaTe-style); 0: plain DAgger
 regret_weight: 0.0
+# each minibatch mirrors a random half of its labels in the diagonal x = y, a symmetry of
+# the model (marl_uav.core.symmetry): twice the states at no labelling cost
+mirror_labels: false

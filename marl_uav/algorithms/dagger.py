@@ -32,6 +32,11 @@ states where following the student costs the most return count most (AggreVaTe's
 cost-sensitive imitation, Ross & Bagnell 2014, with the student's proposal as the
 baseline). 0 (the default) is plain DAgger.
 
+Mirrored labels (``algorithm.mirror_labels=true``): the field's diagonal mirror is a
+symmetry of the model (``marl_uav.core.symmetry``), so a label at a state is a label at its
+mirror. Each minibatch mirrors a random half of its rows (observations and label actions;
+torch's global generator, which the checkpoint keeps): twice the states at no labelling cost.
+
 Across sizes (``scenario.n_uav_choices`` / ``n_sn_choices``, ``Capabilities.any_size``): a
 round is labelled at its batch's size (its ``size.json``), the labels go into that size's
 own storage (``<label_dir>/dataset_<U>uav_<N>sn``) and each minibatch comes from one size's
@@ -76,6 +81,8 @@ from marl_uav.algorithms.policy_callable import LearnedPolicy
 from marl_uav.algorithms.registry import register_algorithm
 from marl_uav.checks import ConfigError, check_choice, check_positive
 from marl_uav.core.config import ScenarioConfig
+from marl_uav.core.observation import ObservationLayout
+from marl_uav.core.symmetry import is_mirror_symmetric, mirror_action, mirror_observation
 from marl_uav.envs.keys import ACTION, LOC, OBSERVATION, SCALE, STEP_COUNT, WINDOW, WINDOW_MASK
 from marl_uav.models import ActorNet
 from marl_uav.policies.labeller import (
@@ -136,6 +143,8 @@ class DAggerConfig(PlannerConfig):
     teacher_iterations: list[int] = field(default_factory=list)
     # Weight of the regret weighting in [0, 1] (the module docstring); 0: plain DAgger.
     regret_weight: float = 0.0
+    # Each minibatch mirrors a random half of its labels in x = y (marl_uav.core.symmetry).
+    mirror_labels: bool = False
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -274,6 +283,11 @@ class DAgger(StartsFromTrained, Algorithm):
         context: BuildContext | None = None,
     ) -> None:
         super().__init__(cfg, model, scenario, env, device, context=context)
+        if cfg.mirror_labels and not is_mirror_symmetric(scenario):
+            raise ConfigError(
+                "algorithm.mirror_labels=true needs the BS on the field's diagonal x = y "
+                f"(scenario.bs_position [x, x, z]), got {scenario.bs_position}"
+            )
         # The actor trains its own encoder (nothing else would train a shared one).
         self.input_keys = [OBSERVATION] if model.encoder == "mlp" else [WINDOW, WINDOW_MASK]
         head = ActorNet(
@@ -416,8 +430,23 @@ class DAgger(StartsFromTrained, Algorithm):
         for _ in range(updates):
             size = sizes[0] if len(sizes) == 1 else sizes[int(torch.multinomial(weights, 1))]
             self.set_scenario(self._scenario_at(size))
-            yield self._buffers[size].sample()
+            sample = self._buffers[size].sample()
+            yield self._mirror_half(sample) if self.cfg.mirror_labels else sample
         self.set_scenario(round_scenario)
+
+    def _mirror_half(self, sample: TensorDictBase) -> TensorDictBase:
+        """``sample`` with a random half of its rows replaced by their mirrors: observations
+        (each frame of a window) and label actions; the window mask and values as they are."""
+        flip = torch.rand(sample.shape[0]) < 0.5
+        layout = ObservationLayout.from_scenario(self.scenario)
+        for key in (k for k in self.input_keys if k != WINDOW_MASK):
+            x = sample.get(key)
+            frames = x.unflatten(-1, (-1, layout.obs_dim))  # (..., T, obs_dim); T = 1 unwindowed
+            mirrored = mirror_observation(frames, layout).flatten(-2)
+            sample.set(key, torch.where(flip.view(-1, *[1] * (x.dim() - 1)), mirrored, x))
+        action = sample.get(LABEL_ACTION)
+        sample.set(LABEL_ACTION, torch.where(flip.view(-1, 1, 1), mirror_action(action), action))
+        return sample
 
     def _scenario_at(self, size: Size) -> ScenarioConfig:
         if size not in self._scenarios:  # a round before a resume

@@ -377,6 +377,22 @@ _STRONG_128K = _dagger(
     "algorithm.teacher_iterations=[1,3]",
     paper="dagger/paper_layout/strong_128k_set_seed{seed}.json",
 )
+# Issue 37: the labels twice, for free: the chain's DAgger schedule (64,000 labels, as
+# dagger_set_regret_strong) with each minibatch half mirrored in x = y, a symmetry of the
+# model (marl_uav.core.symmetry). Its student errs most on states it never saw.
+_MIRROR_STRONG = _dagger(
+    "dagger_set_mirror_strong",
+    "DAgger (set, mirrored labels, default teacher from round 12)",
+    "mirror_strong_set",
+    "scenario=paper_resample",
+    "model.obs_encoder=set",
+    "trainer.total_frames=64000",
+    "algorithm.teacher_rounds=[0,12]",
+    "algorithm.teacher_samples=[64,256]",
+    "algorithm.teacher_iterations=[1,3]",
+    "algorithm.mirror_labels=true",
+    paper="dagger/paper_layout/mirror_strong_set_seed{seed}.json",
+)
 # Issue 38: the set student trained across fleet and field sizes (one size per batch of
 # labels, the field by scenario.area_rule=density), scored at the paper's size as the others.
 _SIZES = _dagger(
@@ -465,6 +481,7 @@ RECORDS: tuple[Record, ...] = (
     _REGRET,
     _REGRET_STRONG,
     _STRONG_128K,
+    _MIRROR_STRONG,
     _SIZES,
     _SIZES_144K,
     _SIZES_144K_WIDE,
