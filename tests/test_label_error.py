@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import csv
 import json
 import math
 import tempfile
@@ -69,6 +70,19 @@ def test_the_error_is_the_students_distance_to_the_labels(runs: dict[str, Path])
     assert not size_free  # the flat encoder of TINY
     assert row["labels"] == rows.shape[0] == 40
     assert row["action_error"] == pytest.approx(float(expected), rel=1e-5)
+
+
+def test_each_round_logs_the_students_error_on_its_labels_before_training_on_them(
+    runs: dict[str, Path],
+) -> None:
+    """The first round's student is untrained: its error on the planner's labels is larger
+    than the minibatches' after its behaviour-cloning updates."""
+    with open(runs["a"] / "metrics.csv") as f:
+        rows = list(csv.DictReader(f))
+    fresh = [float(r["fresh_action_error"]) for r in rows]
+    trained = [float(r["action_error"]) for r in rows]
+    assert all(math.isfinite(x) and x > 0 for x in fresh)
+    assert fresh[0] > trained[0]
 
 
 def test_labels_at_another_size_are_refused_for_a_fixed_size_student(

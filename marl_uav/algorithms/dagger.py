@@ -19,6 +19,8 @@ DAgger round.
 * **Aggregation and training**: every label so far sits in a replay buffer over a
   ``LazyMemmapStorage`` (on disk, ``<label_dir>/dataset``); ``updates_per_round`` minibatches
   of it train the actor on the planner's actions (``bc_updates`` after the first round).
+  Each round logs ``fresh_action_error``, the student's error on the round's labels before
+  it trains on them (states it never saw), beside the minibatches' ``action_error``.
 
 Loss (``algorithm.loss``): ``nll``, the negative log-likelihood of the planner's action
 under the student's tanh-Gaussian, or ``mse``, the squared error of its deterministic action
@@ -393,9 +395,9 @@ class DAgger(StartsFromTrained, Algorithm):
         online, labels = self._label_round(batch)
         size = size_of(self.scenario)
         self._scenarios[size] = self.scenario
-        for part in (online, labels):
-            if part.shape[0]:
-                self._size_buffer(size).extend(self._training_rows(part))
+        rows = [self._training_rows(part) for part in (online, labels) if part.shape[0]]
+        for part in rows:
+            self._size_buffer(size).extend(part)
         labelled = online.shape[0] + labels.shape[0]
         seconds = time.perf_counter() - start
         updates = self.cfg.bc_updates if self.rounds == 0 else self.cfg.updates_per_round
@@ -406,6 +408,9 @@ class DAgger(StartsFromTrained, Algorithm):
             "planner_actions": float(online.shape[0]),
             "label_seconds": seconds,
             "labels_per_second": labelled / seconds if seconds > 0 else math.nan,
+            # The student's error on states it has not trained on yet (its generalisation),
+            # against the minibatches' action_error on those it has.
+            "fresh_action_error": self.label_error(torch.cat(rows))["action_error"],
         }
         if self.cfg.regret_weight > 0:  # how far the student is behind its teacher
             parts = [p for p in (online, labels) if p.shape[0]]
@@ -472,6 +477,18 @@ class DAgger(StartsFromTrained, Algorithm):
             per_label = weight.unsqueeze(-1) * per_label
             extras["regret"] = gain.mean().detach()
         return {"loss_bc": per_label.mean() - bonus}, extras
+
+    def label_error(self, rows: TensorDictBase, batch_size: int = 1024) -> dict[str, float]:
+        """The means over ``rows`` (the student's inputs and ``LABEL_ACTION``) of
+        ``losses``' ``action_error`` and ``loss_bc``, without gradients."""
+        sums = {"action_error": 0.0, "loss_bc": 0.0}
+        with torch.no_grad():
+            for start in range(0, rows.shape[0], batch_size):
+                chunk = rows[start : start + batch_size].to(self.device)
+                losses, extras = self.losses(chunk, step_actor=False)
+                sums["action_error"] += float(extras["action_error"]) * chunk.shape[0]
+                sums["loss_bc"] += float(losses["loss_bc"]) * chunk.shape[0]
+        return {key: value / rows.shape[0] for key, value in sums.items()}
 
     def parameter_groups(self) -> list[dict[str, Any]]:
         return [{"params": list(self.actor.parameters())}]

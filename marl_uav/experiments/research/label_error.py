@@ -66,16 +66,9 @@ def round_error(algo: Any, size_free: bool, round_dir: Path, batch_size: int) ->
     algo.set_scenario(algo._scenario_at(size))
     parts = [algo._training_rows(p) for p in algo._load_round(round_dir) if p.shape[0]]
     rows = torch.cat(parts)
-    sums = {"action_error": 0.0, "loss_bc": 0.0}
-    with torch.no_grad():
-        for start in range(0, rows.shape[0], batch_size):
-            chunk = rows[start : start + batch_size].to(algo.device)
-            losses, extras = algo.losses(chunk, step_actor=False)
-            sums["action_error"] += float(extras["action_error"]) * chunk.shape[0]
-            sums["loss_bc"] += float(losses["loss_bc"]) * chunk.shape[0]
+    errors = algo.label_error(rows, batch_size)
     algo.set_scenario(algo.built_scenario)
-    n = rows.shape[0]
-    return {"labels": float(n), **{k: v / n for k, v in sums.items()}}
+    return {"labels": float(rows.shape[0]), **errors}
 
 
 def label_errors(
