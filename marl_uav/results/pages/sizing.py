@@ -120,6 +120,9 @@ def _size_student(
     """A size-trained student's figures against greedy and the planner (coherent rows)."""
     mine, greedy = aoi[method], aoi["greedy"]
     rows = frame[(frame["method"] == method) & (frame["beamforming"] == "coherent")]
+    coherent = frame[frame["beamforming"] == "coherent"]
+    returns = coherent.pivot_table(index=["n_sn", "n_uav"], columns="method", values="return_mean")
+    near_return = returns.loc[near.index]  # the reward's objective where AoI is near zero
     trained = rows.loc[~rows["zero_shot"], ["n_sn", "n_uav"]].itertuples(index=False)
     above = {
         f"{u}x{n}": 100 * float(mine[(n, u)] / aoi["mppi_16x30x1"][(n, u)] - 1) for n, u in trained
@@ -129,6 +132,9 @@ def _size_student(
         "energy_at_or_below_greedy": int((energy[method] <= energy["greedy"]).sum()),
         "near_zero_max": float(near[["greedy", "mppi_16x30x1"]].max().max()),
         "near_zero_above_greedy_max": float((near[method] - near["greedy"]).max()),
+        "near_zero_return_over_greedy_min": float(
+            (near_return[method] - near_return["greedy"]).min()
+        ),
         "ratio_6x100": float(mine[(100, 6)] / greedy[(100, 6)]),
         "ratio_2x30": float(mine[(30, 2)] / greedy[(30, 2)]),
         "trained_sizes": len(above),
