@@ -345,6 +345,12 @@ _REGRET = _dagger(
     "algorithm.regret_weight=0.5",
     paper="dagger/paper_layout/regret_set_seed{seed}.json",
 )
+# The chain's teacher schedule: the cheap teacher for 12 rounds, then the default's.
+_STRONG_TEACHER = (
+    "algorithm.teacher_rounds=[0,12]",
+    "algorithm.teacher_samples=[64,256]",
+    "algorithm.teacher_iterations=[1,3]",
+)
 # The same weighting where the teacher has more to teach: the chain's DAgger schedule (12 rounds
 # with the cheap 64x30x1 teacher, then the planner's default 256x30x3) for a fixed 64,000
 # labels, the most the chain's stage 1 takes.
@@ -355,9 +361,7 @@ _REGRET_STRONG = _dagger(
     "scenario=paper_resample",
     "model.obs_encoder=set",
     "trainer.total_frames=64000",
-    "algorithm.teacher_rounds=[0,12]",
-    "algorithm.teacher_samples=[64,256]",
-    "algorithm.teacher_iterations=[1,3]",
+    *_STRONG_TEACHER,
     "algorithm.regret_weight=0.5",
     paper="dagger/paper_layout/regret_strong_set_seed{seed}.json",
 )
@@ -372,9 +376,7 @@ _STRONG_128K = _dagger(
     "scenario=paper_resample",
     "model.obs_encoder=set",
     "trainer.total_frames=128000",
-    "algorithm.teacher_rounds=[0,12]",
-    "algorithm.teacher_samples=[64,256]",
-    "algorithm.teacher_iterations=[1,3]",
+    *_STRONG_TEACHER,
     paper="dagger/paper_layout/strong_128k_set_seed{seed}.json",
 )
 # Issue 37: the labels twice, for free: the chain's DAgger schedule (64,000 labels, as
@@ -387,9 +389,7 @@ _MIRROR_STRONG = _dagger(
     "scenario=paper_resample",
     "model.obs_encoder=set",
     "trainer.total_frames=64000",
-    "algorithm.teacher_rounds=[0,12]",
-    "algorithm.teacher_samples=[64,256]",
-    "algorithm.teacher_iterations=[1,3]",
+    *_STRONG_TEACHER,
     "algorithm.mirror_labels=true",
     paper="dagger/paper_layout/mirror_strong_set_seed{seed}.json",
 )
