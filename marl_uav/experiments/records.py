@@ -384,7 +384,7 @@ _STRONG_128K = _dagger(
 # model (marl_uav.core.symmetry). Its student errs most on states it never saw.
 _MIRROR_STRONG = _dagger(
     "dagger_set_mirror_strong",
-    "DAgger (set, mirrored labels, default teacher from round 12)",
+    "DAgger (set, mirrored labels)",
     "mirror_strong_set",
     "scenario=paper_resample",
     "model.obs_encoder=set",

@@ -1,0 +1,17 @@
+- algorithm=dagger
+- trainer.num_threads=1
+- trainer.frames_per_batch=4000
+- trainer.eval_every_frames=4000
+- trainer.checkpoint_every_frames=4000
+- algorithm.student_proposal=True
+- algorithm.bc_updates=3000
+- algorithm.updates_per_round=1500
+- scenario=paper_resample
+- model.obs_encoder=set
+- trainer.total_frames=64000
+- algorithm.teacher_rounds=[0,12]
+- algorithm.teacher_samples=[64,256]
+- algorithm.teacher_iterations=[1,3]
+- algorithm.mirror_labels=True
+- seed=0
+- resume=True
