@@ -350,7 +350,12 @@ def _label_error_figures(results: Path) -> dict[str, dict]:
     own = runs[OWN_LABELS]["action_error"]
     others = [row["action_error"] for name, row in runs.items() if name != OWN_LABELS]
     sibling = sum(others) / len(others)
-    return {
+    board = pd.read_csv(results / "leaderboard.csv").set_index("name")
+    mirror = {}
+    if "dagger_set_mirror_strong" in board.index:
+        gap = board.loc["dagger_set_mirror_strong", "unseen_aoi"] - board.loc["mppi", "unseen_aoi"]
+        mirror = {"mirror": {"unseen_gap_to_planner": float(gap)}}
+    return mirror | {
         "label_error": {
             "floor": floor,
             "own_x_floor": own / floor,
