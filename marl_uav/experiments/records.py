@@ -393,6 +393,7 @@ _MIRROR_STRONG = _dagger(
     "algorithm.mirror_labels=true",
     paper="dagger/paper_layout/mirror_strong_set_seed{seed}.json",
 )
+_SIZE_CHOICES = ("scenario.n_uav_choices=[2,3,4,6]", "scenario.n_sn_choices=[30,60,100]")
 # Issue 38: the set student trained across fleet and field sizes (one size per batch of
 # labels, the field by scenario.area_rule=density), scored at the paper's size as the others.
 _SIZES = _dagger(
@@ -401,8 +402,7 @@ _SIZES = _dagger(
     "sizes_set",
     "scenario=paper_resample",
     "model.obs_encoder=set",
-    "scenario.n_uav_choices=[2,3,4,6]",
-    "scenario.n_sn_choices=[30,60,100]",
+    *_SIZE_CHOICES,
     paper="dagger/paper_layout/sizes_set_seed{seed}.json",
 )
 # The same with 3 rounds a size (36 rounds, 144,000 labels) and the balanced size draw
@@ -414,8 +414,7 @@ _SIZES_144K = _dagger(
     "sizes_set_144k",
     "scenario=paper_resample",
     "model.obs_encoder=set",
-    "scenario.n_uav_choices=[2,3,4,6]",
-    "scenario.n_sn_choices=[30,60,100]",
+    *_SIZE_CHOICES,
     "trainer.total_frames=144000",
     paper="dagger/paper_layout/sizes_set_144k_seed{seed}.json",
 )
@@ -428,10 +427,21 @@ _SIZES_144K_WIDE = _dagger(
     "scenario=paper_resample",
     "model.obs_encoder=set",
     "model.set_embed_dim=64",
-    "scenario.n_uav_choices=[2,3,4,6]",
-    "scenario.n_sn_choices=[30,60,100]",
+    *_SIZE_CHOICES,
     "trainer.total_frames=144000",
     paper="dagger/paper_layout/sizes_set_144k_wide_seed{seed}.json",
+)
+# The 144k row with mirrored labels, for its students' error on unseen states (sizing.md).
+_SIZES_144K_MIRROR = _dagger(
+    "dagger_set_sizes_144k_mirror",
+    "DAgger (set, across sizes, 144k, mirrored)",
+    "sizes_set_144k_mirror",
+    "scenario=paper_resample",
+    "model.obs_encoder=set",
+    *_SIZE_CHOICES,
+    "trainer.total_frames=144000",
+    "algorithm.mirror_labels=true",
+    paper="dagger/paper_layout/sizes_set_144k_mirror_seed{seed}.json",
 )
 
 RECORDS: tuple[Record, ...] = (
@@ -485,6 +495,7 @@ RECORDS: tuple[Record, ...] = (
     _SIZES,
     _SIZES_144K,
     _SIZES_144K_WIDE,
+    _SIZES_144K_MIRROR,
     _finetune("sac_tla_finetune", "SAC-TLA from the tla student", _TLA),
     _finetune("sac_critic_ln_finetune", "SAC + critic LN from the flat student", _FLAT),
     # Issue 37's fading behaviour-cloning term, against none: 40,000 frames from the flat
