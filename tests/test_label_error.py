@@ -92,7 +92,7 @@ def test_labels_at_another_size_are_refused_for_a_fixed_size_student(
         label_error.main(["--student", str(runs["a"]), str(runs["wide"])])
 
 
-def test_a_run_without_a_checkpoint_or_a_student_of_another_kind_is_refused(
+def test_a_label_run_without_a_checkpoint_is_refused(
     tmp_path: Path,
 ) -> None:
     with pytest.raises(FileNotFoundError, match="no checkpoint"):
